@@ -1,0 +1,1 @@
+"""Agents: the ReCAP recursive planner and the ReAct and CoT baselines."""

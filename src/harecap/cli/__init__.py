@@ -1,0 +1,47 @@
+"""The ``harecap`` command line: thin commands over library functions.
+
+Each sub-command lives in its own module of this package and only parses options, calls one
+library function and prints.
+"""
+
+import sys
+
+import typer
+
+from harecap.cli import data, env, experiment, report, rules, run, serve
+from harecap.cli.common import STATE, err_console
+from harecap.errors import HarecapError
+
+app = typer.Typer(
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+    help="Recursive LLM agents made cheaper: ReCAP, HaReCAP rule grounding, benchmarks, reports.",
+)
+
+
+@app.callback()
+def _main(
+    debug: bool = typer.Option(False, "--debug", help="Show full tracebacks instead of one line."),
+) -> None:
+    STATE.debug = debug
+
+
+app.add_typer(env.app, name="env")
+app.add_typer(data.app, name="data")
+app.add_typer(rules.app, name="rules")
+run.register(app)
+report.register(app)
+experiment.register(app)
+serve.register(app)
+
+
+def main() -> None:
+    """Entry point of the ``harecap`` script."""
+    try:
+        app()
+    except HarecapError as e:
+        if STATE.debug:
+            raise
+        err_console.print(f"[red]error:[/] {e}", markup=True, highlight=False)
+        sys.exit(2)

@@ -1,0 +1,7 @@
+"""`harecap run`: placeholder until the command is implemented."""
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add this module's commands to the main app."""

@@ -1,0 +1,1 @@
+"""Text environments: the Robotouille engine and the ALFWorld adapter."""

@@ -1,0 +1,56 @@
+"""Where benchmark data lives.
+
+An explicit ``--data-dir``, an environment variable, or the user cache folder, in that order.
+Data is never shipped in the package.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from harecap.errors import DataNotFoundError
+
+
+def user_cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/harecap`` (``~/.cache/harecap`` by default)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "harecap"
+
+
+def resolve_data_dir(
+    name: str,
+    explicit: Path | None,
+    *,
+    env_vars: Sequence[str],
+    marker: str,
+    fetch_hint: str,
+) -> Path:
+    """Find the data folder of benchmark ``name`` and check it holds ``marker``.
+
+    Candidates, first found wins: ``explicit``; each variable of ``env_vars`` (a value may point
+    at the benchmark folder itself or at a folder holding ``<name>/``); the user cache folder's
+    ``<name>/``. ``fetch_hint`` tells the user how to get the data when none has it.
+    """
+    candidates: list[tuple[str, Path]] = []
+    if explicit is not None:
+        candidates.append(("--data-dir", explicit))
+    for var in env_vars:
+        value = os.environ.get(var)
+        if value:
+            candidates.extend([(f"${var}", Path(value)), (f"${var}/{name}", Path(value) / name)])
+    candidates.append(("the user cache", user_cache_dir() / name))
+    for _, path in candidates:
+        if (path / marker).exists():
+            return path
+    if explicit is not None:
+        raise DataNotFoundError(
+            f"--data-dir {explicit}: no {name} data there (expected {explicit / marker}). "
+            f"Point --data-dir at a folder laid out like the upstream checkout, or {fetch_hint}."
+        )
+    looked = ", ".join(f"{label} ({path})" for label, path in candidates)
+    raise DataNotFoundError(
+        f"no {name} data found (looked in {looked}). Either pass --data-dir / set "
+        f"{' or '.join(env_vars)} to a folder holding {marker}, or {fetch_hint}."
+    )

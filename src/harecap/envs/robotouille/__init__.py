@@ -1,0 +1,1 @@
+"""Robotouille: a faithful text re-implementation that reads the upstream JSON data."""

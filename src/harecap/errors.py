@@ -1,0 +1,34 @@
+"""Every exception harecap raises on purpose."""
+
+
+class HarecapError(Exception):
+    """Base of every error harecap raises on purpose."""
+
+
+class ConfigError(HarecapError):
+    """A config, domain, problem or library file is invalid; the message names the file and key."""
+
+
+class DataNotFoundError(HarecapError):
+    """Benchmark data is missing; the message says how to get it."""
+
+
+class ReplyParseError(HarecapError):
+    """The model's reply is not a valid plan; the agent retries with this message as feedback."""
+
+
+class BudgetExceeded(HarecapError):
+    """A step, call or token limit was hit; the episode ends with that limit as its reason."""
+
+    def __init__(self, message: str, *, limit: str) -> None:
+        super().__init__(message)
+        self.limit = limit
+        """Which limit: ``"max_calls"``, ``"max_tokens"``, ``"run_calls"``, ``"run_tokens"``..."""
+
+
+class LLMError(HarecapError):
+    """The endpoint failed after retries; the episode is recorded as an error, the run goes on."""
+
+
+class TrajectoryError(HarecapError):
+    """A trajectory file is corrupt or of an unknown version."""

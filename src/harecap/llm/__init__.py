@@ -1,0 +1,1 @@
+"""Chat models: the OpenAI-compatible client, test doubles, wrappers and token counting."""

@@ -1,0 +1,1 @@
+"""Reports from trajectories only: tables, statistics and plots."""

@@ -1,0 +1,1 @@
+"""Leaf grounding: the exact shortcut, learned rule libraries and the rule grounder."""

@@ -1,0 +1,1 @@
+"""Running suites: the episode loop, run directories, resume and sharding."""

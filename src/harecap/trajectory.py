@@ -1,0 +1,452 @@
+"""Trajectory format v1: one append-only JSONL file per episode, and its reader.
+
+Every line is one event with a version ``v`` and a ``kind`` tag. Lines are flushed as they are
+written, so a killed process leaves a readable prefix. Rule learning, reports and the viewer read
+these files and nothing else. See ``docs/trajectory.md`` for the field reference.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Annotated, Any, Literal, TypeVar
+
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+
+from harecap.core import ActionSource, Message, Usage
+from harecap.errors import TrajectoryError
+
+VERSION = 1
+"""The version this module writes."""
+
+Termination = Literal[
+    "goal",
+    "max_steps",
+    "agent_done",
+    "max_calls",
+    "max_tokens",
+    "run_budget",
+    "parse_error",
+    "invalid_action",
+    "error",
+]
+"""Why an episode ended. ``goal``: the env reports success. ``max_steps``: the step budget ran out.
+``agent_done``: the agent stopped on its own without success. ``max_calls``/``max_tokens``: a
+per-episode cap; ``run_budget``: a cap on the whole run. ``parse_error``: the JSON retry cap was
+hit. ``invalid_action``: the agent produced an action the env rejected and cannot go on.
+``error``: an unexpected exception (recorded with its traceback)."""
+
+NodePopReason = Literal["executed", "declared_done", "failed_grounding", "root_done"]
+
+
+class _Event(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    v: Literal[1] = 1
+    ts: float = Field(default_factory=time.time)
+    """Wall-clock time the event was written (seconds since the epoch)."""
+
+
+_E = TypeVar("_E", bound=_Event)
+
+
+class EpisodeStart(_Event):
+    """The first line of every episode file."""
+
+    kind: Literal["episode_start"] = "episode_start"
+    episode_id: str
+    task_id: str
+    env: str
+    suite: str
+    split: str = ""
+    seed: int = 0
+    sample_index: int = 0
+    goal: str
+    max_steps: int
+    method: str
+    """``recap``, ``harecap``, ``react``, ``cot`` or a preset name."""
+    model: str
+    simulated_model: bool = False
+    """True when the model is harecap's simulated LLM: such numbers are not a model's results."""
+    config_hash: str = ""
+    id_pattern: str = ""
+    """The env's object-id regex (:class:`harecap.core.IdSyntax`), for rule learning."""
+    id_type_group: int = 1
+    meta: dict[str, str | int | float | bool] = Field(default_factory=dict)
+    settings: dict[str, Any] = Field(default_factory=dict)
+    """The agent, grounder and model settings that shaped this episode."""
+    harecap_version: str = ""
+
+
+class MessageRecord(_Event):
+    """A chat message, written once per episode; ``llm_call.messages`` refers to it by hash."""
+
+    kind: Literal["message"] = "message"
+    hash: str
+    role: Literal["system", "user", "assistant"]
+    content: str
+
+
+class UsageRecord(BaseModel):
+    """Token counts as the server reported them (``None``: not reported)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    cached_tokens: int | None = None
+    reasoning_tokens: int | None = None
+
+    @classmethod
+    def of(cls, usage: Usage) -> UsageRecord:
+        """Copy a :class:`harecap.core.Usage`."""
+        return cls(
+            prompt_tokens=usage.prompt_tokens,
+            completion_tokens=usage.completion_tokens,
+            cached_tokens=usage.cached_tokens,
+            reasoning_tokens=usage.reasoning_tokens,
+        )
+
+    @property
+    def total_tokens(self) -> int:
+        """Prompt plus completion tokens."""
+        return self.prompt_tokens + self.completion_tokens
+
+
+class LLMCall(_Event):
+    """One model call (one successful completion; transport retries are counted in ``retries``)."""
+
+    kind: Literal["llm_call"] = "llm_call"
+    call_id: int
+    node_id: str | None = None
+    depth: int | None = None
+    prompt_kind: str
+    """``init``, ``down``, ``leaf_up``, ``leaf_judge_done``, ``nonleaf_up``,
+    ``nonleaf_judge_done``, ``fail``, ``retry`` (ReCAP), or ``step`` (flat baselines)."""
+    down: bool | None = None
+    """ReCAP's descending flag at the time of the call."""
+    messages: list[str]
+    """Hashes of the request messages, in order (see ``message`` events)."""
+    raw: str
+    reasoning: str | None = None
+    parsed: dict[str, Any] | None = None
+    parse_error: str | None = None
+    grounding: bool = False
+    """A strict leaf grounding call: a ``down``/``init`` call whose parsed reply is a single valid
+    action (paper Figure 1)."""
+    usage: UsageRecord
+    usage_source: Literal["server", "local", "none"] = "server"
+    local_prompt_tokens: int | None = None
+    local_completion_tokens: int | None = None
+    token_counter: str | None = None
+    latency_s: float = 0.0
+    retries: int = 0
+    from_cache: bool = False
+    model: str = ""
+    finish_reason: str | None = None
+
+
+class NodePush(_Event):
+    """A plan node was created and became the current node."""
+
+    kind: Literal["node_push"] = "node_push"
+    node_id: str
+    parent_id: str | None
+    depth: int
+    task: str
+    call_id: int | None = None
+    """The call whose reply created it (``None`` for the root)."""
+
+
+class NodePop(_Event):
+    """Control left a node for its parent (or the episode, for the root)."""
+
+    kind: Literal["node_pop"] = "node_pop"
+    node_id: str
+    reason: NodePopReason
+
+
+class GroundFire(_Event):
+    """A grounder chose the action of a leaf without a model call."""
+
+    kind: Literal["ground_fire"] = "ground_fire"
+    node_id: str | None = None
+    task: str
+    grounder: str
+    action: str
+    rule_id: str | None = None
+    score: float | None = None
+    details: dict[str, Any] = Field(default_factory=dict)
+
+
+class GroundAbstain(_Event):
+    """A grounder declined a leaf; ``reason`` names the check that failed."""
+
+    kind: Literal["ground_abstain"] = "ground_abstain"
+    node_id: str | None = None
+    task: str
+    grounder: str
+    reason: str
+    details: dict[str, Any] = Field(default_factory=dict)
+
+
+class ShadowCheck(_Event):
+    """Shadow mode: a rule fired and the model was also asked; did they agree?"""
+
+    kind: Literal["shadow_check"] = "shadow_check"
+    node_id: str | None = None
+    task: str
+    rule_id: str | None = None
+    rule_action: str
+    model_action: str | None
+    """The model's single-action answer, or ``None`` if it answered anything else."""
+    agree: bool
+    call_id: int
+
+
+class Action(_Event):
+    """One env step: the action, where it came from, and what the env answered."""
+
+    kind: Literal["action"] = "action"
+    t: int
+    """Step index, from 1."""
+    action: str
+    source: ActionSource
+    node_id: str | None = None
+    node_task: str | None = None
+    depth: int | None = None
+    call_id: int | None = None
+    rule_id: str | None = None
+    valid_actions: list[str]
+    """The valid actions at decision time."""
+    observation: str
+    """The observation after the step."""
+    reward: float = 0.0
+    terminated: bool = False
+    truncated: bool = False
+    success: bool = False
+    valid: bool = True
+
+
+class WindowTrim(_Event):
+    """Messages were dropped from the model's context before a call."""
+
+    kind: Literal["window_trim"] = "window_trim"
+    reason: Literal["ctx_len", "token_budget"]
+    n_dropped: int
+    n_messages: int
+    """Messages left after the trim."""
+
+
+class Deviation(_Event):
+    """The agent did something the original implementation does not (a logged, configured fix)."""
+
+    kind: Literal["deviation"] = "deviation"
+    name: str
+    detail: str = ""
+
+
+class EpisodeEnd(_Event):
+    """The last line of a finished episode, with its totals."""
+
+    kind: Literal["episode_end"] = "episode_end"
+    success: bool
+    steps: int
+    termination: Termination
+    n_calls: int = 0
+    n_grounding_calls: int = 0
+    n_rule_fires: int = 0
+    n_shortcuts: int = 0
+    usage: UsageRecord = Field(default_factory=UsageRecord)
+    local_prompt_tokens: int | None = None
+    llm_latency_s: float = 0.0
+    wall_s: float = 0.0
+    error: str | None = None
+    traceback: str | None = None
+
+
+Event = Annotated[
+    EpisodeStart
+    | MessageRecord
+    | LLMCall
+    | NodePush
+    | NodePop
+    | GroundFire
+    | GroundAbstain
+    | ShadowCheck
+    | Action
+    | WindowTrim
+    | Deviation
+    | EpisodeEnd,
+    Field(discriminator="kind"),
+]
+EVENT: TypeAdapter[Event] = TypeAdapter(Event)
+
+
+def message_hash(message: Message) -> str:
+    """Content hash of a message (role and text), as used in ``llm_call.messages``.
+
+    >>> message_hash(Message("user", "hi"))
+    '977de55195f71d5e'
+    """
+    digest = hashlib.sha256(f"{message.role}\0{message.content}".encode())
+    return digest.hexdigest()[:16]
+
+
+class Recorder:
+    """Takes events for one episode. This base keeps them in memory (handy in tests)."""
+
+    def __init__(self) -> None:
+        self.events: list[Event] = []
+        self._seen: set[str] = set()
+
+    def record(self, event: Event) -> None:
+        """Write one event."""
+        self.events.append(event)
+
+    def message_refs(self, messages: Sequence[Message]) -> list[str]:
+        """Record each message not yet recorded in this episode; return the hashes of all."""
+        refs: list[str] = []
+        for message in messages:
+            ref = message_hash(message)
+            if ref not in self._seen:
+                self._seen.add(ref)
+                self.record(MessageRecord(hash=ref, role=message.role, content=message.content))
+            refs.append(ref)
+        return refs
+
+    def close(self) -> None:
+        """Release the underlying file, if any."""
+
+
+class JsonlRecorder(Recorder):
+    """Append events to one episode file, one line each, flushed at once (crash-safe)."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self._file: IO[str] = path.open("a", encoding="utf-8")
+
+    def record(self, event: Event) -> None:
+        super().record(event)
+        self._file.write(to_line(event))
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def to_line(event: Event) -> str:
+    """One event as a JSON line (with the newline)."""
+    return event.model_dump_json(exclude_none=False) + "\n"
+
+
+Upgrade = Callable[[dict[str, Any]], dict[str, Any]]
+UPGRADES: dict[int, Upgrade] = {}
+"""``UPGRADES[n]`` turns an event of version ``n`` into version ``n + 1``. Version 1 is the first
+published format, so the table is empty; a format change adds an entry here."""
+
+
+def parse_line(line: str, *, where: str = "<line>") -> Event:
+    """Validate one JSON line, upgrading older versions to the current one."""
+    try:
+        data = json.loads(line)
+    except json.JSONDecodeError as e:
+        raise TrajectoryError(f"{where}: not valid JSON ({e.msg})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("v"), int):
+        raise TrajectoryError(f"{where}: an event must be an object with an integer 'v'")
+    version: int = data["v"]
+    while version < VERSION and version in UPGRADES:
+        data = UPGRADES[version](data)
+        version = data["v"]
+    if version != VERSION:
+        raise TrajectoryError(
+            f"{where}: trajectory version {version} is not supported (this harecap reads "
+            f"{VERSION}); upgrade harecap or convert the file"
+        )
+    try:
+        return EVENT.validate_python(data)
+    except ValidationError as e:
+        raise TrajectoryError(f"{where}: invalid {data.get('kind')!r} event: {e}") from None
+
+
+def iter_events(path: Path) -> Iterator[Event]:
+    """Read the events of one file. A torn last line (the writer was killed) is skipped."""
+    *lines, tail = path.read_text(encoding="utf-8").split("\n")
+    for number, line in enumerate(lines, start=1):
+        if line.strip():
+            yield parse_line(line, where=f"{path}:{number}")
+    if tail.strip():
+        try:
+            yield parse_line(tail, where=f"{path}:{len(lines) + 1}")
+        except TrajectoryError:
+            return
+
+
+@dataclass
+class Episode:
+    """The events of one episode file, with lookups."""
+
+    path: Path
+    start: EpisodeStart
+    events: list[Event]
+    end: EpisodeEnd | None
+    """``None`` when the episode did not finish (the process was killed)."""
+    messages: dict[str, MessageRecord] = field(default_factory=dict)
+
+    @property
+    def finished(self) -> bool:
+        """True when the file ends with ``episode_end``."""
+        return self.end is not None
+
+    @property
+    def success(self) -> bool:
+        """The env's verdict (False for unfinished episodes)."""
+        return self.end is not None and self.end.success
+
+    def of_kind(self, kind: type[_E]) -> list[_E]:
+        """The events of one class, in order."""
+        return [e for e in self.events if isinstance(e, kind)]
+
+    def request(self, call: LLMCall) -> list[Message]:
+        """The full request messages of a call, from the message store."""
+        try:
+            return [Message(self.messages[h].role, self.messages[h].content) for h in call.messages]
+        except KeyError as e:
+            raise TrajectoryError(
+                f"{self.path}: call {call.call_id} refers to unknown message {e}"
+            ) from None
+
+
+def read_episode(path: Path) -> Episode:
+    """Read and validate one episode file."""
+    events = list(iter_events(path))
+    if not events or not isinstance(events[0], EpisodeStart):
+        raise TrajectoryError(f"{path}: the first event must be 'episode_start'")
+    end = events[-1] if isinstance(events[-1], EpisodeEnd) else None
+    messages = {e.hash: e for e in events if isinstance(e, MessageRecord)}
+    return Episode(path=path, start=events[0], events=events, end=end, messages=messages)
+
+
+def episode_files(paths: Iterable[Path]) -> list[Path]:
+    """Expand run directories and files into episode files, sorted, each once."""
+    found: set[Path] = set()
+    for path in paths:
+        if path.is_dir():
+            root = path / "episodes" if (path / "episodes").is_dir() else path
+            found.update(root.rglob("*.jsonl"))
+        elif path.is_file():
+            found.add(path)
+        else:
+            raise TrajectoryError(f"{path}: no such file or directory")
+    return sorted(found)
+
+
+def read_episodes(paths: Iterable[Path]) -> list[Episode]:
+    """Read every episode under the given run directories or files."""
+    return [read_episode(p) for p in episode_files(paths)]
