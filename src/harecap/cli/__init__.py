@@ -8,7 +8,7 @@ import sys
 
 import typer
 
-from harecap.cli import data, env, experiment, report, rules, run, serve
+from harecap.cli import data, demos, env, experiment, report, rules, run, serve
 from harecap.cli.common import STATE, err_console
 from harecap.errors import HarecapError
 
@@ -30,6 +30,7 @@ def _main(
 app.add_typer(env.app, name="env")
 app.add_typer(data.app, name="data")
 app.add_typer(rules.app, name="rules")
+app.add_typer(demos.app, name="demos")
 run.register(app)
 report.register(app)
 experiment.register(app)
