@@ -1,1 +1,76 @@
-"""Leaf grounding: the exact shortcut, learned rule libraries and the rule grounder."""
+"""Leaf grounding: the exact shortcut, learned rule libraries and the rule grounder (HaReCAP).
+
+Typical use::
+
+    from harecap.rules import learn_library, RuleGrounder
+    from harecap.trajectory import read_episodes
+
+    library = learn_library(read_episodes([run_dir]))
+    library.save(Path("lib.json"))
+    grounder = RuleGrounder(library, ids, min_support=2)
+    decision = grounder.ground("Pick up bread1", valid_actions)
+
+See ``docs/rules.md``.
+"""
+
+from harecap.rules.audit import (
+    AuditCase,
+    AuditReport,
+    RuleContribution,
+    audit_library,
+    wilson_interval,
+)
+from harecap.rules.canonical import Canonical, IdMatcher, canonical_leaf_text, ids
+from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
+from harecap.rules.factory import GrounderConfig, GrounderKind, make_grounder
+from harecap.rules.ground import RuleGrounder, rho
+from harecap.rules.learn import (
+    DEFAULT_SOURCES,
+    LeafEvent,
+    leaf_events,
+    learn_from_leaf_events,
+    learn_from_leaves,
+    learn_library,
+    read_leaf_events,
+)
+from harecap.rules.library import (
+    LIBRARY_VERSION,
+    LibrarySettings,
+    Rule,
+    RuleLibrary,
+    load_library,
+    rule_id,
+)
+
+__all__ = [
+    "DEFAULT_SOURCES",
+    "LIBRARY_VERSION",
+    "AuditCase",
+    "AuditReport",
+    "Canonical",
+    "ChainGrounder",
+    "ExactGrounder",
+    "GrounderConfig",
+    "GrounderKind",
+    "IdMatcher",
+    "LeafEvent",
+    "LibrarySettings",
+    "NoGrounder",
+    "Rule",
+    "RuleContribution",
+    "RuleGrounder",
+    "RuleLibrary",
+    "audit_library",
+    "canonical_leaf_text",
+    "ids",
+    "leaf_events",
+    "learn_from_leaf_events",
+    "learn_from_leaves",
+    "learn_library",
+    "load_library",
+    "make_grounder",
+    "read_leaf_events",
+    "rho",
+    "rule_id",
+    "wilson_interval",
+]

@@ -1,0 +1,258 @@
+"""Counterfactual audit of a library: would it have fired on held-out leaf calls, and agreed?
+
+For every strict leaf grounding call in the trajectories (``llm_call`` with ``grounding`` true),
+the leaf task is the node's task and the valid actions and the model's choice come from the
+``action`` event that executed the call's reply. The rule grounder is asked on the same inputs.
+Coverage (the firing rate) is fired / leaf calls; precision is agreeing firings / firings, with a
+95% Wilson score interval.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import Counter
+from collections.abc import Iterable, Mapping
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from harecap.core import IdSyntax
+from harecap.errors import ConfigError
+from harecap.rules.ground import RuleGrounder
+from harecap.rules.library import RuleLibrary
+from harecap.trajectory import Action, Episode, GroundFire, LLMCall, NodePush, ShadowCheck
+
+_Z95 = 1.959963984540054
+_COPY_SUFFIX = re.compile(r"@\d+$")
+
+
+def wilson_interval(successes: int, trials: int, *, z: float = _Z95) -> tuple[float, float] | None:
+    """The Wilson score interval of a binomial proportion (95% by default); ``None`` if no trials.
+
+    >>> [round(x, 4) for x in wilson_interval(9, 10)]
+    [0.5958, 0.9821]
+    >>> wilson_interval(0, 0) is None
+    True
+    """
+    if trials <= 0:
+        return None
+    p = successes / trials
+    denominator = 1 + z * z / trials
+    center = (p + z * z / (2 * trials)) / denominator
+    half = z / denominator * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials))
+    return max(0.0, center - half), min(1.0, center + half)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AuditCase:
+    """One leaf grounding call on which the library fired."""
+
+    episode_id: str
+    call_id: int
+    task: str
+    model_action: str
+    rule_action: str
+    rule_id: str | None
+    score: float | None
+
+    @property
+    def agree(self) -> bool:
+        """True when the rule chose the model's action."""
+        return self.rule_action == self.model_action
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RuleContribution:
+    """How one rule did in the audit."""
+
+    rule_id: str
+    task_key: str
+    action_key: str
+    support: int
+    fired: int
+    agreed: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class AuditReport:
+    """The audit's figures; :meth:`to_dict` gives them as JSON-ready data."""
+
+    library_size: int
+    min_support: int
+    margin: float
+    order_aware: bool
+    n_episodes: int
+    n_overlap_episodes: int
+    """Audited episodes that the library was learned from (not held out)."""
+    n_leaf_calls: int
+    """Strict leaf grounding calls whose executed action was found."""
+    n_unmatched_calls: int
+    """Grounding calls without an ``action`` event for their reply (not audited)."""
+    n_fired: int
+    n_agree: int
+    abstentions: Mapping[str, int]
+    """Abstention reason -> count."""
+    per_rule: tuple[RuleContribution, ...]
+    """Rules that fired, most firings first."""
+    disagreements: tuple[AuditCase, ...]
+    n_observed_rule_fires: int = 0
+    """``ground_fire`` events of the rule grounder already in the trajectories (HaReCAP runs)."""
+    n_shadow_checks: int = 0
+    n_shadow_agree: int = 0
+
+    @property
+    def firing_rate(self) -> float | None:
+        """Fired / leaf grounding calls (the coverage)."""
+        return self.n_fired / self.n_leaf_calls if self.n_leaf_calls else None
+
+    @property
+    def precision(self) -> float | None:
+        """Agreeing firings / firings."""
+        return self.n_agree / self.n_fired if self.n_fired else None
+
+    @property
+    def precision_ci(self) -> tuple[float, float] | None:
+        """95% Wilson interval of the precision."""
+        return wilson_interval(self.n_agree, self.n_fired)
+
+    def to_dict(self) -> dict[str, Any]:
+        """All fields and derived figures, JSON-ready."""
+        data = asdict(self)
+        data["abstentions"] = dict(self.abstentions)
+        data["firing_rate"] = self.firing_rate
+        data["precision"] = self.precision
+        ci = self.precision_ci
+        data["precision_ci"] = list(ci) if ci else None
+        return data
+
+
+def audit_library(
+    library: RuleLibrary,
+    episodes: Iterable[Episode],
+    *,
+    ids: IdSyntax | None = None,
+    min_support: int = 2,
+    margin: float = 1.0,
+    order_aware: bool = False,
+    held_out_only: bool = False,
+) -> AuditReport:
+    """Replay every strict leaf grounding call of ``episodes`` through the rule grounder.
+
+    Args:
+        library: The library under audit.
+        episodes: Trajectories, ideally not the ones the library was learned from.
+        ids: Id syntax; defaults to the one the library records.
+        min_support: Support gate ``m`` of the replayed grounder.
+        margin: ``lambda`` of the replayed grounder.
+        order_aware: Order-aware binding in the replayed grounder.
+        held_out_only: Skip episodes that the library was learned from.
+
+    Raises:
+        ConfigError: neither ``ids`` nor the library gives an id syntax.
+    """
+    syntax = ids or library.settings.id_syntax
+    if syntax is None:
+        raise ConfigError("the library records no id syntax; pass ids= (CLI: --env)")
+    grounder = RuleGrounder(
+        library, syntax, min_support=min_support, margin=margin, order_aware=order_aware
+    )
+    learned_from = {_COPY_SUFFIX.sub("", e) for rule in library for e in rule.episodes}
+    counts: Counter[str] = Counter()
+    abstentions: Counter[str] = Counter()
+    fired: Counter[str] = Counter()
+    agreed: Counter[str] = Counter()
+    disagreements: list[AuditCase] = []
+    for episode in episodes:
+        overlap = episode.start.episode_id in learned_from
+        counts["overlap"] += overlap
+        if overlap and held_out_only:
+            continue
+        counts["episodes"] += 1
+        counts["observed_rule_fires"] += sum(
+            1 for e in episode.of_kind(GroundFire) if e.grounder == grounder.name
+        )
+        checks = episode.of_kind(ShadowCheck)
+        counts["shadow_checks"] += len(checks)
+        counts["shadow_agree"] += sum(1 for c in checks if c.agree)
+        for call, task, action in _leaf_calls(episode, counts):
+            decision = grounder.ground(task, action.valid_actions)
+            counts["leaf_calls"] += 1
+            if decision.action is None:
+                abstentions[decision.reason] += 1
+                continue
+            rule = decision.rule_id or ""
+            fired[rule] += 1
+            counts["fired"] += 1
+            if decision.action == action.action:
+                agreed[rule] += 1
+                counts["agree"] += 1
+                continue
+            disagreements.append(
+                AuditCase(
+                    episode_id=episode.start.episode_id,
+                    call_id=call.call_id,
+                    task=task,
+                    model_action=action.action,
+                    rule_action=decision.action,
+                    rule_id=decision.rule_id,
+                    score=decision.score,
+                )
+            )
+    return AuditReport(
+        library_size=len(library),
+        min_support=min_support,
+        margin=margin,
+        order_aware=order_aware,
+        n_episodes=counts["episodes"],
+        n_overlap_episodes=counts["overlap"],
+        n_leaf_calls=counts["leaf_calls"],
+        n_unmatched_calls=counts["unmatched"],
+        n_fired=counts["fired"],
+        n_agree=counts["agree"],
+        abstentions=dict(sorted(abstentions.items())),
+        per_rule=_contributions(library, fired, agreed),
+        disagreements=tuple(disagreements),
+        n_observed_rule_fires=counts["observed_rule_fires"],
+        n_shadow_checks=counts["shadow_checks"],
+        n_shadow_agree=counts["shadow_agree"],
+    )
+
+
+def _leaf_calls(episode: Episode, counts: Counter[str]) -> list[tuple[LLMCall, str, Action]]:
+    """(call, leaf task, executed action) of each strict grounding call; counts the unmatched."""
+    executed: dict[int, Action] = {}
+    for step in episode.of_kind(Action):
+        if step.call_id is not None and step.source == "llm":
+            executed.setdefault(step.call_id, step)
+    tasks = {push.node_id: push.task for push in episode.of_kind(NodePush)}
+    found: list[tuple[LLMCall, str, Action]] = []
+    for call in episode.of_kind(LLMCall):
+        if not call.grounding:
+            continue
+        action = executed.get(call.call_id)
+        if action is None:
+            counts["unmatched"] += 1
+            continue
+        node = call.node_id or action.node_id
+        task = action.node_task or (tasks.get(node, "") if node else "")
+        found.append((call, task, action))
+    return found
+
+
+def _contributions(
+    library: RuleLibrary, fired: Counter[str], agreed: Counter[str]
+) -> tuple[RuleContribution, ...]:
+    rows: list[RuleContribution] = []
+    for rule_id, n in fired.items():
+        rule = library.get(rule_id)
+        rows.append(
+            RuleContribution(
+                rule_id=rule_id,
+                task_key=rule.task_key if rule else "",
+                action_key=rule.action_key if rule else "",
+                support=rule.support if rule else 0,
+                fired=n,
+                agreed=agreed[rule_id],
+            )
+        )
+    return tuple(sorted(rows, key=lambda r: (-r.fired, r.rule_id)))

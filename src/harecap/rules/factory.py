@@ -1,0 +1,89 @@
+"""The grounder setting of a run, and the factory that builds the grounder from it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from harecap.core import Grounder, IdSyntax
+from harecap.errors import ConfigError
+from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
+from harecap.rules.ground import RuleGrounder
+from harecap.rules.library import load_library
+
+GrounderKind = Literal["none", "exact", "rules", "exact+rules"]
+"""``none``: every leaf calls the model (ReCAP on ALFWorld). ``exact``: ReCAP's exact-name shortcut
+(ReCAP on Robotouille). ``rules``: the rule grounder alone (HaReCAP on ALFWorld). ``exact+rules``:
+the shortcut, then the rule grounder (HaReCAP on Robotouille)."""
+
+
+class GrounderConfig(BaseModel):
+    """How leaves are grounded without a model call.
+
+    >>> GrounderConfig(kind="exact+rules", library=Path("lib.json")).min_support
+    2
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    kind: GrounderKind = "none"
+    """Which grounders run, in order (see :data:`GrounderKind`)."""
+    library: Path | None = None
+    """The rule library file; required by ``rules`` and ``exact+rules``, ignored otherwise.
+    A relative path is resolved against ``base_dir`` of :func:`make_grounder`."""
+    min_support: int = Field(default=2, ge=1)
+    """Support gate ``m`` (paper: 1, 2 or 4)."""
+    margin: float = Field(default=1.0, ge=0.0)
+    """``lambda``: score gap needed between two candidates that name different actions."""
+    order_aware: bool = False
+    """Resolve same-type id orderings by the positions the rule's examples show (beyond the
+    paper; off by default)."""
+    shadow_rate: float = Field(default=0.0, ge=0.0, le=1.0)
+    """Fraction of firings on which the agent also asks the model and records a ``shadow_check``
+    (beyond the paper; 0 = off)."""
+    shadow_seed: int = 0
+    """Seed of the deterministic shadow sample."""
+
+    @model_validator(mode="after")
+    def _library_when_needed(self) -> GrounderConfig:
+        if self.kind in ("rules", "exact+rules") and self.library is None:
+            raise ValueError(f"grounder kind {self.kind!r} needs a library file (library: ...)")
+        return self
+
+
+def make_grounder(
+    config: GrounderConfig, ids: IdSyntax, *, base_dir: Path | None = None
+) -> Grounder:
+    """Build the grounder a config names; loads the library for the rule kinds.
+
+    Args:
+        config: The grounder setting.
+        ids: The env's id syntax (e.g. ``harecap.envs.robotouille.ROBOTOUILLE_IDS``).
+        base_dir: Folder that a relative ``config.library`` is relative to (default: as given).
+
+    Raises:
+        ConfigError: the library is missing or invalid, or was learned for another id syntax.
+    """
+    if config.kind == "none":
+        return NoGrounder()
+    if config.kind == "exact":
+        return ExactGrounder()
+    path = config.library
+    if path is None:
+        raise ConfigError(f"grounder kind {config.kind!r} needs a library file (library: ...)")
+    if base_dir is not None and not path.is_absolute():
+        path = base_dir / path
+    rules = RuleGrounder(
+        load_library(path),
+        ids,
+        min_support=config.min_support,
+        margin=config.margin,
+        order_aware=config.order_aware,
+        shadow_rate=config.shadow_rate,
+        shadow_seed=config.shadow_seed,
+    )
+    if config.kind == "rules":
+        return rules
+    return ChainGrounder([ExactGrounder(), rules])

@@ -1,0 +1,241 @@
+"""The rule grounder: the paper's Algorithm 1 (conservative leaf-reflex triggering).
+
+Given a leaf task and the current valid actions, :class:`RuleGrounder` returns one of the valid
+actions, chosen by a learned rule, or abstains, naming the check that failed:
+
+1. ``empty_key``: the task's canonical key is empty; ``no_ids``: the task mentions no object id.
+2. ``no_rule``: no rule has this task key; ``below_support``: none has support >= ``min_support``.
+3. ``no_unique_match``: no rule's action key matches exactly one valid action that covers the
+   task's ids (a rule matching two or more is state ambiguity and yields nothing).
+4. ``ambiguous_margin``: the two best candidates name different actions and their scores
+   ``rho(n)`` differ by less than ``margin``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from harecap.core import GroundDecision, IdSyntax
+from harecap.errors import ConfigError
+from harecap.rules.canonical import Canonical, IdMatcher
+from harecap.rules.library import Rule, RuleLibrary
+
+_MAX_TRACE = 20
+"""At most this many rules are listed in a decision's details."""
+
+
+def rho(n: int) -> float:
+    """Support-derived score of a rule with support ``n``: ``1.6 (n+1)/(n+2) + 0.1 min(n, 10)``.
+
+    Strictly increasing in ``n``; two candidates are separated (margin 1) when, e.g., their
+    supports are 1 and 10, but not 4 and 5.
+
+    >>> round(rho(1), 4), round(rho(10), 4), round(rho(10) - rho(1), 4)
+    (1.1667, 2.4667, 1.3)
+    >>> round(rho(5) - rho(4), 4)
+    0.1381
+    """
+    return 1.6 * (n + 1) / (n + 2) + 0.1 * min(n, 10)
+
+
+@dataclass(frozen=True, slots=True)
+class _Candidate:
+    score: float
+    action: str
+    rule: Rule
+
+    def record(self) -> dict[str, Any]:
+        return {
+            "action": self.action,
+            "score": self.score,
+            "rule_id": self.rule.id,
+            "support": self.rule.support,
+        }
+
+
+class RuleGrounder:
+    r"""Grounds a leaf task with a frozen rule library, or abstains (Algorithm 1).
+
+    >>> from harecap.rules.library import Rule, RuleLibrary
+    >>> lib = RuleLibrary([Rule(task_key="pick up bread#",
+    ...                         action_key="pick up bread# from table# using robot#", support=3)])
+    >>> grounder = RuleGrounder(lib, IdSyntax(pattern=r"\b([a-z]+)(\d+)\b"))
+    >>> valid = ["Pick up bread2 from table1 using robot1",
+    ...          "Pick up bread1 from table2 using robot1"]
+    >>> grounder.ground("Pick up bread1", valid).action
+    'Pick up bread1 from table2 using robot1'
+    >>> grounder.ground("Pick up bread3", valid).reason
+    'no_unique_match'
+
+    Args:
+        library: The rules.
+        ids: The env's id syntax; must equal the one the library was learned with, if recorded.
+        min_support: Support gate ``m``: rules with lower support are ignored.
+        margin: ``lambda``: the score gap that separates two candidates naming different actions.
+        order_aware: Also require a candidate action to put the task's ids at the positions the
+            rule's examples put them (resolves ``stack patty1 on patty2`` versus the reverse).
+        shadow_rate: Fraction of firings marked ``details["shadow"] = True``, so the agent also
+            asks the model and records whether it agrees (a deterministic sample).
+        shadow_seed: Seed of that sample.
+
+    Raises:
+        ConfigError: a setting is out of range, or the id syntax differs from the library's.
+    """
+
+    name = "rules"
+
+    def __init__(
+        self,
+        library: RuleLibrary,
+        ids: IdSyntax,
+        *,
+        min_support: int = 2,
+        margin: float = 1.0,
+        order_aware: bool = False,
+        shadow_rate: float = 0.0,
+        shadow_seed: int = 0,
+    ) -> None:
+        if min_support < 1:
+            raise ConfigError(f"min_support must be >= 1, got {min_support}")
+        if margin < 0:
+            raise ConfigError(f"margin must be >= 0, got {margin}")
+        if not 0.0 <= shadow_rate <= 1.0:
+            raise ConfigError(f"shadow_rate must be in [0, 1], got {shadow_rate}")
+        recorded = library.settings.id_syntax
+        if recorded is not None and recorded != ids:
+            raise ConfigError(
+                f"the rule library was learned with id pattern {recorded.pattern!r} (group "
+                f"{recorded.type_group}) but the grounder was given {ids.pattern!r} (group "
+                f"{ids.type_group}); use the library of this env"
+            )
+        self.library = library
+        self.ids = ids
+        self.min_support = min_support
+        self.margin = margin
+        self.order_aware = order_aware
+        self.shadow_rate = shadow_rate
+        self.shadow_seed = shadow_seed
+        self._matcher = IdMatcher(ids)
+
+    def ground(self, subtask: str, valid_actions: Sequence[str]) -> GroundDecision:
+        """One valid action for ``subtask``, or an abstention naming the failed check."""
+        task = self._matcher.scan(subtask)
+        details: dict[str, Any] = {"task_key": task.key, "task_ids": list(task.ids)}
+        if not task.key:
+            return self._abstain("empty_key", details)
+        if not task.occurrences:
+            return self._abstain("no_ids", details)
+        rules = self.library.for_task(task.key)
+        if not rules:
+            return self._abstain("no_rule", details)
+        eligible = [r for r in rules if r.support >= self.min_support]
+        trace: list[dict[str, Any]] = [
+            {"rule_id": r.id, "action_key": r.action_key, "support": r.support, "outcome": ""}
+            for r in rules[:_MAX_TRACE]
+        ]
+        details["rules"] = trace
+        if len(rules) > _MAX_TRACE:
+            details["n_rules"] = len(rules)
+        for entry in trace:
+            if entry["support"] < self.min_support:
+                entry["outcome"] = "below_support"
+        if not eligible:
+            return self._abstain("below_support", details)
+        candidates = self._candidates(task, eligible, valid_actions, trace)
+        if not candidates:
+            return self._abstain("no_unique_match", details)
+        details["candidates"] = [c.record() for c in candidates]
+        top, second = _top_two(candidates)
+        if second is not None and second.action != top.action:
+            details["gap"] = top.score - second.score
+            if top.score - second.score < self.margin:
+                return self._abstain("ambiguous_margin", details)
+        details["shadow"] = self._is_shadow(subtask, valid_actions)
+        return GroundDecision(
+            action=top.action,
+            grounder=self.name,
+            reason="fired",
+            rule_id=top.rule.id,
+            score=top.score,
+            details=details,
+        )
+
+    def _candidates(
+        self,
+        task: Canonical,
+        eligible: Sequence[Rule],
+        valid_actions: Sequence[str],
+        trace: list[dict[str, Any]],
+    ) -> list[_Candidate]:
+        """The set C of (score, action) pairs, best first; each rule's outcome goes in ``trace``."""
+        by_key: dict[str, list[tuple[str, Canonical]]] = {}
+        for action in dict.fromkeys(valid_actions):
+            scanned = self._matcher.scan(action)
+            by_key.setdefault(scanned.key, []).append((action, scanned))
+        needed = set(task.occurrences)
+        outcome = {entry["rule_id"]: entry for entry in trace}
+        found: dict[tuple[float, str], _Candidate] = {}
+        for rule in eligible:
+            matches = [
+                (action, scanned)
+                for action, scanned in by_key.get(rule.action_key, ())
+                if needed <= set(scanned.occurrences)
+            ]
+            n_covering = len(matches)
+            if self.order_aware and rule.binding is not None:
+                binding = rule.binding
+                matches = [m for m in matches if _bound(binding, task, m[1])]
+            entry = outcome.get(rule.id)
+            if entry is not None:
+                entry["matches"] = n_covering
+                if self.order_aware and rule.binding is not None:
+                    entry["matches_bound"] = len(matches)
+            if len(matches) != 1:
+                if entry is not None:
+                    entry["outcome"] = "no_match" if not matches else "ambiguous"
+                continue
+            if entry is not None:
+                entry["outcome"] = "candidate"
+            candidate = _Candidate(rho(rule.support), matches[0][0], rule)
+            found.setdefault((candidate.score, candidate.action), candidate)
+        return sorted(found.values(), key=lambda c: (-c.score, c.action))
+
+    def _abstain(self, reason: str, details: dict[str, Any]) -> GroundDecision:
+        return GroundDecision(action=None, grounder=self.name, reason=reason, details=details)
+
+    def _is_shadow(self, subtask: str, valid_actions: Sequence[str]) -> bool:
+        """Deterministic sample of firings for shadow checks, from the seed and the call inputs."""
+        if self.shadow_rate <= 0.0:
+            return False
+        if self.shadow_rate >= 1.0:
+            return True
+        text = "\0".join((str(self.shadow_seed), subtask, *valid_actions))
+        draw = int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "big") / 2.0**64
+        return draw < self.shadow_rate
+
+
+def _top_two(candidates: Sequence[_Candidate]) -> tuple[_Candidate, _Candidate | None]:
+    """``Top(C)`` and ``SecondTop(C)``; among equal second scores, another action ranks first.
+
+    ``candidates`` is sorted best first. Preferring a different action on a tie for second place
+    is the conservative reading: it can only turn a firing into an abstention.
+    """
+    top = candidates[0]
+    if len(candidates) == 1:
+        return top, None
+    tied = [c for c in candidates[1:] if c.score == candidates[1].score]
+    second = next((c for c in tied if c.action != top.action), tied[0])
+    return top, second
+
+
+def _bound(binding: Sequence[int], task: Canonical, action: Canonical) -> bool:
+    """True when each task id sits at the action position the rule's binding says."""
+    if len(binding) != len(task.occurrences):
+        return False
+    return all(
+        j < len(action.occurrences) and action.occurrences[j] == t
+        for t, j in zip(task.occurrences, binding, strict=True)
+    )

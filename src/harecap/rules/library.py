@@ -1,0 +1,313 @@
+"""Rules, the immutable rule library, and its versioned JSON file.
+
+A library file is one JSON object: ``format``, ``version``, ``settings`` (how it was built),
+``stats`` (what the builder saw) and ``rules``, one rule per line, sorted by task key then action
+key, each rule's keys sorted. A changed rule is therefore one changed line in a diff. See
+``docs/rules.md`` for the field reference.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from harecap.core import IdSyntax
+from harecap.errors import ConfigError
+
+FORMAT = "harecap-rule-library"
+"""The ``format`` tag of every library file."""
+LIBRARY_VERSION = 1
+"""The library file version this module writes and reads."""
+
+
+def rule_id(task_key: str, action_key: str) -> str:
+    """Short content hash of a rule's keys: the same rule learned twice gets the same id.
+
+    >>> rule_id("pick up bread#", "pick up bread# from table# using robot#")
+    'b24ed1855477'
+    """
+    return hashlib.sha256(f"{task_key}\0{action_key}".encode()).hexdigest()[:12]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Rule:
+    """One leaf-reflex rule: a canonical leaf task key grounds to a canonical action key."""
+
+    task_key: str
+    """Canonical leaf task, e.g. ``"pick up bread# from table#"``."""
+    action_key: str
+    """Canonical action, e.g. ``"pick up bread# from table# using robot#"``."""
+    support: int
+    """Distinct successful episodes in which this (task key, action key) pair was executed."""
+    episodes: tuple[str, ...] = ()
+    """The supporting episode ids, sorted (empty for hand-written rules)."""
+    examples: tuple[tuple[str, str], ...] = ()
+    """A few raw ``(task, action)`` pairs the rule was learned from."""
+    binding: tuple[int, ...] | None = None
+    """For order-aware grounding: the action placeholder position that held the id of each task
+    placeholder, in every learned example; ``None`` when the examples disagree or are unknown."""
+
+    @property
+    def id(self) -> str:
+        """Content hash of the keys (:func:`rule_id`)."""
+        return rule_id(self.task_key, self.action_key)
+
+
+class LibrarySettings(BaseModel):
+    """How a library was built; saved in the file so a library explains itself."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    env: str = ""
+    """The environment the trajectories came from (``""`` when unknown or hand-written)."""
+    id_pattern: str = ""
+    """The id regex the keys were made with (:class:`harecap.core.IdSyntax`); ``""``: unknown."""
+    id_type_group: int = 1
+    sources: tuple[str, ...] = ("llm", "exact_shortcut")
+    """Which executed-action sources were learned from."""
+    min_episodes: int = Field(default=1, ge=1)
+    """Rules seen in fewer successful episodes were left out of the library."""
+    max_examples: int = Field(default=3, ge=0)
+    source_runs: tuple[str, ...] = ()
+    """The run directories and leaf-event files, as given to the builder."""
+    harecap_version: str = ""
+
+    @property
+    def id_syntax(self) -> IdSyntax | None:
+        """The id syntax of the keys, or ``None`` if the library does not record one."""
+        if not self.id_pattern:
+            return None
+        return IdSyntax(pattern=self.id_pattern, type_group=self.id_type_group)
+
+
+class RuleLibrary:
+    """An immutable set of rules, indexed by task key (a lookup, never a scan).
+
+    >>> rule = Rule(task_key="cut onion#", action_key="cut onion# on board#", support=3)
+    >>> lib = RuleLibrary([rule])
+    >>> [r.action_key for r in lib.for_task("cut onion#")], lib.for_task("fry onion#")
+    (['cut onion# on board#'], ())
+
+    Raises:
+        ConfigError: two rules have the same keys, or a support is negative.
+    """
+
+    __slots__ = ("_by_id", "_by_task", "_rules", "_settings", "_stats")
+
+    def __init__(
+        self,
+        rules: Iterable[Rule],
+        *,
+        settings: LibrarySettings | None = None,
+        stats: Mapping[str, int] | None = None,
+    ) -> None:
+        ordered = tuple(sorted(rules, key=lambda r: (r.task_key, r.action_key)))
+        by_task: dict[str, list[Rule]] = {}
+        by_id: dict[str, Rule] = {}
+        for rule in ordered:
+            if rule.support < 0:
+                raise ConfigError(f"rule {rule.id}: support must be >= 0, got {rule.support}")
+            if rule.id in by_id:
+                raise ConfigError(
+                    f"rule ({rule.task_key!r} -> {rule.action_key!r}) appears twice in the library"
+                )
+            by_id[rule.id] = rule
+            by_task.setdefault(rule.task_key, []).append(rule)
+        self._rules = ordered
+        self._settings = settings or LibrarySettings()
+        self._stats: Mapping[str, int] = MappingProxyType(dict(stats or {}))
+        self._by_task: Mapping[str, tuple[Rule, ...]] = MappingProxyType(
+            {
+                key: tuple(sorted(group, key=lambda r: (-r.support, r.action_key)))
+                for key, group in by_task.items()
+            }
+        )
+        self._by_id: Mapping[str, Rule] = MappingProxyType(by_id)
+
+    @property
+    def rules(self) -> tuple[Rule, ...]:
+        """Every rule, sorted by task key, then action key."""
+        return self._rules
+
+    @property
+    def settings(self) -> LibrarySettings:
+        """How the library was built."""
+        return self._settings
+
+    @property
+    def stats(self) -> Mapping[str, int]:
+        """Counts from construction (episodes read, events kept and rejected by reason)."""
+        return self._stats
+
+    def __repr__(self) -> str:
+        return f"RuleLibrary({len(self._rules)} rules, {len(self._by_task)} task keys)"
+
+    def __len__(self) -> int:
+        return len(self.rules)
+
+    def __iter__(self) -> Iterator[Rule]:
+        return iter(self.rules)
+
+    def for_task(self, task_key: str) -> tuple[Rule, ...]:
+        """The rules for one task key, highest support first (``()`` if none)."""
+        return self._by_task.get(task_key, ())
+
+    def get(self, rule_id: str) -> Rule | None:
+        """The rule with this id, or ``None``."""
+        return self._by_id.get(rule_id)
+
+    @property
+    def task_keys(self) -> tuple[str, ...]:
+        """The distinct task keys, sorted."""
+        return tuple(sorted(self._by_task))
+
+    def top(self, n: int) -> tuple[Rule, ...]:
+        """The ``n`` rules of highest support (ties by task key, then action key)."""
+        return tuple(sorted(self.rules, key=lambda r: (-r.support, r.task_key, r.action_key))[:n])
+
+    def save(self, path: Path) -> None:
+        """Write the library file atomically (a temp file in the same folder, then a rename)."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        text = to_json(self)
+        fd, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+            Path(temp).replace(path)
+        except BaseException:
+            Path(temp).unlink(missing_ok=True)
+            raise
+
+
+class _RuleRecord(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    id: str
+    task_key: str
+    action_key: str
+    support: int = Field(ge=0)
+    episodes: tuple[str, ...] = ()
+    examples: tuple[tuple[str, str], ...] = ()
+    binding: tuple[int, ...] | None = None
+
+
+class _LibraryFile(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    format: Literal["harecap-rule-library"]
+    version: Literal[1]
+    settings: LibrarySettings
+    stats: dict[str, int] = Field(default_factory=dict)
+    rules: list[_RuleRecord]
+
+
+def _rule_record(rule: Rule) -> dict[str, Any]:
+    return {
+        "action_key": rule.action_key,
+        "binding": None if rule.binding is None else list(rule.binding),
+        "episodes": list(rule.episodes),
+        "examples": [list(pair) for pair in rule.examples],
+        "id": rule.id,
+        "support": rule.support,
+        "task_key": rule.task_key,
+    }
+
+
+def to_json(library: RuleLibrary) -> str:
+    """The library as file text: fixed top-level order, sorted keys, one rule per line."""
+
+    def dump(value: Any) -> str:
+        return json.dumps(value, sort_keys=True, ensure_ascii=False)
+
+    settings = json.dumps(
+        library.settings.model_dump(mode="json"), sort_keys=True, indent=2, ensure_ascii=False
+    ).replace("\n", "\n  ")
+    stats = json.dumps(dict(library.stats), sort_keys=True, indent=2).replace("\n", "\n  ")
+    rules = ",\n".join(f"    {dump(_rule_record(rule))}" for rule in library.rules)
+    return (
+        "{\n"
+        f'  "format": {dump(FORMAT)},\n'
+        f'  "version": {LIBRARY_VERSION},\n'
+        f'  "settings": {settings},\n'
+        f'  "stats": {stats},\n'
+        f'  "rules": [{chr(10) + rules + chr(10) + "  " if rules else ""}]\n'
+        "}\n"
+    )
+
+
+def load_library(path: Path) -> RuleLibrary:
+    """Read and validate a library file.
+
+    Raises:
+        ConfigError: the file is missing, not JSON, not a rule library, of another version, or
+            invalid; the message names the file and what is wrong.
+    """
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(
+            f"{path}: no such rule library; build one with `harecap rules learn`"
+        ) from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{path}: cannot read the rule library: {e}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ConfigError(
+            f"{path}: not valid JSON at line {e.lineno} column {e.colno} ({e.msg}); the rule "
+            "library is corrupt: rebuild it with `harecap rules learn`"
+        ) from None
+    return from_data(data, where=str(path))
+
+
+def from_data(data: Any, *, where: str = "<library>") -> RuleLibrary:
+    """Validate a parsed library file (see :func:`load_library`)."""
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ConfigError(f'{where}: not a harecap rule library (expected "format": {FORMAT!r})')
+    version = data.get("version")
+    if version != LIBRARY_VERSION:
+        raise ConfigError(
+            f"{where}: rule library version {version!r} is not supported (this harecap reads "
+            f"version {LIBRARY_VERSION}); rebuild it with `harecap rules learn`"
+        )
+    try:
+        parsed = _LibraryFile.model_validate(data)
+    except ValidationError as e:
+        problems = "; ".join(
+            f"{'.'.join(str(p) for p in err['loc'])}: {err['msg']}" for err in e.errors()[:5]
+        )
+        raise ConfigError(f"{where}: invalid rule library: {problems}") from None
+    rules: list[Rule] = []
+    for number, record in enumerate(parsed.rules):
+        rule = Rule(
+            task_key=record.task_key,
+            action_key=record.action_key,
+            support=record.support,
+            episodes=record.episodes,
+            examples=record.examples,
+            binding=record.binding,
+        )
+        if record.id != rule.id:
+            raise ConfigError(
+                f"{where}: rules[{number}] has id {record.id!r} but its keys hash to {rule.id!r} "
+                "(the keys were edited by hand?)"
+            )
+        if record.episodes and len(record.episodes) != record.support:
+            raise ConfigError(
+                f"{where}: rules[{number}] ({rule.id}) has support {record.support} but lists "
+                f"{len(record.episodes)} episodes"
+            )
+        rules.append(rule)
+    try:
+        return RuleLibrary(rules, settings=parsed.settings, stats=parsed.stats)
+    except ConfigError as e:
+        raise ConfigError(f"{where}: {e}") from None
