@@ -1,0 +1,372 @@
+"""``OpenAICompatModel``: a chat model on any OpenAI-compatible server, via the ``openai`` SDK.
+
+One object serves every episode of a run from many threads: it holds one sync
+``openai.OpenAI`` client (thread-safe, pooled keep-alive connections) and a bounded semaphore of
+``max_concurrency`` slots around requests. The SDK retries connection errors, timeouts and
+408/409/429/5xx answers with exponential backoff (honouring ``Retry-After``); this class adds
+an immediate retry for 200 answers whose body is not a chat completion, and turns every final
+failure into an :class:`~harecap.errors.LLMError` that says what to fix.
+
+The ``openai`` package is imported when the first model is built, not when this module is.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from types import TracebackType
+from typing import TYPE_CHECKING, Any
+
+from harecap.core import CallContext, Completion, Message, Usage, UsageSource
+from harecap.errors import ConfigError, LLMError
+from harecap.llm.config import (
+    ModelConfig,
+    check_consistent,
+    resolve_api_key,
+    thinking_for_count,
+)
+from harecap.llm.tokens import TokenCounter, get_counter
+
+if TYPE_CHECKING:
+    import openai
+
+_log = logging.getLogger(__name__)
+
+_RETRIED_STATUSES = frozenset({408, 409, 429})
+_HINTS: Mapping[int, str] = {
+    400: "the server rejected the request; check model.extra_body, model.json_mode and whether "
+    "prompt plus model.max_tokens fit the model's context",
+    401: "the API key was refused; export the right key in the variable named by model.api_key_env",
+    403: "the API key may not use this model; check the key and model.model",
+    404: "check that model.base_url ends with the API prefix (usually /v1) and that model.model "
+    "is served (GET {base_url}/models lists the names)",
+    408: "the server timed out; lower the load or raise model.max_retries",
+    422: "the server could not process the request; check model.extra_body",
+    429: "the server is rate limiting; lower model.max_concurrency or raise model.max_retries",
+}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ParsedReply:
+    """The parts of a ``chat.completion`` body harecap keeps."""
+
+    text: str
+    reasoning: str | None
+    usage: Usage | None
+    """``None`` when the server sent no usable ``usage``."""
+    model: str | None
+    finish_reason: str | None
+
+
+class MalformedReply(ValueError):
+    """A 200 answer whose body is not a chat completion; the message says what is wrong."""
+
+
+class OpenAICompatModel:
+    """A :class:`~harecap.core.ChatModel` on an OpenAI-compatible HTTP server.
+
+    Args:
+        config: The model settings (``kind`` must be ``"openai"``).
+        counter: Token counter for the local counts; default: the one ``config.tokenizer``
+            names (none for ``"none"``).
+
+    Raises:
+        ConfigError: ``base_url`` or ``model`` is missing, or no API key is available.
+    """
+
+    def __init__(self, config: ModelConfig, *, counter: TokenCounter | None = None) -> None:
+        if config.kind != "openai":
+            raise ConfigError(f"OpenAICompatModel needs model.kind 'openai', got {config.kind!r}")
+        if not config.base_url:
+            raise ConfigError(
+                "model.base_url is required, e.g. http://localhost:8000/v1 (vLLM), "
+                "http://localhost:11434/v1 (Ollama) or https://api.openai.com/v1"
+            )
+        if not config.model:
+            raise ConfigError(
+                f"model.model is required: the name {config.base_url} serves "
+                f"(GET {config.base_url}/models lists them)"
+            )
+        check_consistent(config)
+        self.config = config
+        self.counter = counter if counter is not None else _counter_for(config)
+        self._thinking = thinking_for_count(config)
+        self._slots = threading.BoundedSemaphore(config.max_concurrency)
+        self._client = _build_client(config, resolve_api_key(config))
+
+    @property
+    def name(self) -> str:
+        return self.config.model
+
+    def cache_identity(self) -> dict[str, Any]:
+        """Everything about this model that changes its replies (the response-cache key)."""
+        return request_identity(self.config)
+
+    def complete(
+        self, messages: Sequence[Message], *, context: CallContext | None = None
+    ) -> Completion:
+        """Send one chat request and return the reply, its usage and local counts.
+
+        Raises:
+            LLMError: The server failed after the retry budget, or answered an error that a
+                retry cannot fix; the message names the status, the server and what to do.
+        """
+        params = request_params(self.config, messages)
+        retries = 0
+        with self._slots:
+            started = time.perf_counter()
+            for attempt in range(self.config.max_retries + 1):
+                raw_body, retries_taken = self._post(params)
+                retries += retries_taken
+                try:
+                    parsed = parse_reply(raw_body)
+                    break
+                except MalformedReply as e:
+                    if attempt == self.config.max_retries:
+                        raise LLMError(
+                            f"{self.config.base_url}: the server answered 200 with a body that "
+                            f"is not a chat completion ({e}) {attempt + 1} time(s); body starts "
+                            f"{_excerpt(raw_body)!r}. Check that model.base_url points at an "
+                            f"OpenAI-compatible /v1 endpoint"
+                        ) from e
+                    _log.debug("malformed reply (%s); retrying at once", e)
+                    retries += 1
+            latency_s = time.perf_counter() - started
+        return self._completion(messages, parsed, latency_s=latency_s, retries=retries)
+
+    def close(self) -> None:
+        """Close the HTTP connections."""
+        self._client.close()
+
+    def __enter__(self) -> OpenAICompatModel:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def _post(self, params: Mapping[str, Any]) -> tuple[bytes, int]:
+        """POST once through the SDK (which retries); return the body and the retries taken."""
+        import openai  # already imported by _build_client; cheap here
+
+        try:
+            raw = self._client.chat.completions.with_raw_response.create(**params)
+        except openai.APIStatusError as e:
+            raise LLMError(_status_message(self.config, e.status_code, e.response.text)) from e
+        except openai.APITimeoutError as e:
+            raise LLMError(
+                f"{self.config.base_url}: no answer within model.timeout_s="
+                f"{self.config.timeout_s:g} s, {self.config.max_retries + 1} attempt(s). Raise "
+                f"model.timeout_s or model.max_retries, or check the server's load"
+            ) from e
+        except openai.APIConnectionError as e:
+            raise LLMError(
+                f"{self.config.base_url}: connection failed {self.config.max_retries + 1} "
+                f"time(s) ({e.__cause__ or e}). Is the server running at model.base_url?"
+            ) from e
+        except openai.APIError as e:
+            raise LLMError(f"{self.config.base_url}: request failed: {e}") from e
+        return raw.content, raw.retries_taken
+
+    def _completion(
+        self, messages: Sequence[Message], parsed: ParsedReply, *, latency_s: float, retries: int
+    ) -> Completion:
+        local_prompt = local_completion = None
+        if self.counter is not None:
+            local_prompt = self.counter.count_prompt(messages, enable_thinking=self._thinking)
+            local_completion = self.counter.count_text(parsed.text)
+            if parsed.reasoning:
+                local_completion += self.counter.count_text(parsed.reasoning)
+        usage = parsed.usage
+        source: UsageSource = "server"
+        if usage is None and local_prompt is not None and local_completion is not None:
+            usage = Usage(prompt_tokens=local_prompt, completion_tokens=local_completion)
+            source = "local"
+        elif usage is None:
+            usage, source = Usage(), "none"
+        return Completion(
+            text=parsed.text,
+            usage=usage,
+            model=parsed.model or self.config.model,
+            usage_source=source,
+            reasoning=parsed.reasoning,
+            local_prompt_tokens=local_prompt,
+            local_completion_tokens=local_completion,
+            token_counter=self.counter.name if self.counter is not None else None,
+            latency_s=latency_s,
+            retries=retries,
+            finish_reason=parsed.finish_reason,
+        )
+
+
+def request_identity(config: ModelConfig) -> dict[str, Any]:
+    """The request-shaping settings of ``config``: the parts of a cache key besides messages."""
+    return {
+        "kind": config.kind,
+        "base_url": config.base_url,
+        "model": config.model,
+        "temperature": config.temperature,
+        "top_p": config.top_p,
+        "max_tokens": config.max_tokens,
+        "seed": config.seed,
+        "extra_body": config.extra_body,
+        "json_mode": config.json_mode,
+    }
+
+
+def request_params(config: ModelConfig, messages: Sequence[Message]) -> dict[str, Any]:
+    """Keyword arguments for ``client.chat.completions.create`` (pure).
+
+    >>> cfg = ModelConfig(model="m", temperature=0.0, json_mode=True, max_tokens=None,
+    ...                   extra_body={"chat_template_kwargs": {"enable_thinking": False}})
+    >>> request_params(cfg, [Message("user", "hi")])  # doctest: +NORMALIZE_WHITESPACE
+    {'model': 'm', 'messages': [{'role': 'user', 'content': 'hi'}], 'temperature': 0.0,
+     'response_format': {'type': 'json_object'},
+     'extra_body': {'chat_template_kwargs': {'enable_thinking': False}}}
+    """
+    params: dict[str, Any] = {
+        "model": config.model,
+        "messages": [{"role": m.role, "content": m.content} for m in messages],
+    }
+    optional = {
+        "temperature": config.temperature,
+        "top_p": config.top_p,
+        "max_tokens": config.max_tokens,
+        "seed": config.seed,
+    }
+    params.update({k: v for k, v in optional.items() if v is not None})
+    if config.json_mode:
+        params["response_format"] = {"type": "json_object"}
+    if config.extra_body:
+        params["extra_body"] = dict(config.extra_body)
+    return params
+
+
+def parse_reply(raw: bytes) -> ParsedReply:
+    """Read a ``chat.completion`` body (pure).
+
+    Reasoning comes from ``message.reasoning`` (vLLM) or ``message.reasoning_content`` (SGLang,
+    llama.cpp, older vLLM); usage incl. ``prompt_tokens_details.cached_tokens`` and
+    ``completion_tokens_details.reasoning_tokens``.
+
+    Raises:
+        MalformedReply: Not JSON, or no ``choices[0].message``.
+
+    >>> body = {"model": "m", "choices": [{"message": {"content": "ok", "reasoning": "hm"},
+    ...         "finish_reason": "stop"}], "usage": {"prompt_tokens": 9, "completion_tokens": 2,
+    ...         "prompt_tokens_details": {"cached_tokens": 8}}}
+    >>> reply = parse_reply(json.dumps(body).encode())
+    >>> reply.text, reply.reasoning, reply.usage.prompt_tokens, reply.usage.cached_tokens
+    ('ok', 'hm', 9, 8)
+    """
+    try:
+        body = json.loads(raw)
+    except ValueError as e:
+        raise MalformedReply(f"invalid JSON: {e}") from e
+    choices = body.get("choices") if isinstance(body, dict) else None
+    if not isinstance(choices, list) or not choices or not isinstance(choices[0], dict):
+        raise MalformedReply("no choices")
+    message = choices[0].get("message")
+    if not isinstance(message, dict):
+        raise MalformedReply("choices[0] has no message")
+    reasoning = next(
+        (v for k in ("reasoning", "reasoning_content") if isinstance(v := message.get(k), str)),
+        None,
+    )
+    model = body.get("model")
+    finish = choices[0].get("finish_reason")
+    return ParsedReply(
+        text=_text(message.get("content")),
+        reasoning=reasoning,
+        usage=_usage(body.get("usage")),
+        model=model if isinstance(model, str) else None,
+        finish_reason=finish if isinstance(finish, str) else None,
+    )
+
+
+def _text(content: Any) -> str:
+    if isinstance(content, str):
+        return content
+    if isinstance(content, list):  # content parts
+        return "".join(p["text"] for p in content if isinstance(p, dict) and "text" in p)
+    return ""
+
+
+def _usage(raw: Any) -> Usage | None:
+    if not isinstance(raw, dict):
+        return None
+    prompt, completion = raw.get("prompt_tokens"), raw.get("completion_tokens")
+    if not isinstance(prompt, int) or not isinstance(completion, int):
+        return None
+    return Usage(
+        prompt_tokens=prompt,
+        completion_tokens=completion,
+        cached_tokens=_detail(raw, "prompt_tokens_details", "cached_tokens"),
+        reasoning_tokens=_detail(raw, "completion_tokens_details", "reasoning_tokens"),
+    )
+
+
+def _detail(usage: Mapping[str, Any], group: str, key: str) -> int | None:
+    details = usage.get(group)
+    value = details.get(key) if isinstance(details, dict) else None
+    return value if isinstance(value, int) else None
+
+
+def _status_message(config: ModelConfig, status: int, body: str) -> str:
+    retried = status in _RETRIED_STATUSES or status >= 500
+    attempts = (
+        f"after {config.max_retries + 1} attempt(s) (model.max_retries={config.max_retries})"
+        if retried
+        else "(not retried: a retry cannot fix it)"
+    )
+    hint = _HINTS.get(status)
+    if hint is None:
+        hint = (
+            "the server failed; check its log, or raise model.max_retries"
+            if status >= 500
+            else "check the request settings in the model config"
+        )
+    hint = hint.replace("{base_url}", str(config.base_url))
+    return (
+        f"{config.base_url}: HTTP {status} {attempts} for model {config.model!r}; body "
+        f"{_excerpt(body.encode())!r}. Fix: {hint}"
+    )
+
+
+def _excerpt(raw: bytes, limit: int = 300) -> str:
+    text = raw.decode("utf-8", errors="replace")
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def _counter_for(config: ModelConfig) -> TokenCounter | None:
+    return None if config.tokenizer == "none" else get_counter(config.tokenizer)
+
+
+def _build_client(config: ModelConfig, api_key: str) -> openai.OpenAI:
+    import openai
+
+    http_client = None
+    if config.max_concurrency > 100:  # the SDK keeps 100 idle connections by default
+        import httpx2
+
+        http_client = openai.DefaultHttpxClient(
+            limits=httpx2.Limits(
+                max_connections=max(1000, config.max_concurrency),
+                max_keepalive_connections=config.max_concurrency,
+            )
+        )
+    return openai.OpenAI(
+        base_url=config.base_url,
+        api_key=api_key,
+        max_retries=config.max_retries,
+        timeout=openai.Timeout(config.timeout_s, connect=config.connect_timeout_s),
+        http_client=http_client,
+    )
