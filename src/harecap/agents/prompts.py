@@ -1,0 +1,192 @@
+"""Prompt packs: the text ReCAP and the baselines send, rendered from Jinja templates.
+
+A pack is one environment's wording (Robotouille synchronous, Robotouille asynchronous, ALFWorld).
+Templates live in ``templates/`` (package data): ``<env>/`` holds what differs per environment,
+``common/`` what every pack shares. Rendering is pure: a :class:`Prompt` value in, text out.
+Undefined template variables are errors (``StrictUndefined``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import jinja2
+
+from harecap.agents.config import PackName
+from harecap.core import EnvName, Message, Observation
+from harecap.errors import ConfigError
+
+PromptKind = Literal[
+    "init", "down", "leaf_up", "leaf_judge_done", "nonleaf_up", "nonleaf_judge_done", "fail"
+]
+"""The ReCAP prompts that ask the model for a plan (``retry`` re-sends one of them)."""
+
+PACK_NAMES: tuple[PackName, ...] = ("robotouille_sync", "robotouille_async", "alfworld")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Prompt:
+    """What to ask the model next, before rendering: the kind and the facts it shows."""
+
+    kind: PromptKind
+    task: str
+    """The current task: the node the prompt addresses."""
+    observation: Observation | None = None
+    """Shown in ``init``, leaf returns and ``fail``; ``None`` elsewhere."""
+    done: str | None = None
+    """The child task that just completed (returns)."""
+    think: str = ""
+    """The addressed node's latest think (returns and ``fail``)."""
+    subtasks: tuple[str, ...] = ()
+    """Remaining subtasks (``leaf_up``/``nonleaf_up``) or the full list (``fail``)."""
+    failed: str | None = None
+    """The single subtask that was not a valid action (``fail``)."""
+    max_depth: bool = False
+    """``down`` at the depth limit: ask for one valid action."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PackInfo:
+    """Facts about a pack that change the agent's behaviour, not only its words."""
+
+    name: PackName
+    env: EnvName
+    directory: str
+    """The template folder with this pack's own templates."""
+    asynchronous: bool = False
+    rule_reminder: bool = False
+    """The pack has a rule reminder (the original Robotouille agent; ALFWorld's has none)."""
+    original_root_fail: Literal["target_root", "crash"] = "target_root"
+    """What the original code does on a failed grounding at the root."""
+    substring_driver: bool = False
+    """The original driver maps the chosen string to the first valid action inside it."""
+    parent_name: str = "the parent task"
+
+
+PACKS: dict[PackName, PackInfo] = {
+    "robotouille_sync": PackInfo(
+        name="robotouille_sync",
+        env="robotouille",
+        directory="robotouille",
+        rule_reminder=True,
+        substring_driver=True,
+    ),
+    "robotouille_async": PackInfo(
+        name="robotouille_async",
+        env="robotouille",
+        directory="robotouille",
+        asynchronous=True,
+        rule_reminder=True,
+        substring_driver=True,
+    ),
+    "alfworld": PackInfo(
+        name="alfworld",
+        env="alfworld",
+        directory="alfworld",
+        original_root_fail="crash",
+        parent_name="the previous stage",
+    ),
+}
+
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.PackageLoader("harecap.agents", "templates"),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+class PromptPack:
+    """Renders one pack's prompts.
+
+    >>> pack = PromptPack("alfworld")
+    >>> print(pack.render(Prompt(kind="down", task="go to desk 1")))
+    OK.
+    <BLANKLINE>
+    Your current task: go to desk 1
+    <BLANKLINE>
+    Give the list of subtasks for the current task.
+    """
+
+    def __init__(self, name: PackName) -> None:
+        if name not in PACKS:
+            raise ConfigError(f"unknown prompt pack {name!r}; choose one of {list(PACKS)}")
+        self.info = PACKS[name]
+        self._env = _environment()
+        self._env.globals.update(
+            asynchronous=self.info.asynchronous, parent_name=self.info.parent_name
+        )
+
+    @property
+    def name(self) -> PackName:
+        return self.info.name
+
+    def _render(self, template: str, **values: Any) -> str:
+        own = f"{self.info.directory}/{template}.j2"
+        chosen = self._env.select_template([own, f"common/{template}.j2"])
+        return chosen.render(**values).removesuffix("\n")
+
+    def has(self, template: str) -> bool:
+        """True if the pack has ``template`` (its own or a common one)."""
+        names = {f"{self.info.directory}/{template}.j2", f"common/{template}.j2"}
+        return bool(names & set(self._env.list_templates()))
+
+    def observation(self, observation: Observation) -> str:
+        """The observation as the pack shows it.
+
+        Robotouille: a header, then the env's text (which lists the valid actions). ALFWorld: the
+        text, then ``Valid Actions:`` and one action per line.
+        """
+        return self._render(
+            "observation", text=observation.text, valid_actions=observation.valid_actions
+        )
+
+    def render(self, prompt: Prompt) -> str:
+        """The text of a plan prompt."""
+        observation = None if prompt.observation is None else self.observation(prompt.observation)
+        return self._render(
+            prompt.kind,
+            task=prompt.task,
+            observation=observation,
+            done=prompt.done,
+            think=prompt.think,
+            subtasks=prompt.subtasks,
+            failed=prompt.failed,
+            max_depth=prompt.max_depth,
+        )
+
+    def rules(self) -> str:
+        """The environment's rules as the initial prompt states them."""
+        return self._render("rules")
+
+    def rule_reminder(self) -> str:
+        """The block prefixed to a prompt every ``rule_reminder_every`` iterations."""
+        if not self.info.rule_reminder:
+            raise ConfigError(f"prompt pack {self.name!r} has no rule reminder")
+        return self._render("rule_reminder")
+
+    def json_error(self) -> str:
+        """The message appended after a reply that is not JSON."""
+        return self._render("json_error")
+
+    def schema_error(self, error: str) -> str:
+        """The message appended after JSON that is not a plan (a logged deviation)."""
+        return self._render("schema_error", error=error)
+
+    def demo(self, messages: Sequence[Message]) -> str:
+        """A one-shot demo conversation flattened into the text of ONE user message."""
+        return self._render("demo", messages=messages)
+
+    def synthetic_think(self, task: str, action: str) -> str:
+        """The think of the synthetic reply injected when a grounder fires."""
+        return self._render("synthetic_think", task=task, action=action)
+
+    def template(self, name: str, **values: Any) -> str:
+        """Render any template of the pack by name (the baselines' templates, for instance)."""
+        return self._render(name, **values)
