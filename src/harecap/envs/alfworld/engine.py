@@ -1,0 +1,160 @@
+"""The one place that imports the real engine (TextWorld's PDDL backend and alfworld), lazily.
+
+``import harecap.envs.alfworld`` works without the alfworld extra; the first game load raises
+ConfigError with the install hint. torch is never imported (``alfworld.agents.modules.generic``
+needs it; nothing here touches that module).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from importlib.resources import files
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from harecap.errors import ConfigError
+
+INSTALL_HINT = "pip install 'harecap[alfworld]'"
+
+
+@dataclass(frozen=True, slots=True)
+class _Modules:
+    textworld: ModuleType
+    pddl: ModuleType
+    misc: ModuleType
+    tatsu_exceptions: ModuleType
+    lisp_parser: ModuleType
+
+
+@contextmanager
+def _argv_kept() -> Iterator[None]:
+    """Keep ``sys.argv`` as it is across engine calls.
+
+    fast-downward's translator parses ``sys.argv`` when it is first imported, and TextWorld sets
+    ``sys.argv = ["translate.py", "domain", "task"]`` before every translation (each game load
+    and reset) to satisfy it; without this guard our process would lose its command line.
+    """
+    saved = sys.argv
+    sys.argv = ["translate.py", "domain", "task"]
+    try:
+        yield
+    finally:
+        sys.argv = saved
+
+
+def _modules() -> _Modules:
+    """Import the engine's modules, or raise ConfigError saying how to install them."""
+    try:
+        with _argv_kept():
+            return _Modules(
+                textworld=importlib.import_module("textworld"),
+                pddl=importlib.import_module("textworld.envs.pddl"),
+                misc=importlib.import_module("alfworld.agents.utils.misc"),
+                tatsu_exceptions=importlib.import_module("tatsu.exceptions"),
+                lisp_parser=importlib.import_module(
+                    "fast_downward.translate.pddl_parser.lisp_parser"
+                ),
+            )
+    except ImportError as e:
+        raise ConfigError(f"ALFWorld games need the alfworld extra ({e}); {INSTALL_HINT}") from e
+
+
+def wheel_file(name: str) -> str:
+    """The text of a file of the installed alfworld wheel's ``data/`` (``alfred.pddl``...)."""
+    try:
+        return files("alfworld").joinpath("data", name).read_text(encoding="utf-8")
+    except ImportError as e:
+        raise ConfigError(f"the tiny ALFWorld games need the alfworld wheel; {INSTALL_HINT}") from e
+    except FileNotFoundError as e:
+        raise ConfigError(f"the installed alfworld wheel has no data/{name} ({e})") from e
+
+
+class Engine:
+    """A TextWorld ``PddlEnv`` with ALFWorld's object names, playing one game file at a time.
+
+    Each instance owns a private copy of fast-downward's library (TextWorld loads one per
+    ``PddlEnv``, about 33 MB), so engines do not share state. Reuse one engine for many games.
+    """
+
+    def __init__(self, *, walkthrough: bool = False) -> None:
+        mods = _modules()
+        extras = ["walkthrough"] if walkthrough else []
+        infos = mods.textworld.EnvInfos(won=True, admissible_commands=True, extras=extras)
+        self._mods = mods
+        self._env: Any = mods.pddl.PddlEnv(infos)
+        self._errors: tuple[type[BaseException], ...] = (
+            mods.lisp_parser.ParseError,
+            mods.tatsu_exceptions.ParseException,
+            SystemExit,  # fast-downward's translator exits on undeclared predicates and the like
+            KeyError,
+            ValueError,
+            TypeError,
+            AssertionError,
+        )
+        self.path: Path | None = None
+        """The game file loaded last."""
+
+    def load(self, path: Path, data: Any) -> None:
+        """Load a game and name its objects as ALFWorld does (``Desk_bar_...`` -> ``desk 1``).
+
+        ``data`` is the parsed ``game.tw-pddl`` of ``path``.
+        """
+        self.path = None
+        try:
+            with _argv_kept():
+                self._env.load(data)
+            infos = self._env._entity_infos
+            demangler = self._mods.misc.Demangler(game_infos=infos, shuffle=False)
+            for info in infos.values():
+                info.name = demangler.demangle_alfred_name(info.id)
+        except self._errors as e:
+            raise ConfigError(
+                f"{path}: corrupt game file, the engine cannot load it ({_say(e)})"
+            ) from e
+        self.path = path
+
+    def reset(self) -> Any:
+        """Restart the loaded game; returns TextWorld's game state."""
+        try:
+            with _argv_kept():
+                return self._env.reset()
+        except self._errors as e:
+            raise ConfigError(f"{self.path}: the engine cannot start the game ({_say(e)})") from e
+
+    def step(self, command: str) -> Any:
+        """Play one admissible command (the game's own dialect); returns the game state."""
+        state, _, _ = self._env.step(command)
+        return state
+
+    def plan(self) -> list[str]:
+        """fast-downward's plan from the current state, in the game's dialect ([] if none)."""
+        return list(self._env._pddl_state.replan(self._env._entity_infos))
+
+    def walkthrough(self) -> list[str]:
+        """The stored walkthrough of the game, else the plan from the start state.
+
+        Needs ``Engine(walkthrough=True)`` and a :meth:`reset`.
+        """
+        return list(self._env.state["extra.walkthrough"])
+
+    def close(self) -> None:
+        """Free the planner's memory; the engine cannot be used afterwards.
+
+        The library copy itself stays loaded: unloading it with ``dlclose``
+        (``fast_downward.close_lib``) crashes the interpreter at exit.
+        """
+        lib = getattr(self._env, "downward_lib", None)
+        if lib is not None:
+            lib.cleanup()
+            self._env.downward_lib = None
+        self.path = None
+
+
+def _say(error: BaseException) -> str:
+    text = str(error).strip().splitlines()
+    return f"{type(error).__name__}: {text[0] if text else ''}"
