@@ -1,1 +1,342 @@
-"""Run configuration: puts together the config sections that live next to each component."""
+"""Run configuration: puts together the config sections that live next to each component.
+
+A run is described by one YAML file (see ``configs/``) plus ``--set a.b=value`` overrides::
+
+    method: harecap
+    env: {kind: robotouille}
+    suite: {name: robotouille/synchronous}
+    model: {kind: openai, base_url: "http://localhost:8000/v1", model: Qwen/Qwen3.5-27B}
+    agent: {kind: recap, prompt_pack: robotouille_sync}
+    grounder: {kind: exact+rules, library: rules/robotouille.json, min_support: 2}
+
+:func:`load_config` validates it into a frozen :class:`RunConfig`; a misspelt key is an error that
+names the path to the key. :func:`config_hash` identifies the experiment a config describes
+(resuming a run directory requires the same hash).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from harecap.agents.config import AgentConfig
+from harecap.envs.alfworld.dialect import Dialect
+from harecap.errors import ConfigError
+from harecap.llm.config import ModelConfig
+
+Method = Literal["recap", "harecap", "react", "cot"]
+"""The method a run evaluates; reports group and pair runs by it."""
+
+
+class _Config(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+# -- environments ------------------------------------------------------------------------------
+
+
+class RobotouilleEnvConfig(_Config):
+    """The Robotouille engine (reads the upstream JSON data)."""
+
+    kind: Literal["robotouille"] = "robotouille"
+    """Discriminator of :data:`EnvConfig`."""
+    data_dir: Path | None = None
+    """Folder of the upstream Robotouille data; ``None``: ``$ROBOTOUILLE_DATA``, else the user
+    cache (``harecap data fetch robotouille`` puts it there)."""
+
+
+class AlfworldEnvConfig(_Config):
+    """The ALFWorld adapter (needs the ``alfworld`` extra and ALFWorld game files)."""
+
+    kind: Literal["alfworld"] = "alfworld"
+    """Discriminator of :data:`EnvConfig`."""
+    data_dir: Path | None = None
+    """Folder holding ``json_2.1.1/``; ``None``: ``$ALFWORLD_DATA``, else the user cache."""
+    dialect: Dialect = "put"
+    """Command dialect shown to agents: ``put`` (``put X in/on Y``, the ReAct/ReCAP prompts) or
+    ``move`` (``move X to Y``, alfworld >= 0.4 games)."""
+
+
+EnvConfig = Annotated[RobotouilleEnvConfig | AlfworldEnvConfig, Field(discriminator="kind")]
+"""Any environment's config, told apart by ``kind``."""
+
+
+# -- grounders ---------------------------------------------------------------------------------
+
+GrounderKind = Literal["none", "exact", "rules", "exact+rules"]
+
+
+class GrounderConfig(_Config):
+    """Which grounder the ReCAP agent asks before a leaf model call.
+
+    ``none``: every leaf costs a call (ReCAP on ALFWorld); ``exact``: ReCAP-Robotouille's
+    exact-name shortcut; ``rules``: a learned library (HaReCAP); ``exact+rules``: the shortcut
+    first, then the library.
+    """
+
+    kind: GrounderKind = "none"
+    library: Path | None = None
+    """The rule library file (``harecap rules learn`` writes it); required with rules."""
+    min_support: int = Field(default=1, ge=1)
+    """Fire only rules seen in at least this many successful episodes (the paper's s)."""
+
+
+# -- suite, limits, run ------------------------------------------------------------------------
+
+_SHARD = re.compile(r"^\s*(\d+)\s*/\s*(\d+)\s*$")
+
+
+class SuiteConfig(_Config):
+    """Which tasks a run plays. Applied in this order: filters, seeds, limit, shard."""
+
+    name: str
+    """The suite, e.g. ``robotouille/synchronous``, ``robotouille/asynchronous``,
+    ``alfworld/eval_out_of_distribution``."""
+    tasks: tuple[str, ...] = ()
+    """Shell-style globs on task ids; a task must match one (empty: all). ``--tasks``."""
+    exclude: tuple[str, ...] = ()
+    """Globs on task ids to leave out."""
+    seeds: tuple[int, ...] = ()
+    """Keep only tasks with these seeds (empty: all)."""
+    limit: int | None = Field(default=None, ge=0)
+    """Keep the first N tasks left after the filters. ``--limit``."""
+    shard: str | None = None
+    """``i/n``: play part i (from 1) of n round-robin parts, to split a run across machines.
+    ``--shard``."""
+    max_steps: int | None = Field(default=None, ge=1)
+    """Override every task's step budget (``None``: the suite's budgets)."""
+
+    @field_validator("shard")
+    @classmethod
+    def _shard_syntax(cls, value: str | None) -> str | None:
+        if value is None:
+            return None
+        match = _SHARD.match(value)
+        if match is None or not 1 <= int(match.group(1)) <= int(match.group(2)):
+            raise ValueError(f"write the shard as i/n with 1 <= i <= n, e.g. 1/4; got {value!r}")
+        return f"{int(match.group(1))}/{int(match.group(2))}"
+
+
+class LimitsConfig(_Config):
+    """Caps enforced by the runner, on top of the agent's own ``max_calls``."""
+
+    max_calls: int | None = Field(default=None, ge=1)
+    """Model calls allowed in one episode; the episode then ends with ``max_calls``."""
+    max_tokens: int | None = Field(default=None, ge=1)
+    """Prompt plus completion tokens allowed in one episode (checked before each call)."""
+    run_max_calls: int | None = Field(default=None, ge=1)
+    """Stop scheduling new episodes once the run (all sessions) made this many calls; the rest
+    are recorded as ``not_run`` and a resume with a higher cap plays them."""
+    run_max_tokens: int | None = Field(default=None, ge=1)
+    """Same, for prompt plus completion tokens."""
+
+
+class RunConfig(_Config):
+    """Everything that defines a run: method, env, tasks, model, agent, grounder and limits."""
+
+    method: Method
+    """What the run evaluates: ``recap``, ``harecap`` (ReCAP with a rule library), ``react`` or
+    ``cot``. Reports pair each method with the ``recap`` run of the same suite and model."""
+    label: str = ""
+    """Name of the run in reports; empty: the method, plus ``s=<min_support>`` for HaReCAP."""
+    env: EnvConfig
+    suite: SuiteConfig
+    model: ModelConfig
+    agent: AgentConfig
+    grounder: GrounderConfig = GrounderConfig()
+    limits: LimitsConfig = LimitsConfig()
+    workers: int = Field(default=1, ge=1)
+    """Episodes played at once; they share one model object and its connection limit."""
+    sample_index: int = Field(default=0, ge=0)
+    """Index of the first repetition (part of the response-cache key, so a new index samples
+    anew)."""
+    repeats: int = Field(default=1, ge=1)
+    """Play every task this many times, with sample indices ``sample_index ..``."""
+
+    @model_validator(mode="after")
+    def _consistent(self) -> RunConfig:
+        agent_kind = {"recap": "recap", "harecap": "recap", "react": "react", "cot": "cot"}
+        if self.agent.kind != agent_kind[self.method]:
+            raise ValueError(
+                f"method {self.method!r} needs agent.kind {agent_kind[self.method]!r}, "
+                f"got {self.agent.kind!r}"
+            )
+        uses_rules = "rules" in self.grounder.kind
+        if self.method == "harecap" and not uses_rules:
+            raise ValueError(
+                "method 'harecap' needs a rule library: grounder.kind 'rules' or 'exact+rules'"
+            )
+        if self.method != "harecap" and uses_rules:
+            raise ValueError(
+                f"grounder.kind {self.grounder.kind!r} uses rules: set method: harecap"
+            )
+        if uses_rules and self.grounder.library is None:
+            raise ValueError(f"grounder.kind {self.grounder.kind!r} needs grounder.library")
+        if not self.suite.name.startswith(f"{self.env.kind}/"):
+            raise ValueError(
+                f"suite.name {self.suite.name!r} is not a suite of env.kind {self.env.kind!r} "
+                f"(write {self.env.kind}/<suite>)"
+            )
+        pack = self.agent.prompt_pack
+        if pack.startswith("robotouille") != (self.env.kind == "robotouille"):
+            raise ValueError(f"agent.prompt_pack {pack!r} does not fit env.kind {self.env.kind!r}")
+        return self
+
+    @property
+    def display_label(self) -> str:
+        """The label reports use (:attr:`label`, or one derived from the method)."""
+        if self.label:
+            return self.label
+        if self.method == "harecap":
+            return f"harecap s={self.grounder.min_support}"
+        return self.method
+
+
+# -- loading -----------------------------------------------------------------------------------
+
+
+def load_config(path: Path, overrides: Sequence[str] = ()) -> RunConfig:
+    """Read a YAML run config and apply ``a.b=value`` overrides (values parsed as JSON).
+
+    Raises:
+        ConfigError: The file is missing or not YAML, an override is malformed, or the result
+            is not a valid config (the message names the path to each bad key).
+    """
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read the config: {e.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML: {e}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: a run config must be a mapping of sections, got {data!r}")
+    return config_from_data(apply_overrides(data, overrides), where=str(path))
+
+
+def config_from_data(data: Mapping[str, Any], *, where: str = "<config>") -> RunConfig:
+    """Validate a config given as plain data.
+
+    Raises:
+        ConfigError: Each problem with the dotted path to its key.
+    """
+    try:
+        return RunConfig.model_validate(data)
+    except ValidationError as e:
+        problems = [f"{_key_path(data, err['loc']) or '<top>'}: {err['msg']}" for err in e.errors()]
+        raise ConfigError(f"{where}: invalid config:\n  " + "\n  ".join(problems)) from None
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    r"""Merge ``a.b=value`` overrides into ``data`` (recursively; values parsed as JSON, else text).
+
+    >>> apply_overrides({"agent": {"kind": "recap", "ctx_len": 8}}, ["agent.ctx_len=16"])
+    {'agent': {'kind': 'recap', 'ctx_len': 16}}
+    >>> apply_overrides({}, ["model.model=Qwen/Qwen3.5-9B", "suite.tasks=[\"a*\"]"])
+    {'model': {'model': 'Qwen/Qwen3.5-9B'}, 'suite': {'tasks': ['a*']}}
+    """
+    merged: dict[str, Any] = dict(data)
+    for override in overrides:
+        key, sep, raw = override.partition("=")
+        parts = key.strip().split(".")
+        if not sep or not all(parts):
+            raise ConfigError(
+                f"--set {override!r}: write overrides as key.path=value, e.g. agent.ctx_len=16"
+            )
+        try:
+            value: Any = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        for part in reversed(parts):
+            value = {part: value}
+        merged = recursive_merge(merged, value)
+    return merged
+
+
+def recursive_merge(base: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``update`` merged in: mappings merge key by key, anything else replaces.
+
+    >>> recursive_merge({"a": {"b": 1, "c": 2}}, {"a": {"c": 3}, "d": 4})
+    {'a': {'b': 1, 'c': 3}, 'd': 4}
+    """
+    out = dict(base)
+    for key, value in update.items():
+        old = out.get(key)
+        if isinstance(old, Mapping) and isinstance(value, Mapping):
+            out[key] = recursive_merge(old, value)
+        else:
+            out[key] = value
+    return out
+
+
+def _key_path(data: Any, loc: Sequence[int | str]) -> str:
+    """The dotted path of a pydantic error location, without union tags.
+
+    ``agent.recap.x`` becomes ``agent.x`` when ``agent.kind`` is ``recap``.
+    """
+    parts: list[str] = []
+    current: Any = data
+    for item in loc:
+        if isinstance(current, Mapping) and item in current:
+            current = current[item]
+        elif isinstance(current, list) and isinstance(item, int) and item < len(current):
+            parts.append(f"[{item}]")
+            current = current[item]
+            continue
+        elif isinstance(current, Mapping) and item == current.get("kind"):
+            continue
+        else:
+            current = None
+        parts.append(str(item))
+    return ".".join(parts).replace(".[", "[")
+
+
+# -- identity ----------------------------------------------------------------------------------
+
+_NOT_IDENTITY: Mapping[str, tuple[str, ...]] = {
+    "": ("workers",),
+    "suite": ("tasks", "exclude", "seeds", "limit", "shard"),
+    "limits": ("run_max_calls", "run_max_tokens"),
+    "model": (
+        "base_url",
+        "api_key_env",
+        "cache",
+        "cache_dir",
+        "max_concurrency",
+        "timeout_s",
+        "connect_timeout_s",
+        "max_retries",
+    ),
+}
+"""Settings that choose which episodes run, or how, but not what an episode does: changing them
+keeps a run directory resumable."""
+
+
+def identity(cfg: RunConfig) -> dict[str, Any]:
+    """The parts of a config that change what an episode does (what :func:`config_hash` hashes)."""
+    data = cfg.model_dump(mode="json")
+    for section, keys in _NOT_IDENTITY.items():
+        target = data if not section else data.get(section, {})
+        for key in keys:
+            target.pop(key, None)
+    return data
+
+
+def config_hash(cfg: RunConfig) -> str:
+    """A short hash of :func:`identity`: equal for configs that describe the same experiment.
+
+    Task selection (filters, limit, shard), workers, run-level caps and transport settings
+    (server URL, cache, timeouts, concurrency) are left out, so a resume may change them.
+    """
+    text = json.dumps(identity(cfg), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]

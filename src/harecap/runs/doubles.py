@@ -1,0 +1,249 @@
+"""Tiny stand-ins for an env, an agent and a model, to exercise the runner without real parts.
+
+The runner's tests and ``benchmarks/harness_bench.py`` use them; they also show in a few lines
+what the runner expects of each part. Walking forward ``target`` cells wins a
+:class:`WalkEnv` task; :class:`StepAgent` asks its model for one action per step;
+:class:`WalkModel` answers ``forward`` (or whatever its ``reply`` function says).
+
+>>> from harecap.trajectory import Recorder
+>>> env, model, recorder = WalkEnv(), WalkModel(), Recorder()
+>>> task = walk_tasks(1, target=2)[0]
+>>> first = env.reset(task).observation
+>>> agent = StepAgent(model, recorder)
+>>> agent.reset(task, first)
+>>> env.step(agent.act(first).action).observation.text
+'You stand on cell1. The goal is cell2.'
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Sequence
+
+from harecap.core import (
+    Act,
+    CallContext,
+    ChatModel,
+    Completion,
+    Finish,
+    IdSyntax,
+    Message,
+    Observation,
+    ResetResult,
+    StepResult,
+    Task,
+    Usage,
+)
+from harecap.errors import ReplyParseError
+from harecap.trajectory import LLMCall, Recorder, UsageRecord
+
+WALK_IDS = IdSyntax(pattern=r"\b(cell)(\d+)\b")
+"""Object ids of :class:`WalkEnv` text (``cell3``)."""
+
+WALK_ACTIONS = ("forward", "wait")
+
+
+def walk_tasks(
+    n: int, *, target: int = 3, max_steps: int = 10, suite: str = "robotouille/walk"
+) -> list[Task]:
+    """``n`` walk tasks ``walk/0`` .. ``walk/<n-1>``, each won by ``target`` forward steps."""
+    return [
+        Task(
+            id=f"walk/{i}",
+            env="robotouille",
+            suite=suite,
+            goal=f"Reach cell{target}.",
+            seed=i,
+            max_steps=max_steps,
+            meta={"target": target},
+        )
+        for i in range(n)
+    ]
+
+
+class WalkEnv:
+    """A corridor of cells: ``forward`` moves one cell, ``wait`` does nothing.
+
+    ``Task.meta["target"]`` is the winning cell (default 3). ``Task.meta["explode_at"]`` makes
+    that step raise ``RuntimeError``, to test how the runner handles a failing episode.
+    """
+
+    def __init__(self) -> None:
+        self.position = 0
+        self.target = 3
+        self.t = 0
+        self.explode_at = 0
+        self.closed = False
+
+    def reset(self, task: Task) -> ResetResult:
+        self.position, self.t = 0, 0
+        self.target = int(task.meta.get("target", 3))
+        self.explode_at = int(task.meta.get("explode_at", 0))
+        return ResetResult(self._observation(), task.goal, {})
+
+    def step(self, action: str) -> StepResult:
+        self.t += 1
+        if self.t == self.explode_at:
+            raise RuntimeError(f"the walk env exploded at step {self.t}")
+        valid = action in WALK_ACTIONS
+        if action == "forward":
+            self.position += 1
+        success = self.position >= self.target
+        observation = (
+            self._observation()
+            if valid
+            else Observation(text="Nothing happens.", valid_actions=WALK_ACTIONS)
+        )
+        return StepResult(
+            observation, float(success), success, False, {"success": success, "valid_action": valid}
+        )
+
+    def close(self) -> None:
+        self.closed = True
+
+    def _observation(self) -> Observation:
+        return Observation(
+            text=f"You stand on cell{self.position}. The goal is cell{self.target}.",
+            valid_actions=WALK_ACTIONS,
+        )
+
+
+class StepAgent:
+    """A flat agent: one model call per step, whose reply must be one valid action.
+
+    A reply that is not a valid action is answered with feedback and asked again, up to
+    ``max_retries`` times; then the episode ends with a parse error. The reply ``finish`` stops.
+    Every call is recorded as an ``llm_call`` event (``grounding`` when the reply is a valid
+    action).
+    """
+
+    def __init__(
+        self,
+        model: ChatModel,
+        recorder: Recorder,
+        *,
+        episode_id: str = "",
+        sample_index: int = 0,
+        max_retries: int = 2,
+    ) -> None:
+        self.model = model
+        self.recorder = recorder
+        self.episode_id = episode_id
+        self.sample_index = sample_index
+        self.max_retries = max_retries
+        self.calls = 0
+        self.goal = ""
+
+    def reset(self, task: Task, observation: Observation) -> None:
+        del observation
+        self.calls, self.goal = 0, task.goal
+
+    def act(self, observation: Observation) -> Act | Finish:
+        messages = [
+            Message("system", f"Reply with one valid action. Goal: {self.goal}"),
+            Message(
+                "user", f"{observation.text}\nValid actions: {', '.join(observation.valid_actions)}"
+            ),
+        ]
+        for _ in range(self.max_retries + 1):
+            text, call_id = self._ask(messages, observation.valid_actions)
+            if text == "finish":
+                return Finish("the model said finish")
+            if text in observation.valid_actions:
+                return Act(action=text, source="llm", call_id=call_id)
+            messages = [
+                *messages,
+                Message("assistant", text),
+                Message("user", f"{text!r} is not a valid action; try again."),
+            ]
+        raise ReplyParseError(f"no valid action after {self.max_retries + 1} replies")
+
+    def _ask(self, messages: Sequence[Message], valid: Sequence[str]) -> tuple[str, int]:
+        self.calls += 1
+        context = CallContext(
+            episode_id=self.episode_id,
+            sample_index=self.sample_index,
+            call_index=self.calls,
+            prompt_kind="step",
+        )
+        completion = self.model.complete(messages, context=context)
+        text = completion.text.strip()
+        ok = text in valid
+        self.recorder.record(
+            LLMCall(
+                call_id=self.calls,
+                prompt_kind="step",
+                messages=self.recorder.message_refs(messages),
+                raw=completion.text,
+                reasoning=completion.reasoning,
+                parsed={"action": text} if ok else None,
+                parse_error=None if ok or text == "finish" else "not a valid action",
+                grounding=ok,
+                usage=UsageRecord.of(completion.usage),
+                usage_source=completion.usage_source,
+                local_prompt_tokens=completion.local_prompt_tokens,
+                local_completion_tokens=completion.local_completion_tokens,
+                token_counter=completion.token_counter,
+                latency_s=completion.latency_s,
+                retries=completion.retries,
+                from_cache=completion.from_cache,
+                model=completion.model,
+                finish_reason=completion.finish_reason,
+            )
+        )
+        return text, self.calls
+
+
+def first_valid_action(messages: Sequence[Message]) -> str:
+    r"""The first action listed after ``Valid actions:`` in the last message.
+
+    >>> first_valid_action([Message("user", "x\nValid actions: forward, wait")])
+    'forward'
+    """
+    text = messages[-1].content if messages else ""
+    _, _, listed = text.rpartition("Valid actions: ")
+    return listed.split(", ")[0].strip() if listed else ""
+
+
+class WalkModel:
+    """A thread-safe deterministic model: replies ``reply(messages)``, after ``latency_s``.
+
+    Usage counts one prompt token per word of the request and one completion token per word of
+    the reply, so totals are easy to compute by hand. ``cached_tokens`` reports every prompt
+    word but the last message's as cached (a server's prefix cache would do about that).
+    """
+
+    def __init__(
+        self,
+        reply: Callable[[Sequence[Message]], str] = first_valid_action,
+        *,
+        latency_s: float = 0.0,
+        name: str = "walk-model",
+    ) -> None:
+        self.reply = reply
+        self.latency_s = latency_s
+        self._name = name
+        self._lock = threading.Lock()
+        self.calls = 0
+
+    @property
+    def name(self) -> str:
+        return self._name
+
+    def complete(
+        self, messages: Sequence[Message], *, context: CallContext | None = None
+    ) -> Completion:
+        del context
+        if self.latency_s > 0:
+            time.sleep(self.latency_s)  # stands in for the server's time
+        text = self.reply(messages)
+        with self._lock:
+            self.calls += 1
+        words = [len(m.content.split()) for m in messages]
+        usage = Usage(
+            prompt_tokens=sum(words),
+            completion_tokens=len(text.split()),
+            cached_tokens=sum(words[:-1]),
+        )
+        return Completion(text=text, usage=usage, model=self._name, latency_s=self.latency_s)

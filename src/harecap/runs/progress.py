@@ -1,0 +1,124 @@
+"""Live totals of a run, and the protocol a progress display implements.
+
+The runner keeps one :class:`RunMeter` per run; every model call and every finished episode
+updates it, and each update is passed to the :class:`Progress` given to ``run_suite`` (the CLI
+passes a rich progress bar; library callers pass nothing or their own).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, replace
+from typing import Protocol
+
+from harecap.core import Usage
+from harecap.runs.layout import EpisodeResult
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunTotals:
+    """A snapshot of a run's progress (episodes resumed from an earlier session included)."""
+
+    total: int = 0
+    """Episodes selected for this run."""
+    finished: int = 0
+    """Episodes done or errored (resumed ones included)."""
+    resumed: int = 0
+    """Episodes already finished by an earlier session and skipped."""
+    successes: int = 0
+    errors: int = 0
+    not_run: int = 0
+    """Episodes a run-level cap kept from being scheduled."""
+    calls: int = 0
+    """Model calls so far, in finished and running episodes."""
+    tokens: int = 0
+    """Prompt plus completion tokens so far."""
+
+    @property
+    def success_rate(self) -> float:
+        """Successes over finished episodes (0 when none finished).
+
+        >>> RunTotals(finished=4, successes=3).success_rate
+        0.75
+        """
+        return self.successes / self.finished if self.finished else 0.0
+
+
+class Progress(Protocol):
+    """Receives the run's totals as they change; called from worker threads."""
+
+    def start(self, totals: RunTotals) -> None: ...
+    def update(self, totals: RunTotals) -> None: ...
+    def stop(self, totals: RunTotals) -> None: ...
+
+
+class NoProgress:
+    """A :class:`Progress` that shows nothing."""
+
+    def start(self, totals: RunTotals) -> None:
+        del totals
+
+    def update(self, totals: RunTotals) -> None:
+        del totals
+
+    def stop(self, totals: RunTotals) -> None:
+        del totals
+
+
+class RunMeter:
+    """Thread-safe running totals of one run, forwarded to a :class:`Progress` on each change.
+
+    Calls and tokens of a finished episode are counted live by :meth:`add_call`; a resumed
+    episode's are added by :meth:`add_resumed`, so run-level caps cover every session of a run.
+    """
+
+    def __init__(self, total: int, progress: Progress | None = None) -> None:
+        self._lock = threading.Lock()
+        self._totals = RunTotals(total=total)
+        self._progress: Progress = progress or NoProgress()
+
+    @property
+    def totals(self) -> RunTotals:
+        with self._lock:
+            return self._totals
+
+    def start(self) -> None:
+        self._progress.start(self.totals)
+
+    def stop(self) -> None:
+        self._progress.stop(self.totals)
+
+    def add_call(self, usage: Usage) -> None:
+        """Count one model call of a running episode."""
+        self._change(calls=1, tokens=usage.total_tokens)
+
+    def add_resumed(self, result: EpisodeResult) -> None:
+        """Count an episode finished by an earlier session (with its calls and tokens)."""
+        self._change(
+            finished=1,
+            resumed=1,
+            successes=int(result.success),
+            errors=int(result.status == "error"),
+            calls=result.n_calls,
+            tokens=result.total_tokens,
+        )
+
+    def add_finished(self, result: EpisodeResult) -> None:
+        """Count an episode of this session that just ended (its calls are already counted)."""
+        if result.status == "not_run":
+            self._change(not_run=1)
+        else:
+            self._change(
+                finished=1,
+                successes=int(result.success),
+                errors=int(result.status == "error"),
+            )
+
+    def _change(self, **delta: int) -> None:
+        with self._lock:
+            current = self._totals
+            self._totals = replace(
+                current, **{name: getattr(current, name) + n for name, n in delta.items()}
+            )
+            snapshot = self._totals
+        self._progress.update(snapshot)

@@ -1,0 +1,144 @@
+"""Which episodes a run plays: task filters, seeds, ``--limit``, ``--shard i/n`` and repeats.
+
+All pure functions over :class:`harecap.core.Task` values. The order of operations is fixed and
+documented, because merging shards relies on it: filters, then seeds, then the limit, then the
+shard. So the shards ``1/n`` .. ``n/n`` of a ``--limit N`` run together hold exactly the first N
+matching tasks.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+from harecap.core import Task
+from harecap.errors import ConfigError
+
+_SHARD = re.compile(r"^\s*(\d+)\s*/\s*(\d+)\s*$")
+
+
+@dataclass(frozen=True, slots=True)
+class Shard:
+    """Part ``index`` (from 1) of ``count`` equal parts of a suite."""
+
+    index: int
+    count: int
+
+    def __str__(self) -> str:
+        return f"{self.index}/{self.count}"
+
+
+def parse_shard(text: str) -> Shard:
+    """Parse ``"i/n"`` (1 <= i <= n).
+
+    >>> parse_shard("2/4")
+    Shard(index=2, count=4)
+    >>> parse_shard("0/4")
+    Traceback (most recent call last):
+    ...
+    harecap.errors.ConfigError: shard '0/4': the index counts from 1, so it must be in 1..4
+    """
+    match = _SHARD.match(text)
+    if match is None:
+        raise ConfigError(f"shard {text!r}: write it as i/n, e.g. 1/4 (part 1 of 4)")
+    index, count = int(match.group(1)), int(match.group(2))
+    if count < 1:
+        raise ConfigError(f"shard {text!r}: the number of parts must be at least 1")
+    if not 1 <= index <= count:
+        raise ConfigError(f"shard {text!r}: the index counts from 1, so it must be in 1..{count}")
+    return Shard(index, count)
+
+
+def matches_any(task_id: str, patterns: Sequence[str]) -> bool:
+    """True when ``task_id`` matches one of the shell-style globs (case-sensitive).
+
+    >>> matches_any("synchronous/0_cheese_sandwich/42", ["synchronous/0_*"])
+    True
+    >>> matches_any("synchronous/10_x/42", ["*/1_*"])
+    False
+    """
+    return any(fnmatch.fnmatchcase(task_id, pattern) for pattern in patterns)
+
+
+def select_tasks(
+    tasks: Sequence[Task],
+    *,
+    include: Sequence[str] = (),
+    exclude: Sequence[str] = (),
+    seeds: Sequence[int] = (),
+    limit: int | None = None,
+    shard: Shard | None = None,
+) -> list[Task]:
+    """The tasks of a run, in suite order.
+
+    Args:
+        tasks: The whole suite, in its own order.
+        include: Globs on task ids; a task must match one (empty: every task).
+        exclude: Globs on task ids; a task matching one is dropped.
+        seeds: Keep only tasks with one of these seeds (empty: every seed).
+        limit: Keep the first ``limit`` tasks left after the filters.
+        shard: Keep every ``count``-th task starting at ``index`` (round robin, so each shard
+            gets a mix of task types).
+
+    >>> suite = [Task(id=f"t{i}", env="robotouille", suite="s", goal="g", seed=i % 2)
+    ...          for i in range(6)]
+    >>> [t.id for t in select_tasks(suite, seeds=[0], limit=2)]
+    ['t0', 't2']
+    >>> [t.id for t in select_tasks(suite, shard=Shard(2, 3))]
+    ['t1', 't4']
+    """
+    if limit is not None and limit < 0:
+        raise ConfigError(f"suite.limit must be >= 0, got {limit}")
+    chosen = [
+        task
+        for task in tasks
+        if (not include or matches_any(task.id, include))
+        and not matches_any(task.id, exclude)
+        and (not seeds or task.seed in seeds)
+    ]
+    if limit is not None:
+        chosen = chosen[:limit]
+    if shard is not None:
+        chosen = chosen[shard.index - 1 :: shard.count]
+    return chosen
+
+
+def with_max_steps(tasks: Sequence[Task], max_steps: int | None) -> list[Task]:
+    """Override every task's step budget (``None`` keeps the suite's own budgets).
+
+    >>> t = Task(id="t", env="alfworld", suite="s", goal="g", max_steps=49)
+    >>> with_max_steps([t], 10)[0].max_steps
+    10
+    """
+    if max_steps is None:
+        return list(tasks)
+    if max_steps < 1:
+        raise ConfigError(f"suite.max_steps must be >= 1, got {max_steps}")
+    return [replace(task, max_steps=max_steps) for task in tasks]
+
+
+def episode_keys(
+    tasks: Sequence[Task], *, first_sample: int, repeats: int
+) -> list[tuple[Task, int]]:
+    """Every (task, sample index) pair of a run: each task ``repeats`` times, task-major.
+
+    >>> t = Task(id="t", env="alfworld", suite="s", goal="g")
+    >>> [(task.id, k) for task, k in episode_keys([t], first_sample=0, repeats=2)]
+    [('t', 0), ('t', 1)]
+    """
+    if repeats < 1:
+        raise ConfigError(f"repeats must be >= 1, got {repeats}")
+    if first_sample < 0:
+        raise ConfigError(f"sample_index must be >= 0, got {first_sample}")
+    return [(task, first_sample + k) for task in tasks for k in range(repeats)]
+
+
+def check_unique_ids(tasks: Sequence[Task]) -> None:
+    """Refuse a suite in which two tasks share an id (results are keyed by id)."""
+    seen: set[str] = set()
+    for task in tasks:
+        if task.id in seen:
+            raise ConfigError(f"suite has two tasks with id {task.id!r}; task ids must be unique")
+        seen.add(task.id)

@@ -1,0 +1,129 @@
+"""RunConfig: YAML loading, --set overrides, errors naming the key, the config hash."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from harecap.config import RunConfig, config_hash, identity, load_config
+from harecap.errors import ConfigError
+
+YAML = """\
+method: recap
+env: {kind: robotouille}
+suite: {name: robotouille/synchronous}
+model: {kind: openai, base_url: "http://127.0.0.1:8000/v1", model: Qwen/Qwen3.5-27B}
+agent: {kind: recap, prompt_pack: robotouille_sync}
+grounder: {kind: exact}
+"""
+
+
+def write(tmp_path: Path, text: str = YAML) -> Path:
+    path = tmp_path / "run.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_load_config_reads_yaml_into_frozen_config(tmp_path: Path) -> None:
+    cfg = load_config(write(tmp_path))
+    assert isinstance(cfg, RunConfig)
+    assert (cfg.method, cfg.env.kind, cfg.agent.kind, cfg.grounder.kind) == (
+        "recap", "robotouille", "recap", "exact"
+    )  # fmt: skip
+    assert cfg.model.base_url == "http://127.0.0.1:8000/v1"
+    assert cfg.display_label == "recap"
+    with pytest.raises(ValueError, match="frozen"):
+        cfg.workers = 3  # type: ignore[misc]
+
+
+def test_overrides_parse_json_and_fall_back_to_text(tmp_path: Path) -> None:
+    cfg = load_config(
+        write(tmp_path),
+        [
+            "agent.ctx_len=16",
+            "model.model=Qwen/Qwen3.5-9B",
+            'suite.tasks=["synchronous/0_*"]',
+            "model.extra_body.chat_template_kwargs.enable_thinking=false",
+            "workers=4",
+        ],
+    )
+    assert cfg.agent.kind == "recap"
+    assert cfg.agent.ctx_len == 16
+    assert cfg.model.model == "Qwen/Qwen3.5-9B"
+    assert cfg.suite.tasks == ("synchronous/0_*",)
+    assert cfg.model.extra_body == {"chat_template_kwargs": {"enable_thinking": False}}
+    assert cfg.workers == 4
+
+
+def test_typo_in_yaml_names_the_path_to_the_key(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        YAML.replace("prompt_pack: robotouille_sync", "prompt_pack: robotouille_sync, ctx_lenn: 3"),
+    )
+    with pytest.raises(ConfigError, match=r"run\.yaml: invalid config:\n  agent\.ctx_lenn: Extra"):
+        load_config(path)
+
+
+def test_bad_value_from_override_names_the_key(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"workers: Input should be greater than or equal to 1"):
+        load_config(write(tmp_path), ["workers=0"])
+
+
+def test_malformed_override_says_how_to_write_it(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"key\.path=value"):
+        load_config(write(tmp_path), ["workers"])
+
+
+def test_missing_file_and_non_mapping_are_config_errors(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_config(tmp_path / "nope.yaml")
+    with pytest.raises(ConfigError, match="mapping"):
+        load_config(write(tmp_path, "- a\n- b\n"))
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_config(write(tmp_path, "a: [\n"))
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["method=harecap"], "needs a rule library"),
+        (["grounder.kind=exact+rules", "grounder.library=lib.json"], "set method: harecap"),
+        (["method=react"], "needs agent.kind 'react'"),
+        (["agent.prompt_pack=alfworld"], "does not fit env.kind"),
+        (["suite.name=alfworld/eval_out_of_distribution"], "is not a suite of env.kind"),
+        (["suite.shard=0/4"], "i/n with 1 <= i <= n"),
+        (["method=harecap", "grounder.kind=rules"], "needs grounder.library"),
+    ],
+)
+def test_inconsistent_configs_are_rejected(
+    tmp_path: Path, overrides: list[str], message: str
+) -> None:
+    with pytest.raises(ConfigError, match=message):
+        load_config(write(tmp_path), overrides)
+
+
+def test_harecap_label_names_the_support_threshold(tmp_path: Path) -> None:
+    cfg = load_config(
+        write(tmp_path),
+        ["method=harecap", "grounder.kind=exact+rules", "grounder.library=l.json",
+         "grounder.min_support=2"],
+    )  # fmt: skip
+    assert cfg.display_label == "harecap s=2"
+    assert load_config(write(tmp_path), ["label=mine"]).display_label == "mine"
+
+
+def test_config_hash_ignores_selection_workers_caps_and_transport(tmp_path: Path) -> None:
+    base = config_hash(load_config(write(tmp_path)))
+    same = load_config(
+        write(tmp_path),
+        ["workers=8", "suite.limit=3", "suite.shard=2/4", 'suite.tasks=["x*"]',
+         "limits.run_max_tokens=1000", "model.cache=true", "model.base_url=http://127.0.0.1:9/v1",
+         "model.max_concurrency=64"],
+    )  # fmt: skip
+    assert config_hash(same) == base
+    for change in ["agent.ctx_len=16", "model.model=other", "suite.max_steps=5",
+                   "limits.max_calls=9", "model.temperature=0.5", "repeats=2"]:  # fmt: skip
+        assert config_hash(load_config(write(tmp_path), [change])) != base, change
+    assert "workers" not in identity(same)
+    assert len(base) == 16

@@ -1,0 +1,78 @@
+"""Task selection: filters, seeds, limit, shards (shards partition the limited selection)."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from harecap.core import Task
+from harecap.errors import ConfigError
+from harecap.runs.tasks import (
+    Shard,
+    check_unique_ids,
+    episode_keys,
+    parse_shard,
+    select_tasks,
+    with_max_steps,
+)
+
+
+def suite(n: int) -> list[Task]:
+    return [
+        Task(id=f"sync/{i % 3}_dish/{42 * (i + 1)}", env="robotouille", suite="s", goal="g",
+             seed=42 * (i + 1))
+        for i in range(n)
+    ]  # fmt: skip
+
+
+def test_filters_then_seeds_then_limit_then_shard() -> None:
+    tasks = suite(9)
+    ids = [t.id for t in select_tasks(tasks, include=["sync/0_*", "sync/1_*"])]
+    assert ids == [t.id for t in tasks if t.id.startswith(("sync/0_", "sync/1_"))]
+    assert [t.seed for t in select_tasks(tasks, exclude=["*/1_*"], seeds=[42, 84, 126])] == [
+        42,
+        126,
+    ]
+    limited = select_tasks(tasks, limit=5)
+    assert [t.id for t in select_tasks(tasks, limit=5, shard=Shard(2, 2))] == [
+        limited[1].id,
+        limited[3].id,
+    ]
+
+
+@given(n=st.integers(0, 30), count=st.integers(1, 6), limit=st.none() | st.integers(0, 30))
+def test_shards_partition_the_selection(n: int, count: int, limit: int | None) -> None:
+    tasks = suite(n)
+    whole = [t.id for t in select_tasks(tasks, limit=limit)]
+    parts = [
+        [t.id for t in select_tasks(tasks, limit=limit, shard=Shard(i, count))]
+        for i in range(1, count + 1)
+    ]
+    assert sorted(i for part in parts for i in part) == sorted(whole)
+    assert max(map(len, parts)) - min(map(len, parts)) <= 1
+
+
+@pytest.mark.parametrize("text", ["1", "a/b", "5/4", "1/0", "-1/2"])
+def test_parse_shard_rejects_bad_syntax(text: str) -> None:
+    with pytest.raises(ConfigError, match="shard"):
+        parse_shard(text)
+
+
+def test_parse_shard_accepts_spaces() -> None:
+    assert parse_shard(" 3 / 4 ") == Shard(3, 4)
+    assert str(Shard(3, 4)) == "3/4"
+
+
+def test_max_steps_override_repeats_and_unique_ids() -> None:
+    tasks = with_max_steps(suite(2), 7)
+    assert [t.max_steps for t in tasks] == [7, 7]
+    assert with_max_steps(tasks, None) == tasks
+    with pytest.raises(ConfigError):
+        with_max_steps(tasks, 0)
+    keys = episode_keys(tasks, first_sample=2, repeats=2)
+    assert [(t.seed, k) for t, k in keys] == [(42, 2), (42, 3), (84, 2), (84, 3)]
+    with pytest.raises(ConfigError, match="repeats"):
+        episode_keys(tasks, first_sample=0, repeats=0)
+    with pytest.raises(ConfigError, match="two tasks with id"):
+        check_unique_ids([tasks[0], tasks[0]])
