@@ -1,0 +1,91 @@
+"""The model's context: the message window and the token budget, as pure functions.
+
+The agents keep one history, whose first ``pinned`` messages (ReCAP: the demo and the initial
+prompt) are never dropped. Two limits apply before each call:
+
+* the original's message window: if the history holds more than ``ctx_len`` messages, the two
+  oldest unpinned ones are deleted, once per call (:func:`trim_window`);
+* the token budget of the HaReCAP paper: the request plus the tokens reserved for the reply must
+  fit ``max_context_tokens``; the oldest unpinned messages are dropped until they do
+  (:func:`fit_tokens`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
+
+from harecap.core import Message
+from harecap.errors import BudgetExceeded
+
+TokenCounter = Callable[[Sequence[Message]], int]
+"""Counts the prompt tokens of a request, e.g. by rendering the model's chat template."""
+
+
+class Trim(NamedTuple):
+    """Messages after a trim, and how many were dropped."""
+
+    messages: list[Message]
+    dropped: int
+
+
+def trim_window(messages: Sequence[Message], *, ctx_len: int, pinned: int) -> Trim:
+    """The original window rule: over ``ctx_len`` messages, delete the two oldest unpinned.
+
+    >>> m = [Message("user", str(i)) for i in range(6)]
+    >>> [x.content for x in trim_window(m, ctx_len=5, pinned=2).messages]
+    ['0', '1', '4', '5']
+    >>> trim_window(m, ctx_len=6, pinned=2).dropped
+    0
+    """
+    if len(messages) <= ctx_len:
+        return Trim(list(messages), 0)
+    kept = [*messages[:pinned], *messages[pinned + 2 :]]
+    return Trim(kept, len(messages) - len(kept))
+
+
+def fit_tokens(
+    messages: Sequence[Message],
+    *,
+    pinned: int,
+    max_context_tokens: int,
+    reserve: int,
+    count: TokenCounter,
+) -> Trim:
+    """Drop the oldest unpinned messages until ``count(messages) + reserve`` fits.
+
+    The last message (the prompt being sent) is never dropped, nor are the first ``pinned``.
+    Raises :class:`harecap.errors.BudgetExceeded` (``limit="max_tokens"``) when even the pinned
+    messages and the prompt do not fit.
+
+    >>> m = [Message("user", "x" * 30) for _ in range(5)]
+    >>> fit_tokens(m, pinned=1, max_context_tokens=100, reserve=10,
+    ...            count=lambda ms: sum(len(x.content) for x in ms)).dropped
+    2
+    """
+    kept = list(messages)
+    dropped = 0
+    while count(kept) + reserve > max_context_tokens:
+        if len(kept) <= pinned + 1:
+            raise BudgetExceeded(
+                f"the request does not fit the token budget: {count(kept)} prompt tokens + "
+                f"{reserve} reserved for the reply > max_context_tokens={max_context_tokens}, "
+                f"even with only the {pinned} pinned message(s) and the prompt; raise "
+                "max_context_tokens or shorten the demo",
+                limit="max_tokens",
+            )
+        del kept[pinned]
+        dropped += 1
+    return Trim(kept, dropped)
+
+
+def approx_tokens(messages: Sequence[Message]) -> int:
+    """A conservative token estimate for when no tokenizer is given.
+
+    One token per 3 characters, plus 4 per message for the chat template.
+
+    >>> approx_tokens([Message("user", "abcdef")])
+    6
+    """
+    return sum(math.ceil(len(m.content) / 3) + 4 for m in messages)

@@ -1,0 +1,469 @@
+"""ReCAP: the recursive planner of the official code, as one agent on the core Agent protocol.
+
+The original is a generator that yields one action at a time. Here :meth:`RecapAgent.act` runs
+model calls until the plan yields one action and returns it as an :class:`~harecap.core.Act`;
+the runner steps the env and calls ``act`` again with the new observation. The decisions are
+:class:`~harecap.agents.tree.PlanTree`'s; this class talks to the model, the grounder and the
+recorder, and owns the shared chat history.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import assert_never
+
+from harecap.agents.config import RecapConfig
+from harecap.agents.context import TokenCounter, approx_tokens, fit_tokens, trim_window
+from harecap.agents.prompts import Prompt, PromptPack
+from harecap.agents.replies import PlanParseError, PlanReply, parse_plan_reply, plan_json
+from harecap.agents.tree import Ask, Descend, Execute, Outcome, PlanNode, PlanTree, Pop, Stop
+from harecap.core import (
+    Act,
+    ActionSource,
+    CallContext,
+    ChatModel,
+    Completion,
+    Finish,
+    GroundDecision,
+    Grounder,
+    Message,
+    Observation,
+    Task,
+)
+from harecap.errors import BudgetExceeded, HarecapError, ReplyParseError
+from harecap.trajectory import (
+    Deviation,
+    GroundAbstain,
+    GroundFire,
+    LLMCall,
+    NodePop,
+    NodePush,
+    Recorder,
+    ShadowCheck,
+    UsageRecord,
+    WindowTrim,
+)
+
+_ALFWORLD_TASK = re.compile(r"Your\stask\sis\sto:\s*([a-zA-Z\s]+)")
+
+
+@dataclass(frozen=True, slots=True)
+class _Grounded:
+    """A grounder's decision waiting to go through branch A as a synthetic reply."""
+
+    reply: PlanReply
+    source: ActionSource
+    rule_id: str | None
+
+
+class RecapAgent:
+    """ReCAP with an injected grounder.
+
+    ``ExactGrounder`` gives ReCAP-Robotouille (the exact-name shortcut), ``NoGrounder`` gives
+    ReCAP-ALFWorld, and a chain with a rule grounder gives HaReCAP.
+
+    Args:
+        model: the chat model; each call gets a :class:`~harecap.core.CallContext`.
+        grounder: asked before every DOWN call whether the new child is an action already.
+        config: the agent's settings.
+        recorder: takes the episode's ``llm_call``, ``node_*``, ``ground_*``, ``window_trim``
+            and ``deviation`` events (the runner writes the others).
+        demo: the one-shot demo conversation; it is flattened into ONE pinned user message.
+        count_tokens: counts a request's prompt tokens for the token budget; by default a
+            conservative character estimate (:func:`~harecap.agents.context.approx_tokens`).
+        episode_id: passed to the model in every call context.
+        sample_index: passed to the model in every call context.
+    """
+
+    def __init__(
+        self,
+        model: ChatModel,
+        grounder: Grounder,
+        *,
+        config: RecapConfig,
+        recorder: Recorder,
+        demo: Sequence[Message] | None,
+        count_tokens: TokenCounter | None = None,
+        episode_id: str = "",
+        sample_index: int = 0,
+    ) -> None:
+        self.model = model
+        self.grounder = grounder
+        self.config = config
+        self.recorder = recorder
+        self.pack = PromptPack(config.prompt_pack)
+        self.demo_message = Message("user", self.pack.demo(demo)) if demo else None
+        self.count_tokens: TokenCounter = count_tokens or approx_tokens
+        self.episode_id = episode_id
+        self.sample_index = sample_index
+        self._tree: PlanTree | None = None
+        self.history: list[Message] = []
+        """The shared chat history (the original's ``history``)."""
+        self._pinned = 1
+        self._prompt = Prompt(kind="init", task="")
+        self._prompt_text = ""
+        self._failures = 0
+        self._calls = 0
+        self._iteration = 0
+        self._last_call: int | None = None
+        self._grounded: _Grounded | None = None
+        self._finished: Finish | None = None
+
+    @property
+    def tree(self) -> PlanTree:
+        """The episode's plan tree."""
+        if self._tree is None:
+            raise HarecapError("call reset(task, observation) before using the agent")
+        return self._tree
+
+    @property
+    def n_calls(self) -> int:
+        """Model calls made in this episode."""
+        return self._calls
+
+    def reset(self, task: Task, observation: Observation) -> None:
+        """Start an episode: a root node for the goal and the INIT prompt."""
+        goal = task.goal
+        if self.pack.info.env == "alfworld":
+            # The original reads the task from the first observation; the match stops at the
+            # period that ends it.
+            found = _ALFWORLD_TASK.search(observation.text)
+            goal = found.group(1).strip() if found else goal.strip().removesuffix(".")
+        self._tree = PlanTree(
+            goal, max_depth=self.config.max_depth, root_fail=self.config.root_fail
+        )
+        self.history = [self.demo_message] if self.demo_message else []
+        self._pinned = len(self.history) + 1
+        self._calls = self._iteration = 0
+        self._last_call = None
+        self._grounded = None
+        self._finished = None
+        root = self._tree.root
+        self.recorder.record(NodePush(node_id=root.id, parent_id=None, depth=0, task=root.task))
+        self._set_prompt(self._tree.initial_prompt(observation))
+
+    def act(self, observation: Observation) -> Act | Finish:
+        """Run the plan until it yields one action (or the agent ends)."""
+        tree = self.tree
+        if self._finished is not None:
+            return self._finished
+        if tree.pending is not None:
+            result = self._handle(tree.executed(observation), observation)
+            if result is not None:
+                return result
+        while True:
+            self._iteration += 1
+            every = self.config.rule_reminder_every
+            if self.pack.info.rule_reminder and every and self._iteration % every == 0:
+                self._prompt_text = f"{self.pack.rule_reminder()}\n\n{self._prompt_text}"
+            grounded, self._grounded = self._grounded, None
+            reply = grounded.reply if grounded is not None else self._ask(observation)
+            if reply is None:
+                continue
+            result = self._handle(tree.apply(reply, observation), observation, grounded)
+            if result is not None:
+                return result
+
+    # -- prompts and model calls ------------------------------------------------------------
+
+    def _set_prompt(self, prompt: Prompt) -> None:
+        self._prompt = prompt
+        self._prompt_text = self.pack.render(prompt)
+        self._failures = 0
+
+    def _ask(self, observation: Observation) -> PlanReply | None:
+        """One call with the pending prompt; ``None`` when the reply must be asked again."""
+        node = self.tree.current()
+        kind = "retry" if self._failures else self._prompt.kind
+        trimmed = trim_window(self.history, ctx_len=self.config.ctx_len, pinned=self._pinned)
+        if trimmed.dropped:
+            self.history = trimmed.messages
+            self.recorder.record(
+                WindowTrim(
+                    reason="ctx_len", n_dropped=trimmed.dropped, n_messages=len(self.history) + 1
+                )
+            )
+        self.history.append(Message("user", self._prompt_text))
+        self._fit_budget()
+        completion, call_id = self._complete(self.history, kind)
+        self.history.append(Message("assistant", completion.text))
+        try:
+            reply: PlanReply | None = parse_plan_reply(completion.text)
+            error: PlanParseError | None = None
+        except PlanParseError as e:
+            reply, error = None, e
+        grounding = (
+            reply is not None
+            and self._prompt.kind in ("down", "init")
+            and len(reply.subtasks) == 1
+            and reply.subtasks[0] in observation.valid_actions
+        )
+        self._record_call(
+            call_id, kind, node, self.history[:-1], completion, reply, error, grounding
+        )
+        if error is not None:
+            self._retry_after(error)
+            return None
+        self._last_call = call_id
+        return reply
+
+    def _retry_after(self, error: PlanParseError) -> None:
+        self._failures += 1
+        if error.failure == "json":
+            self.history.append(Message("user", self.pack.json_error()))
+        else:
+            self._deviation(
+                "reply_schema",
+                f"valid JSON but not a plan ({error}); the original accepts it unchecked",
+            )
+            self.history.append(Message("user", self.pack.schema_error(str(error))))
+        cap = self.config.max_json_retries
+        if cap is not None and self._failures > cap:
+            self._deviation(
+                "json_retry_cap", f"{self._failures} unusable replies to one prompt (cap {cap})"
+            )
+            raise ReplyParseError(
+                f"{self._failures} replies in a row to one {self._prompt.kind} prompt were not "
+                f"a valid plan (last: {error}); max_json_retries={cap}"
+            )
+
+    def _fit_budget(self) -> None:
+        if self.config.max_context_tokens is None:
+            return
+        fitted = fit_tokens(
+            self.history,
+            pinned=self._pinned,
+            max_context_tokens=self.config.max_context_tokens,
+            reserve=self.config.max_generation_tokens,
+            count=self.count_tokens,
+        )
+        if fitted.dropped:
+            self.history = fitted.messages
+            self.recorder.record(
+                WindowTrim(
+                    reason="token_budget", n_dropped=fitted.dropped, n_messages=len(self.history)
+                )
+            )
+            self._deviation(
+                "token_budget_trim",
+                f"dropped {fitted.dropped} oldest unpinned messages to fit "
+                f"max_context_tokens={self.config.max_context_tokens}",
+            )
+
+    def _complete(self, messages: Sequence[Message], kind: str) -> tuple[Completion, int]:
+        cap = self.config.max_calls
+        if cap is not None and self._calls >= cap:
+            self._deviation("call_cap", f"the episode reached max_calls={cap}")
+            raise BudgetExceeded(f"the agent made {self._calls} model calls", limit="max_calls")
+        call_id = self._calls
+        self._calls += 1
+        context = CallContext(
+            episode_id=self.episode_id,
+            sample_index=self.sample_index,
+            call_index=call_id,
+            prompt_kind=kind,
+        )
+        return self.model.complete(list(messages), context=context), call_id
+
+    def _record_call(
+        self,
+        call_id: int,
+        kind: str,
+        node: PlanNode,
+        request: Sequence[Message],
+        completion: Completion,
+        reply: PlanReply | None,
+        error: PlanParseError | None,
+        grounding: bool,
+    ) -> None:
+        parsed = None
+        if reply is not None:
+            parsed = {"think": reply.think, "subtasks": list(reply.subtasks)}
+        self.recorder.record(
+            LLMCall(
+                call_id=call_id,
+                node_id=node.id,
+                depth=node.depth,
+                prompt_kind=kind,
+                down=self.tree.down,
+                messages=self.recorder.message_refs(request),
+                raw=completion.text,
+                reasoning=completion.reasoning,
+                parsed=parsed,
+                parse_error=None if error is None else str(error),
+                grounding=grounding,
+                usage=UsageRecord.of(completion.usage),
+                usage_source=completion.usage_source,
+                local_prompt_tokens=completion.local_prompt_tokens,
+                local_completion_tokens=completion.local_completion_tokens,
+                token_counter=completion.token_counter,
+                latency_s=completion.latency_s,
+                retries=completion.retries,
+                from_cache=completion.from_cache,
+                model=completion.model,
+                finish_reason=completion.finish_reason,
+            )
+        )
+
+    # -- tree outcomes ----------------------------------------------------------------------
+
+    def _handle(
+        self, outcome: Outcome, observation: Observation, grounded: _Grounded | None = None
+    ) -> Act | Finish | None:
+        """Record what the tree decided and act on it; an action or a finish ends ``act``."""
+        match outcome:
+            case Ask(prompt=prompt, pop=pop, root_fail=root_fail):
+                self._pop(pop)
+                if root_fail and self.pack.info.original_root_fail == "crash":
+                    self._deviation(
+                        "root_fail_target_root",
+                        "the root's grounding failed; the FAIL prompt goes to the root itself "
+                        "where the original ALFWorld code crashes",
+                    )
+                self._set_prompt(prompt)
+                return None
+            case Descend(child=child, prompt=prompt):
+                self.recorder.record(
+                    NodePush(
+                        node_id=child.id,
+                        parent_id=None if child.parent is None else child.parent.id,
+                        depth=child.depth,
+                        task=child.task,
+                        call_id=self._last_call,
+                    )
+                )
+                self._set_prompt(prompt)
+                self._ground(child, observation)
+                return None
+            case Execute(node=node, action=action):
+                return self._execute(node, action, observation, grounded)
+            case Stop(reason=reason, pop=pop, root_fail=root_fail):
+                self._pop(pop)
+                if root_fail:
+                    original = self.pack.info.original_root_fail
+                    self._deviation(
+                        "root_fail_finish",
+                        "the root's grounding failed and the agent ends; the original "
+                        + ("crashes here" if original == "crash" else "asks the root again"),
+                    )
+                self._finished = Finish(reason)
+                return self._finished
+            case _:
+                assert_never(outcome)
+
+    def _deviation(self, name: str, detail: str) -> None:
+        self.recorder.record(Deviation(name=name, detail=detail))
+
+    def _pop(self, pop: Pop | None) -> None:
+        if pop is not None:
+            self.recorder.record(NodePop(node_id=pop.node.id, reason=pop.reason))
+
+    def _execute(
+        self, node: PlanNode, action: str, observation: Observation, grounded: _Grounded | None
+    ) -> Act:
+        first = next((a for a in observation.valid_actions if a in action), action)
+        if first != action:
+            if self.config.action_match == "first_substring":
+                action = first
+            elif self.pack.info.substring_driver:
+                self._deviation(
+                    "exact_action_match",
+                    f"executing {action!r}; the original driver would execute {first!r}, "
+                    "the first valid action contained in it",
+                )
+        source: ActionSource = "llm" if grounded is None else grounded.source
+        return Act(
+            action=action,
+            source=source,
+            node_id=node.id,
+            node_task=node.task,
+            depth=node.depth,
+            call_id=self._last_call if grounded is None else None,
+            rule_id=None if grounded is None else grounded.rule_id,
+        )
+
+    # -- grounding --------------------------------------------------------------------------
+
+    def _ground(self, child: PlanNode, observation: Observation) -> None:
+        """Ask the grounder about a new child before its DOWN call (spec section 3)."""
+        decision = self.grounder.ground(child.task, observation.valid_actions)
+        if decision.action is None:
+            if self.grounder.name != "none":
+                self.recorder.record(
+                    GroundAbstain(
+                        node_id=child.id,
+                        task=child.task,
+                        grounder=decision.grounder,
+                        reason=decision.reason,
+                        details=dict(decision.details),
+                    )
+                )
+            return
+        if decision.action not in observation.valid_actions:
+            raise HarecapError(
+                f"grounder {decision.grounder!r} chose {decision.action!r} for {child.task!r}, "
+                "which is not a valid action; a grounder must return a member of the valid actions"
+            )
+        self.recorder.record(
+            GroundFire(
+                node_id=child.id,
+                task=child.task,
+                grounder=decision.grounder,
+                action=decision.action,
+                rule_id=decision.rule_id,
+                score=decision.score,
+                details=dict(decision.details),
+            )
+        )
+        if decision.details.get("shadow"):
+            self._shadow(child, decision, observation)
+        reply = PlanReply(
+            think=self.pack.synthetic_think(child.task, decision.action),
+            subtasks=(decision.action,),
+        )
+        if self.config.synthetic_turn:
+            self.history += [
+                Message("user", self._prompt_text),
+                Message("assistant", plan_json(reply)),
+            ]
+        else:
+            self._deviation(
+                "no_synthetic_turn", f"grounded {child.task!r} without adding a synthetic turn"
+            )
+        source: ActionSource = "exact_shortcut" if decision.grounder == "exact_shortcut" else "rule"
+        self._grounded = _Grounded(reply=reply, source=source, rule_id=decision.rule_id)
+
+    def _shadow(self, child: PlanNode, decision: GroundDecision, observation: Observation) -> None:
+        """Shadow mode: ask the model too, on a copy of the history, and compare."""
+        messages = trim_window(self.history, ctx_len=self.config.ctx_len, pinned=self._pinned)
+        request = [*messages.messages, Message("user", self._prompt_text)]
+        if self.config.max_context_tokens is not None:
+            request = fit_tokens(
+                request,
+                pinned=self._pinned,
+                max_context_tokens=self.config.max_context_tokens,
+                reserve=self.config.max_generation_tokens,
+                count=self.count_tokens,
+            ).messages
+        completion, call_id = self._complete(request, "shadow")
+        try:
+            reply: PlanReply | None = parse_plan_reply(completion.text)
+            error: PlanParseError | None = None
+        except PlanParseError as e:
+            reply, error = None, e
+        self._record_call(call_id, "shadow", child, request, completion, reply, error, False)
+        model_action = reply.subtasks[0] if reply and len(reply.subtasks) == 1 else None
+        rule_action = decision.action or ""
+        self.recorder.record(
+            ShadowCheck(
+                node_id=child.id,
+                task=child.task,
+                rule_id=decision.rule_id,
+                rule_action=rule_action,
+                model_action=model_action,
+                agree=model_action == rule_action,
+                call_id=call_id,
+            )
+        )
