@@ -40,7 +40,9 @@ def wilson_interval(successes: int, trials: int, *, z: float = _Z95) -> tuple[fl
     denominator = 1 + z * z / trials
     center = (p + z * z / (2 * trials)) / denominator
     half = z / denominator * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials))
-    return max(0.0, center - half), min(1.0, center + half)
+    low = 0.0 if successes <= 0 else max(0.0, center - half)
+    high = 1.0 if successes >= trials else min(1.0, center + half)
+    return low, high
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -148,10 +148,10 @@ class RuleGrounder:
         if not candidates:
             return self._abstain("no_unique_match", details)
         details["candidates"] = [c.record() for c in candidates]
-        top, second = _top_two(candidates)
-        if second is not None and second.action != top.action:
-            details["gap"] = top.score - second.score
-            if top.score - second.score < self.margin:
+        top = candidates[0]
+        if len(candidates) > 1 and candidates[1].action != top.action:
+            details["gap"] = top.score - candidates[1].score
+            if details["gap"] < self.margin:
                 return self._abstain("ambiguous_margin", details)
         details["shadow"] = self._is_shadow(subtask, valid_actions)
         return GroundDecision(
@@ -170,14 +170,19 @@ class RuleGrounder:
         valid_actions: Sequence[str],
         trace: list[dict[str, Any]],
     ) -> list[_Candidate]:
-        """The set C of (score, action) pairs, best first; each rule's outcome goes in ``trace``."""
+        """The set C of (score, action) pairs, best first; each rule's outcome goes in ``trace``.
+
+        A valid action has one canonical key, so two rules of one task key never yield the same
+        action: C needs no de-duplication, and the "same action" case of Algorithm 1's margin
+        test cannot arise within a library. Equal scores sort by action text.
+        """
         by_key: dict[str, list[tuple[str, Canonical]]] = {}
         for action in dict.fromkeys(valid_actions):
             scanned = self._matcher.scan(action)
             by_key.setdefault(scanned.key, []).append((action, scanned))
         needed = set(task.occurrences)
         outcome = {entry["rule_id"]: entry for entry in trace}
-        found: dict[tuple[float, str], _Candidate] = {}
+        found: list[_Candidate] = []
         for rule in eligible:
             matches = [
                 (action, scanned)
@@ -199,9 +204,8 @@ class RuleGrounder:
                 continue
             if entry is not None:
                 entry["outcome"] = "candidate"
-            candidate = _Candidate(rho(rule.support), matches[0][0], rule)
-            found.setdefault((candidate.score, candidate.action), candidate)
-        return sorted(found.values(), key=lambda c: (-c.score, c.action))
+            found.append(_Candidate(rho(rule.support), matches[0][0], rule))
+        return sorted(found, key=lambda c: (-c.score, c.action))
 
     def _abstain(self, reason: str, details: dict[str, Any]) -> GroundDecision:
         return GroundDecision(action=None, grounder=self.name, reason=reason, details=details)
@@ -215,20 +219,6 @@ class RuleGrounder:
         text = "\0".join((str(self.shadow_seed), subtask, *valid_actions))
         draw = int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "big") / 2.0**64
         return draw < self.shadow_rate
-
-
-def _top_two(candidates: Sequence[_Candidate]) -> tuple[_Candidate, _Candidate | None]:
-    """``Top(C)`` and ``SecondTop(C)``; among equal second scores, another action ranks first.
-
-    ``candidates`` is sorted best first. Preferring a different action on a tie for second place
-    is the conservative reading: it can only turn a firing into an abstention.
-    """
-    top = candidates[0]
-    if len(candidates) == 1:
-        return top, None
-    tied = [c for c in candidates[1:] if c.score == candidates[1].score]
-    second = next((c for c in tied if c.action != top.action), tied[0])
-    return top, second
 
 
 def _bound(binding: Sequence[int], task: Canonical, action: Canonical) -> bool:

@@ -1,0 +1,98 @@
+from __future__ import annotations
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from harecap.core import IdSyntax
+from harecap.errors import ConfigError
+from harecap.rules import IdMatcher, canonical_leaf_text, ids
+
+RT = IdSyntax(pattern=r"\b([a-z]+)(\d+)\b")
+AW = IdSyntax(pattern=r"\b([a-z]+) (\d+)\b")
+
+
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("Pick up bread12 from table2 using robot1", "pick up bread# from table# using robot#"),
+        ("pick up BREAD12 from Table2.", "pick up bread# from table#"),
+        ("Do nothing", "do nothing"),
+        (
+            "Boil pot1's contents on stove1 using robot1",
+            "boil pot#'s contents on stove# using robot#",
+        ),
+        ("Fill bowl1 with pot1\u2019s contents", "fill bowl# with pot#'s contents"),
+        ("Stack   patty1\ton patty2", "stack patty# on patty#"),
+        ("cut onion1, then stack it!", "cut onion# then stack it"),
+        ('"Move robot1 from stove1 to board1"', "move robot# from stove# to board#"),
+        ("", ""),
+        ("  ?! ", ""),
+    ],
+)
+def test_canonical_robotouille(text: str, key: str) -> None:
+    assert canonical_leaf_text(text, RT) == key
+
+
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        ("put apple 1 in/on countertop 1", "put apple # in/on countertop #"),
+        ("Take Apple 12 from fridge 1.", "take apple # from fridge #"),
+        ("go to  cabinet 3", "go to cabinet #"),
+        ("look", "look"),
+        ("put it in / on the desk", "put it in on the desk"),
+    ],
+)
+def test_canonical_alfworld(text: str, key: str) -> None:
+    assert canonical_leaf_text(text, AW) == key
+
+
+def test_ids_are_distinct_in_order_of_first_mention() -> None:
+    assert ids("stack patty2 on patty1 then patty2", RT) == ("patty2", "patty1")
+    assert ids("put Apple 1 in/on countertop 2", AW) == ("apple 1", "countertop 2")
+    assert ids("Do nothing", RT) == ()
+
+
+def test_scan_keeps_every_occurrence() -> None:
+    scanned = IdMatcher(RT).scan("stack patty2 on patty1 then patty2")
+    assert scanned.occurrences == ("patty2", "patty1", "patty2")
+    assert scanned.key == "stack patty# on patty# then patty#"
+
+
+def test_placeholder_without_a_number_group() -> None:
+    syntax = IdSyntax(pattern=r"\b([a-z]+)_[a-z]\b")
+    assert canonical_leaf_text("take cup_a", syntax) == "take cup#"
+
+
+def test_bad_id_syntax_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="not a valid regex"):
+        IdMatcher(IdSyntax(pattern=r"([a-z"))
+    with pytest.raises(ConfigError, match="type_group 2"):
+        IdMatcher(IdSyntax(pattern=r"\b([a-z]+)\d+\b", type_group=2))
+
+
+_WORDS = st.sampled_from(["pick", "up", "Place", "on", "the", ",", ".", "'s", "in/on", "nothing"])
+_RT_IDS = st.builds(
+    lambda t, n: f"{t}{n}", st.sampled_from(["bread", "Patty", "table"]), st.integers(1, 99)
+)
+_TEXT = st.lists(st.one_of(_WORDS, _RT_IDS), max_size=8).map(" ".join)
+
+
+@given(_TEXT)
+def test_canonical_is_idempotent(text: str) -> None:
+    key = canonical_leaf_text(text, RT)
+    assert canonical_leaf_text(key, RT) == key
+
+
+@given(_TEXT, st.integers(1, 50))
+def test_renumbering_ids_keeps_the_key(text: str, shift: int) -> None:
+    renumbered = IdMatcher(RT).regex.sub(
+        lambda m: f"{m.group(1)}{int(m.group(2)) + shift}", text.lower()
+    )
+    assert canonical_leaf_text(renumbered, RT) == canonical_leaf_text(text, RT)
+
+
+@given(_TEXT)
+def test_case_and_spacing_do_not_matter(text: str) -> None:
+    assert canonical_leaf_text(f"  {text.upper()}  ", RT) == canonical_leaf_text(text, RT)
