@@ -1,6 +1,66 @@
-"""Agents: the ReCAP recursive planner and the ReAct and CoT baselines."""
+"""Agents: the ReCAP recursive planner and the ReAct and CoT baselines.
+
+Build one from its config with :func:`make_agent`; all three follow :class:`harecap.core.Agent`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
 
 from harecap.agents.config import AgentConfig, CotConfig, ReactConfig, RecapConfig
+from harecap.agents.context import TokenCounter
+from harecap.agents.cot import CotAgent
+from harecap.agents.react import ReactAgent
 from harecap.agents.recap import RecapAgent
+from harecap.core import Agent, ChatModel, Grounder, Message
+from harecap.trajectory import Recorder
 
-__all__ = ["AgentConfig", "CotConfig", "ReactConfig", "RecapAgent", "RecapConfig"]
+__all__ = [
+    "AgentConfig",
+    "CotAgent",
+    "CotConfig",
+    "ReactAgent",
+    "ReactConfig",
+    "RecapAgent",
+    "RecapConfig",
+    "make_agent",
+]
+
+
+def make_agent(
+    config: AgentConfig,
+    model: ChatModel,
+    grounder: Grounder,
+    *,
+    recorder: Recorder,
+    demo: Sequence[Message] | None,
+    count_tokens: TokenCounter | None = None,
+    episode_id: str = "",
+    sample_index: int = 0,
+) -> Agent:
+    """The agent ``config`` describes; the flat baselines ignore ``grounder``.
+
+    ``demo`` is the one-shot conversation in the agent's own format: see
+    :func:`harecap.demos.load_demo` (``agent="recap"`` for ReCAP, ``"react"`` for the others).
+    """
+    if isinstance(config, RecapConfig):
+        return RecapAgent(
+            model,
+            grounder,
+            config=config,
+            recorder=recorder,
+            demo=demo,
+            count_tokens=count_tokens,
+            episode_id=episode_id,
+            sample_index=sample_index,
+        )
+    flat = ReactAgent if isinstance(config, ReactConfig) else CotAgent
+    return flat(
+        model,
+        config=config,
+        recorder=recorder,
+        demo=demo,
+        count_tokens=count_tokens,
+        episode_id=episode_id,
+        sample_index=sample_index,
+    )

@@ -120,7 +120,9 @@ class PromptPack:
         self.info = PACKS[name]
         self._env = _environment()
         self._env.globals.update(
-            asynchronous=self.info.asynchronous, parent_name=self.info.parent_name
+            asynchronous=self.info.asynchronous,
+            parent_name=self.info.parent_name,
+            pack_dir=self.info.directory,
         )
 
     @property

@@ -1,0 +1,184 @@
+"""What the flat baselines (ReAct, CoT) share: one call per step, error feedback, strikes.
+
+Each step the agent sends one request and reads a ``Reasoning: ... / Action: ...`` reply. An
+action that is not exactly a valid one (or a reply with no ``Action:`` line) is answered with
+``Error Feedback: ...`` and the model is asked again, without an env step, up to
+``max_tries_per_step`` times; a step that runs out of tries is a strike, and after
+``max_strikes`` strikes the agent gives up (the Robotouille paper's ReAct conventions). An
+ALFWorld-style ``think: ...`` reply is answered with ``OK.`` and costs one try instead of one env
+step. The subclasses decide what the request holds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from harecap.agents.config import CotConfig, ReactConfig
+from harecap.agents.context import TokenCounter, approx_tokens, fit_tokens
+from harecap.agents.prompts import PromptPack
+from harecap.agents.replies import StepReply, parse_step_reply
+from harecap.core import Act, CallContext, ChatModel, Completion, Finish, Message, Observation, Task
+from harecap.errors import BudgetExceeded
+from harecap.trajectory import LLMCall, Recorder, UsageRecord, WindowTrim
+
+STRIKES = "invalid_action_strikes"
+"""Finish reason: the model failed to give a valid action in ``max_strikes`` steps."""
+MODEL_FINISHED = "agent_finished"
+"""Finish reason: the model answered ``Action: Finish``."""
+
+
+class FlatAgent:
+    """The step loop of the flat baselines; subclasses build the request of each try."""
+
+    def __init__(
+        self,
+        model: ChatModel,
+        *,
+        config: ReactConfig | CotConfig,
+        recorder: Recorder,
+        demo: Sequence[Message] | None,
+        count_tokens: TokenCounter | None = None,
+        episode_id: str = "",
+        sample_index: int = 0,
+    ) -> None:
+        self.model = model
+        self.config = config
+        self.recorder = recorder
+        self.pack = PromptPack(config.prompt_pack)
+        self.demo = list(demo or [])
+        self.count_tokens: TokenCounter = count_tokens or approx_tokens
+        self.episode_id = episode_id
+        self.sample_index = sample_index
+        self.goal = ""
+        self.system = Message("system", "")
+        self._calls = 0
+        self._strikes = 0
+        self._finished: Finish | None = None
+
+    @property
+    def n_calls(self) -> int:
+        """Model calls made in this episode."""
+        return self._calls
+
+    def reset(self, task: Task, observation: Observation) -> None:
+        """Start an episode: the system message states the rules, the format and the goal."""
+        self.goal = task.goal
+        self.system = Message(
+            "system", self.pack.template("flat_system", goal=task.goal, demo=self.demo)
+        )
+        self._calls = self._strikes = 0
+        self._finished = None
+        self._start()
+
+    def act(self, observation: Observation) -> Act | Finish:
+        """Ask until the model gives a valid action (or gives up)."""
+        if self._finished is not None:
+            return self._finished
+        tries: list[Message] = []
+        while True:
+            request = self._fit([self.system, *self._request(observation), *tries])
+            kind = "retry" if tries else "step"
+            completion, call_id = self._complete(request, kind)
+            reply = parse_step_reply(completion.text)
+            self._record(call_id, kind, request, completion, reply)
+            if reply.action == "Finish":
+                self._finished = Finish(MODEL_FINISHED)
+                return self._finished
+            if reply.action is not None and reply.action in observation.valid_actions:
+                self._commit(observation, completion.text, reply.action)
+                return Act(action=reply.action, source="llm", call_id=call_id)
+            tries += [Message("assistant", completion.text), self._feedback(reply)]
+            if len(tries) // 2 >= self.config.max_tries_per_step:
+                self._strikes += 1
+                tries = []
+                if self._strikes >= self.config.max_strikes:
+                    self._finished = Finish(STRIKES)
+                    return self._finished
+
+    def _feedback(self, reply: StepReply) -> Message:
+        if reply.thought_only and self.pack.info.env == "alfworld":
+            return Message("user", self.pack.template("thought_ok"))
+        return Message("user", self.pack.template("step_error", action=reply.action))
+
+    # -- what the subclasses provide --------------------------------------------------------
+
+    def _start(self) -> None:
+        """Clear the per-episode memory."""
+
+    def _request(self, observation: Observation) -> list[Message]:
+        """The messages after the system message for a new step."""
+        raise NotImplementedError
+
+    def _commit(self, observation: Observation, reply: str, action: str) -> None:
+        """Remember a step that produced a valid action."""
+
+    # -- calls ------------------------------------------------------------------------------
+
+    def _fit(self, request: list[Message]) -> list[Message]:
+        if self.config.max_context_tokens is None:
+            return request
+        fitted = fit_tokens(
+            request,
+            pinned=1,
+            max_context_tokens=self.config.max_context_tokens,
+            reserve=self.config.max_generation_tokens,
+            count=self.count_tokens,
+        )
+        if fitted.dropped:
+            self._dropped(fitted.dropped)
+            self.recorder.record(
+                WindowTrim(
+                    reason="token_budget", n_dropped=fitted.dropped, n_messages=len(fitted.messages)
+                )
+            )
+        return fitted.messages
+
+    def _dropped(self, n: int) -> None:
+        """The oldest ``n`` messages after the system message did not fit the budget."""
+
+    def _complete(self, request: Sequence[Message], kind: str) -> tuple[Completion, int]:
+        cap = self.config.max_calls
+        if cap is not None and self._calls >= cap:
+            raise BudgetExceeded(f"the agent made {self._calls} model calls", limit="max_calls")
+        call_id = self._calls
+        self._calls += 1
+        context = CallContext(
+            episode_id=self.episode_id,
+            sample_index=self.sample_index,
+            call_index=call_id,
+            prompt_kind=kind,
+        )
+        return self.model.complete(list(request), context=context), call_id
+
+    def _record(
+        self,
+        call_id: int,
+        kind: str,
+        request: Sequence[Message],
+        completion: Completion,
+        reply: StepReply,
+    ) -> None:
+        parse_error = None
+        if reply.action is None and not reply.thought_only:
+            parse_error = 'no line starts with "Action:"'
+        self.recorder.record(
+            LLMCall(
+                call_id=call_id,
+                prompt_kind=kind,
+                messages=self.recorder.message_refs(request),
+                raw=completion.text,
+                reasoning=completion.reasoning,
+                parsed={"reasoning": reply.reasoning, "action": reply.action},
+                parse_error=parse_error,
+                usage=UsageRecord.of(completion.usage),
+                usage_source=completion.usage_source,
+                local_prompt_tokens=completion.local_prompt_tokens,
+                local_completion_tokens=completion.local_completion_tokens,
+                token_counter=completion.token_counter,
+                latency_s=completion.latency_s,
+                retries=completion.retries,
+                from_cache=completion.from_cache,
+                model=completion.model,
+                finish_reason=completion.finish_reason,
+            )
+        )
