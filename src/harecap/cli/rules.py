@@ -1,5 +1,310 @@
-"""`harecap rules`: placeholder until the command group is implemented."""
+"""`harecap rules`: learn, show, try and audit leaf-reflex rule libraries.
+
+Each command parses its options, calls one function of :mod:`harecap.rules` and prints.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+from collections.abc import Sequence
+from itertools import chain
+from pathlib import Path
+from typing import Annotated
 
 import typer
 
-app = typer.Typer(no_args_is_help=True, help="rules commands.")
+from harecap.core import IdSyntax
+from harecap.errors import ConfigError
+from harecap.rules import (
+    DEFAULT_SOURCES,
+    AuditReport,
+    RuleGrounder,
+    RuleLibrary,
+    audit_library,
+    leaf_events,
+    learn_from_leaves,
+    learn_library,
+    load_library,
+    read_leaf_events,
+)
+from harecap.trajectory import read_episodes
+
+app = typer.Typer(
+    no_args_is_help=True,
+    help="Learn, show, try and audit leaf-reflex rule libraries (HaReCAP).",
+)
+
+_ENV_IDS = {
+    "robotouille": ("harecap.envs.robotouille", "ROBOTOUILLE_IDS"),
+    "alfworld": ("harecap.envs.alfworld", "ALFWORLD_IDS"),
+}
+"""Where each env publishes its id syntax (imported only when ``--env`` names it)."""
+
+EnvOption = Annotated[
+    str | None,
+    typer.Option(
+        "--env",
+        help="robotouille or alfworld: use that env's id syntax (default: the one recorded).",
+    ),
+]
+MinSupport = Annotated[int, typer.Option("--min-support", "-m", help="Support gate m.", min=1)]
+Margin = Annotated[float, typer.Option("--margin", help="Score margin lambda.", min=0.0)]
+OrderAware = Annotated[
+    bool, typer.Option("--order-aware", help="Resolve id order by the rules' bindings.")
+]
+
+
+def env_ids(env: str | None) -> IdSyntax | None:
+    """The id syntax of a named env, or ``None`` when no env is named."""
+    if env is None:
+        return None
+    if env not in _ENV_IDS:
+        raise ConfigError(f"--env {env!r}: expected one of {', '.join(sorted(_ENV_IDS))}")
+    module, name = _ENV_IDS[env]
+    syntax = getattr(importlib.import_module(module), name)
+    if not isinstance(syntax, IdSyntax):
+        raise ConfigError(f"{module}.{name} is not an IdSyntax")
+    return syntax
+
+
+@app.command("learn")
+def learn(
+    out: Annotated[Path, typer.Option("-o", "--out", help="Library file to write.")],
+    runs: Annotated[
+        list[Path] | None,
+        typer.Argument(help="Run directories or episode files.", metavar="RUN_DIR"),
+    ] = None,
+    leaf_events_files: Annotated[
+        list[Path] | None,
+        typer.Option("--leaf-events", help="Leaf-events JSONL file (repeatable)."),
+    ] = None,
+    sources: Annotated[
+        str, typer.Option("--sources", help="Action sources to learn from, comma-separated.")
+    ] = ",".join(DEFAULT_SOURCES),
+    env: EnvOption = None,
+    min_episodes: Annotated[
+        int, typer.Option("--min-episodes", help="Drop rules seen in fewer episodes.", min=1)
+    ] = 1,
+    max_examples: Annotated[
+        int, typer.Option("--max-examples", help="Raw examples kept per rule.", min=0)
+    ] = 3,
+) -> None:
+    """Learn a rule library from the successful episodes of RUNS (and leaf-event files).
+
+    Example: harecap rules learn runs/recap-robotouille -o rules/robotouille.json
+    """
+    runs = runs or []
+    files = leaf_events_files or []
+    if not runs and not files:
+        raise ConfigError("give at least one run directory or --leaf-events file")
+    chosen = tuple(s.strip() for s in sources.split(",") if s.strip())
+    ids = env_ids(env)
+    origin = [str(p) for p in [*runs, *files]]
+    episodes = read_episodes(runs)
+    if files:
+        leaves = chain(leaf_events(episodes), *(read_leaf_events(f) for f in files))
+        library = learn_from_leaves(
+            leaves,
+            sources=chosen,
+            ids=ids,
+            min_episodes=min_episodes,
+            max_examples=max_examples,
+            source_runs=origin,
+        )
+    else:
+        library = learn_library(
+            episodes,
+            sources=chosen,
+            ids=ids,
+            min_episodes=min_episodes,
+            max_examples=max_examples,
+            source_runs=origin,
+        )
+    library.save(out)
+    stats = library.stats
+    typer.echo(
+        f"{len(library)} rules ({len(library.task_keys)} task keys) -> {out}\n"
+        f"episodes: {stats.get('episodes', 0)} ({stats.get('successful_episodes', 0)} successful)"
+        f"; leaf events kept: {stats.get('kept_events', 0)} of {stats.get('leaf_events', 0)}"
+    )
+    skipped = {k: v for k, v in sorted(stats.items()) if k.startswith(("rejected_", "skipped_"))}
+    if skipped:
+        typer.echo("not learned from: " + ", ".join(f"{k}={v}" for k, v in skipped.items() if v))
+
+
+@app.command("show")
+def show(
+    library_file: Annotated[Path, typer.Argument(help="Library file.", metavar="LIBRARY")],
+    top: Annotated[int, typer.Option("--top", "-n", help="Rules to list, by support.")] = 20,
+) -> None:
+    """Print a library's size, build settings, support profile and its top rules.
+
+    Example: harecap rules show rules/robotouille.json --top 10
+    """
+    typer.echo("\n".join(_describe(load_library(library_file), top)))
+
+
+def _describe(library: RuleLibrary, top: int) -> list[str]:
+    s = library.settings
+    lines = [
+        f"library: {len(library)} rules, {len(library.task_keys)} task keys",
+        f"env: {s.env or '?'}; id pattern: {s.id_pattern or '?'} (type group {s.id_type_group})",
+        f"sources: {', '.join(s.sources)}; min episodes: {s.min_episodes}; "
+        f"harecap {s.harecap_version or '?'}",
+    ]
+    if s.source_runs:
+        lines.append(f"learned from: {', '.join(s.source_runs)}")
+    if library.stats:
+        lines.append("stats: " + ", ".join(f"{k}={v}" for k, v in sorted(library.stats.items())))
+    gates = []
+    for m in (1, 2, 4):
+        rules = [r for r in library if r.support >= m]
+        gates.append(f"m={m}: {len(rules)} rules / {len({r.task_key for r in rules})} task keys")
+    lines.append("support gate: " + "; ".join(gates))
+    if top > 0 and len(library):
+        lines.append(f"top {min(top, len(library))} rules by support:")
+        lines.append("  support  id            task key  ->  action key")
+        lines.extend(
+            f"  {r.support:>7}  {r.id}  {r.task_key}  ->  {r.action_key}" for r in library.top(top)
+        )
+    return lines
+
+
+def _read_valid_actions(path: Path) -> list[str]:
+    """Valid actions: a JSON list of strings, or one action per line."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such valid-actions file") from None
+    if text.lstrip().startswith("["):
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"{path}: not a valid JSON list ({e.msg})") from None
+        if not isinstance(data, list) or not all(isinstance(a, str) for a in data):
+            raise ConfigError(f"{path}: a JSON valid-actions file must be a list of strings")
+        return data
+    return [line.strip() for line in text.splitlines() if line.strip()]
+
+
+@app.command("ground")
+def ground(
+    library_file: Annotated[Path, typer.Option("--library", "-l", help="Library file.")],
+    task: Annotated[str, typer.Option("--task", "-t", help="The leaf task text.")],
+    valid_actions: Annotated[
+        Path,
+        typer.Option("--valid-actions", help="File of valid actions: one per line, or JSON list."),
+    ],
+    min_support: MinSupport = 2,
+    margin: Margin = 1.0,
+    order_aware: OrderAware = False,
+    env: EnvOption = None,
+    details: Annotated[
+        bool, typer.Option("--details", help="Also print the decision's audit details (JSON).")
+    ] = False,
+) -> None:
+    """Ground one leaf task: print the chosen action, or ABSTAIN: <reason>.
+
+    Example: harecap rules ground -l rules.json -t "pick up bread1" --valid-actions valid.txt
+    """
+    library = load_library(library_file)
+    ids = env_ids(env) or library.settings.id_syntax
+    if ids is None:
+        raise ConfigError(f"{library_file}: the library records no id syntax; pass --env")
+    grounder = RuleGrounder(
+        library, ids, min_support=min_support, margin=margin, order_aware=order_aware
+    )
+    decision = grounder.ground(task, _read_valid_actions(valid_actions))
+    typer.echo(decision.action if decision.action is not None else f"ABSTAIN: {decision.reason}")
+    if details:
+        typer.echo(json.dumps(dict(decision.details), indent=2, sort_keys=True))
+
+
+@app.command("audit")
+def audit(
+    library_file: Annotated[Path, typer.Argument(help="Library file.", metavar="LIBRARY")],
+    runs: Annotated[
+        list[Path],
+        typer.Argument(help="Held-out run directories or episode files.", metavar="RUN_DIR"),
+    ],
+    min_support: MinSupport = 2,
+    margin: Margin = 1.0,
+    order_aware: OrderAware = False,
+    env: EnvOption = None,
+    held_out_only: Annotated[
+        bool,
+        typer.Option("--held-out-only", help="Skip episodes the library was learned from."),
+    ] = False,
+    show_disagreements: Annotated[
+        int, typer.Option("--disagreements", help="Disagreements to list.")
+    ] = 20,
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Also write the full report as JSON.")
+    ] = None,
+) -> None:
+    """Replay the leaf grounding calls of RUNS: firing rate, precision, disagreements.
+
+    Example: harecap rules audit rules/robotouille.json runs/recap-robotouille-test
+    """
+    library = load_library(library_file)
+    report = audit_library(
+        library,
+        read_episodes(runs),
+        ids=env_ids(env),
+        min_support=min_support,
+        margin=margin,
+        order_aware=order_aware,
+        held_out_only=held_out_only,
+    )
+    typer.echo("\n".join(format_report(report, show_disagreements)))
+    if json_out is not None:
+        json_out.parent.mkdir(parents=True, exist_ok=True)
+        json_out.write_text(json.dumps(report.to_dict(), indent=2) + "\n", encoding="utf-8")
+
+
+def format_report(report: AuditReport, n_disagreements: int = 20) -> Sequence[str]:
+    """The audit as text lines."""
+    rate = _ratio(report.n_fired, report.n_leaf_calls)
+    precision = _ratio(report.n_agree, report.n_fired)
+    ci = report.precision_ci
+    interval = f" (95% CI {ci[0]:.3f}-{ci[1]:.3f})" if ci else ""
+    lines = [
+        f"library size: {report.library_size} rules "
+        f"(m={report.min_support}, margin={report.margin:g}"
+        f"{', order-aware' if report.order_aware else ''})",
+        f"episodes audited: {report.n_episodes} ({report.n_overlap_episodes} were learned from)",
+        f"leaf grounding calls: {report.n_leaf_calls}"
+        + (
+            f" (+{report.n_unmatched_calls} without an executed action)"
+            if report.n_unmatched_calls
+            else ""
+        ),
+        f"firing rate: {rate} ({report.n_fired}/{report.n_leaf_calls})",
+        f"precision: {precision} ({report.n_agree}/{report.n_fired}){interval}",
+    ]
+    if report.abstentions:
+        lines.append("abstentions: " + ", ".join(f"{k}={v}" for k, v in report.abstentions.items()))
+    if report.n_observed_rule_fires or report.n_shadow_checks:
+        lines.append(
+            f"in the trajectories: {report.n_observed_rule_fires} rule firings, "
+            f"{report.n_shadow_checks} shadow checks ({report.n_shadow_agree} agreed)"
+        )
+    if report.per_rule:
+        lines.append("per rule (fired / agreed):")
+        lines.extend(
+            f"  {r.fired:>5} / {r.agreed:<5} {r.rule_id}  {r.task_key}  ->  {r.action_key}"
+            for r in report.per_rule
+        )
+    if report.disagreements and n_disagreements > 0:
+        lines.append(f"disagreements ({len(report.disagreements)}):")
+        lines.extend(
+            f"  {d.episode_id} call {d.call_id}: {d.task!r}: model {d.model_action!r}, "
+            f"rule {d.rule_action!r} ({d.rule_id})"
+            for d in report.disagreements[:n_disagreements]
+        )
+    return lines
+
+
+def _ratio(numerator: int, denominator: int) -> str:
+    return f"{numerator / denominator:.3f}" if denominator else "n/a"
