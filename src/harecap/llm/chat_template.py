@@ -13,8 +13,9 @@ system/user/assistant conversations (no tools, no images):
 - **qwen2.5**: contents are kept; without a leading system message the template inserts its
   default one; there is no thinking mode.
 
-In the two thinking families, an assistant turn before the last user message loses any
-``<think>...</think>`` part of its content, as the templates do.
+In the two thinking families, an assistant turn before the last user query loses any
+``<think>...</think>`` part of its content, as the templates do (a user message that is a
+wrapped ``<tool_response>`` is not a query).
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def render_prompt(
     '<|im_start|>assistant\n<think>\n\n</think>\n\n'
     """
     strip = family == "qwen3.5"
-    last_user = max((i for i, m in enumerate(messages) if m.role == "user"), default=-1)
+    last_user = _last_query(messages, strip=strip)
     parts: list[str] = []
     if family == "qwen2.5" and (not messages or messages[0].role != "system"):
         parts.append(f"{_OPEN}system\n{QWEN25_DEFAULT_SYSTEM}{_CLOSE}")
@@ -85,6 +86,17 @@ def render_prompt(
         elif family == "qwen3" and enable_thinking is False:
             parts.append(_EMPTY_THINK)
     return "".join(parts)
+
+
+def _last_query(messages: Sequence[Message], *, strip: bool) -> int:
+    """Index of the last user message that is a query, not a wrapped tool response."""
+    for i in range(len(messages) - 1, -1, -1):
+        if messages[i].role != "user":
+            continue
+        content = messages[i].content.strip() if strip else messages[i].content
+        if not (content.startswith("<tool_response>") and content.endswith("</tool_response>")):
+            return i
+    return len(messages) - 1
 
 
 def _assistant_content(

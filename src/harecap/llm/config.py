@@ -36,7 +36,7 @@ class ModelConfig(BaseModel):
     (2048, False, 'none')
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", use_attribute_docstrings=True)
 
     kind: ModelKind = "openai"
     """Which implementation: ``openai`` (HTTP), ``scripted`` (``replies`` in order) or ``sim``."""

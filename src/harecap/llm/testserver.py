@@ -55,13 +55,15 @@ ReasoningField = Literal["reasoning", "reasoning_content"]
 """Where the reasoning text goes in the reply message (vLLM: ``reasoning``; SGLang and
 llama.cpp: ``reasoning_content``)."""
 
+_POLL_S = 0.02
+"""How often the serving loop checks for shutdown (``close()`` waits at most this long)."""
 _ROLES: frozenset[str] = frozenset({"system", "user", "assistant"})
 
 
 class Step(BaseModel):
     """What the server does for one request of a script."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", use_attribute_docstrings=True)
 
     content: str = ""
     """The reply's content."""
@@ -106,7 +108,7 @@ class ServerScript(BaseModel):
     A file may also hold just the list of steps.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", use_attribute_docstrings=True)
 
     steps: tuple[Step, ...]
     """One step per request, in order."""
@@ -131,7 +133,11 @@ def load_script(path: Path) -> ServerScript:
     try:
         return ServerScript.model_validate(data)
     except ValidationError as e:
-        raise ConfigError(f"{path}: invalid server script: {e}") from e
+        problems = "; ".join(
+            f"{'.'.join(str(part) for part in error['loc'])}: {error['msg']}"
+            for error in e.errors()
+        )
+        raise ConfigError(f"{path}: invalid server script: {problems}") from e
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -221,14 +227,17 @@ class OpenAICompatServer:
         """Serve in a background thread; returns ``self``."""
         if self._thread is None:
             self._thread = threading.Thread(
-                target=self._httpd.serve_forever, name="harecap-testserver", daemon=True
+                target=self._httpd.serve_forever,
+                kwargs={"poll_interval": _POLL_S},
+                name="harecap-testserver",
+                daemon=True,
             )
             self._thread.start()
         return self
 
     def serve_forever(self) -> None:
         """Serve in the calling thread until :meth:`close` is called from another one."""
-        self._httpd.serve_forever()
+        self._httpd.serve_forever(poll_interval=_POLL_S)
 
     def close(self) -> None:
         """Stop serving, wake delayed handlers and release the port."""
