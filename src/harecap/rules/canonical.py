@@ -22,6 +22,8 @@ _QUOTES = str.maketrans({"\u2018": "'", "\u2019": "'", "\u02bc": "'", "`": "'"})
 _OTHER = re.compile(r"[^\w#'/\s]+")
 _LONE_APOSTROPHE = re.compile(r"(?<![\w#])'|'(?![\w#])")
 _LONE_SLASH = re.compile(r"(?<![\w#])/|/(?![\w#])")
+_UNUSUAL = re.compile(r"[^a-z0-9#_ ]|  ")
+"""A character that :func:`_clean` may change (the common case has none)."""
 
 
 class Canonical(NamedTuple):
@@ -56,6 +58,7 @@ class IdMatcher:
                 f"{syntax.type_group} must name the group holding the type name"
             )
         self.syntax = syntax
+        self._others = tuple(g for g in range(1, self.regex.groups + 1) if g != syntax.type_group)
 
     def scan(self, text: str) -> Canonical:
         """Canonical key and id occurrences of ``text`` (see :func:`canonical_leaf_text`)."""
@@ -77,28 +80,24 @@ class IdMatcher:
         """The match with every group but the type group replaced by ``#``."""
         start = match.start()
         text = match.group(0)
-        spans = [
-            match.span(g)
-            for g in range(1, self.regex.groups + 1)
-            if g != self.syntax.type_group and match.span(g)[0] >= 0
-        ]
-        if not spans:
-            type_end = match.span(self.syntax.type_group)[1] - start
-            return text[:type_end] + "#"
+        if not self._others:
+            return text[: match.end(self.syntax.type_group) - start] + "#"
         out: list[str] = []
         cursor = 0
-        for begin, end in sorted(spans):
-            begin, end = begin - start, end - start
-            if begin < cursor:
+        for group in self._others:
+            begin, end = match.span(group)
+            if begin < 0 or begin - start < cursor:
                 continue
-            out.append(text[cursor:begin])
+            out.append(text[cursor : begin - start])
             out.append("#")
-            cursor = end
+            cursor = end - start
         out.append(text[cursor:])
         return "".join(out)
 
 
 def _clean(text: str) -> str:
+    if not _UNUSUAL.search(text):
+        return text.strip()
     text = _OTHER.sub(" ", text)
     text = _LONE_APOSTROPHE.sub(" ", text)
     text = _LONE_SLASH.sub(" ", text)

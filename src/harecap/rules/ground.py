@@ -25,6 +25,8 @@ from harecap.rules.library import Rule, RuleLibrary
 
 _MAX_TRACE = 20
 """At most this many rules are listed in a decision's details."""
+_CACHE_SIZE = 8192
+"""Valid-action strings whose canonical form a grounder remembers (then it starts afresh)."""
 
 
 def rho(n: int) -> float:
@@ -119,6 +121,8 @@ class RuleGrounder:
         self.shadow_rate = shadow_rate
         self.shadow_seed = shadow_seed
         self._matcher = IdMatcher(ids)
+        self._scanned: dict[str, Canonical] = {}
+        """Canonical forms of valid actions seen lately (they repeat across calls)."""
 
     def ground(self, subtask: str, valid_actions: Sequence[str]) -> GroundDecision:
         """One valid action for ``subtask``, or an abstention naming the failed check."""
@@ -178,7 +182,7 @@ class RuleGrounder:
         """
         by_key: dict[str, list[tuple[str, Canonical]]] = {}
         for action in dict.fromkeys(valid_actions):
-            scanned = self._matcher.scan(action)
+            scanned = self._scan_action(action)
             by_key.setdefault(scanned.key, []).append((action, scanned))
         needed = set(task.occurrences)
         outcome = {entry["rule_id"]: entry for entry in trace}
@@ -206,6 +210,14 @@ class RuleGrounder:
                 entry["outcome"] = "candidate"
             found.append(_Candidate(rho(rule.support), matches[0][0], rule))
         return sorted(found, key=lambda c: (-c.score, c.action))
+
+    def _scan_action(self, action: str) -> Canonical:
+        scanned = self._scanned.get(action)
+        if scanned is None:
+            if len(self._scanned) >= _CACHE_SIZE:
+                self._scanned.clear()
+            scanned = self._scanned[action] = self._matcher.scan(action)
+        return scanned
 
     def _abstain(self, reason: str, details: dict[str, Any]) -> GroundDecision:
         return GroundDecision(action=None, grounder=self.name, reason=reason, details=details)
