@@ -128,9 +128,13 @@ def learn(
         f"episodes: {stats.get('episodes', 0)} ({stats.get('successful_episodes', 0)} successful)"
         f"; leaf events kept: {stats.get('kept_events', 0)} of {stats.get('leaf_events', 0)}"
     )
-    skipped = {k: v for k, v in sorted(stats.items()) if k.startswith(("rejected_", "skipped_"))}
+    skipped = [
+        f"{k}={v}"
+        for k, v in sorted(stats.items())
+        if k.startswith(("rejected_", "skipped_")) and v
+    ]
     if skipped:
-        typer.echo("not learned from: " + ", ".join(f"{k}={v}" for k, v in skipped.items() if v))
+        typer.echo("not learned from: " + ", ".join(skipped))
 
 
 @app.command("show")
