@@ -7,7 +7,7 @@ A run is described by one YAML file (see ``configs/``) plus ``--set a.b=value`` 
     suite: {name: robotouille/synchronous}
     model: {kind: openai, base_url: "http://localhost:8000/v1", model: Qwen/Qwen3.5-27B}
     agent: {kind: recap, prompt_pack: robotouille_sync}
-    grounder: {kind: exact+rules, library: rules/robotouille.json, min_support: 2}
+    grounder: {kind: exact+rules, library: rules/robotouille-sync.json, min_support: 2}
 
 :func:`load_config` validates it into a frozen :class:`RunConfig`; a misspelt key is an error that
 names the path to the key. :func:`config_hash` identifies the experiment a config describes
@@ -21,15 +21,31 @@ import json
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from harecap.agents.config import AgentConfig
-from harecap.envs.alfworld.dialect import Dialect
+from harecap.envs import AlfworldEnvConfig, EnvConfig, RobotouilleEnvConfig
+from harecap.envs.robotouille.suites import Budget
 from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig
+from harecap.rules.factory import GrounderConfig
+
+__all__ = [
+    "AlfworldEnvConfig",
+    "EnvConfig",
+    "GrounderConfig",
+    "LimitsConfig",
+    "ModelConfig",
+    "RobotouilleEnvConfig",
+    "RunConfig",
+    "SuiteConfig",
+    "config_from_data",
+    "config_hash",
+    "load_config",
+]
 
 Method = Literal["recap", "harecap", "react", "cot"]
 """The method a run evaluates; reports group and pair runs by it."""
@@ -37,55 +53,6 @@ Method = Literal["recap", "harecap", "react", "cot"]
 
 class _Config(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
-
-
-# -- environments ------------------------------------------------------------------------------
-
-
-class RobotouilleEnvConfig(_Config):
-    """The Robotouille engine (reads the upstream JSON data)."""
-
-    kind: Literal["robotouille"] = "robotouille"
-    """Discriminator of :data:`EnvConfig`."""
-    data_dir: Path | None = None
-    """Folder of the upstream Robotouille data; ``None``: ``$ROBOTOUILLE_DATA``, else the user
-    cache (``harecap data fetch robotouille`` puts it there)."""
-
-
-class AlfworldEnvConfig(_Config):
-    """The ALFWorld adapter (needs the ``alfworld`` extra and ALFWorld game files)."""
-
-    kind: Literal["alfworld"] = "alfworld"
-    """Discriminator of :data:`EnvConfig`."""
-    data_dir: Path | None = None
-    """Folder holding ``json_2.1.1/``; ``None``: ``$ALFWORLD_DATA``, else the user cache."""
-    dialect: Dialect = "put"
-    """Command dialect shown to agents: ``put`` (``put X in/on Y``, the ReAct/ReCAP prompts) or
-    ``move`` (``move X to Y``, alfworld >= 0.4 games)."""
-
-
-EnvConfig = Annotated[RobotouilleEnvConfig | AlfworldEnvConfig, Field(discriminator="kind")]
-"""Any environment's config, told apart by ``kind``."""
-
-
-# -- grounders ---------------------------------------------------------------------------------
-
-GrounderKind = Literal["none", "exact", "rules", "exact+rules"]
-
-
-class GrounderConfig(_Config):
-    """Which grounder the ReCAP agent asks before a leaf model call.
-
-    ``none``: every leaf costs a call (ReCAP on ALFWorld); ``exact``: ReCAP-Robotouille's
-    exact-name shortcut; ``rules``: a learned library (HaReCAP); ``exact+rules``: the shortcut
-    first, then the library.
-    """
-
-    kind: GrounderKind = "none"
-    library: Path | None = None
-    """The rule library file (``harecap rules learn`` writes it); required with rules."""
-    min_support: int = Field(default=1, ge=1)
-    """Fire only rules seen in at least this many successful episodes (the paper's s)."""
 
 
 # -- suite, limits, run ------------------------------------------------------------------------
@@ -112,6 +79,9 @@ class SuiteConfig(_Config):
     ``--shard``."""
     max_steps: int | None = Field(default=None, ge=1)
     """Override every task's step budget (``None``: the suite's budgets)."""
+    budget: Budget | None = None
+    """Robotouille's step-budget convention: ``recap`` (``optimal_steps`` x 4, x 3 for
+    synchronous tasks 2, 4, 6; the default) or ``robotouille`` (x 1.5, the Robotouille paper)."""
 
     @field_validator("shard")
     @classmethod
@@ -177,13 +147,13 @@ class RunConfig(_Config):
             raise ValueError(
                 f"grounder.kind {self.grounder.kind!r} uses rules: set method: harecap"
             )
-        if uses_rules and self.grounder.library is None:
-            raise ValueError(f"grounder.kind {self.grounder.kind!r} needs grounder.library")
         if not self.suite.name.startswith(f"{self.env.kind}/"):
             raise ValueError(
                 f"suite.name {self.suite.name!r} is not a suite of env.kind {self.env.kind!r} "
                 f"(write {self.env.kind}/<suite>)"
             )
+        if self.suite.budget is not None and self.env.kind != "robotouille":
+            raise ValueError("suite.budget is a Robotouille setting; use suite.max_steps")
         pack = self.agent.prompt_pack
         if pack.startswith("robotouille") != (self.env.kind == "robotouille"):
             raise ValueError(f"agent.prompt_pack {pack!r} does not fit env.kind {self.env.kind!r}")

@@ -93,7 +93,16 @@ def test_missing_file_and_non_mapping_are_config_errors(tmp_path: Path) -> None:
         (["agent.prompt_pack=alfworld"], "does not fit env.kind"),
         (["suite.name=alfworld/eval_out_of_distribution"], "is not a suite of env.kind"),
         (["suite.shard=0/4"], "i/n with 1 <= i <= n"),
-        (["method=harecap", "grounder.kind=rules"], "needs grounder.library"),
+        (["method=harecap", "grounder.kind=rules"], "needs a library file"),
+        (
+            [
+                "suite.budget=robotouille",
+                "env.kind=alfworld",
+                "agent.prompt_pack=alfworld",
+                "suite.name=alfworld/tiny",
+            ],
+            "suite.budget is a Robotouille setting",
+        ),
     ],
 )
 def test_inconsistent_configs_are_rejected(

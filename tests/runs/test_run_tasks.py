@@ -14,7 +14,6 @@ from harecap.runs.tasks import (
     episode_keys,
     parse_shard,
     select_tasks,
-    with_max_steps,
 )
 
 
@@ -64,12 +63,8 @@ def test_parse_shard_accepts_spaces() -> None:
     assert str(Shard(3, 4)) == "3/4"
 
 
-def test_max_steps_override_repeats_and_unique_ids() -> None:
-    tasks = with_max_steps(suite(2), 7)
-    assert [t.max_steps for t in tasks] == [7, 7]
-    assert with_max_steps(tasks, None) == tasks
-    with pytest.raises(ConfigError):
-        with_max_steps(tasks, 0)
+def test_repeats_and_unique_ids() -> None:
+    tasks = suite(2)
     keys = episode_keys(tasks, first_sample=2, repeats=2)
     assert [(t.seed, k) for t, k in keys] == [(42, 2), (42, 3), (84, 2), (84, 3)]
     with pytest.raises(ConfigError, match="repeats"):

@@ -1,12 +1,111 @@
-"""The composition root: turns a :class:`~harecap.config.RunConfig` into a run's parts."""
+"""The composition root: turns a :class:`~harecap.config.RunConfig` into a run's parts.
+
+This is the one place that knows what a method is made of: ReCAP is the ReCAP agent with the
+exact shortcut (Robotouille) or no grounder (ALFWorld); HaReCAP is the same agent with a rule
+library behind the shortcut; ReAct and CoT are the flat agents. Everything else receives its
+parts ready-made.
+"""
 
 from __future__ import annotations
 
-from harecap.config import RunConfig
+import hashlib
+from collections.abc import Mapping
+from functools import partial
+from typing import Any
+
+from harecap import agents, envs, llm, rules
+from harecap.agents.context import TokenCounter
+from harecap.config import RunConfig, config_hash
+from harecap.core import Agent, ChatModel, Grounder, Message, Task
 from harecap.errors import ConfigError
-from harecap.runs.runner import Components
+from harecap.llm.config import thinking_for_count
+from harecap.runs.runner import Components, RunHeader, episode_id
+from harecap.runs.tasks import suite_tasks
+from harecap.trajectory import Recorder
 
 
 def build_components(cfg: RunConfig) -> Components:
-    """The env factory, tasks, shared model, grounder and agent factory of ``cfg``."""
-    raise ConfigError(f"cannot build the parts of {cfg.method} yet")
+    """The selected tasks, shared model, grounder, env factory and agent factory of ``cfg``.
+
+    Raises:
+        ConfigError: A part cannot be built from its config (the message says which).
+        DataNotFoundError: The suite's data is missing.
+    """
+    tasks = suite_tasks(cfg)
+    ids = envs.id_syntax(cfg.env.kind)
+    model = make_run_model(cfg)
+    grounder = rules.make_grounder(cfg.grounder, ids)
+    count_tokens = prompt_counter(cfg)
+    demo: tuple[Message, ...] | None = None  # the one-shot demo comes with harecap.demos
+
+    def make_agent(episode_model: ChatModel, recorder: Recorder, task: Task, k: int) -> Agent:
+        return agents.make_agent(
+            cfg.agent,
+            episode_model,
+            grounder,
+            recorder=recorder,
+            demo=demo,
+            count_tokens=count_tokens,
+            episode_id=episode_id(task.id, k),
+            sample_index=k,
+        )
+
+    header = RunHeader(
+        method=cfg.method,
+        model=cfg.model.model or model.name,
+        simulated_model=cfg.model.kind == "sim",
+        config_hash=config_hash(cfg),
+        id_syntax=ids,
+        settings=settings(cfg, grounder),
+    )
+    return Components(
+        tasks=tasks,
+        model=model,
+        make_env=partial(envs.make_env, cfg.env),
+        make_agent=make_agent,
+        header=header,
+        library_hash=library_hash(cfg),
+    )
+
+
+def make_run_model(cfg: RunConfig) -> ChatModel:
+    """The one model object of a run (``sim``: harecap's simulated LLM)."""
+    if cfg.model.kind == "sim":
+        raise ConfigError(
+            "model.kind 'sim' needs harecap's simulated LLM, which this installation does not "
+            "provide yet; use model.kind 'openai' with --base-url, or 'scripted'"
+        )
+    return llm.make_model(cfg.model)
+
+
+def prompt_counter(cfg: RunConfig) -> TokenCounter | None:
+    """The exact prompt-token counter for the agents' context budget, if a tokenizer is set."""
+    if cfg.model.tokenizer == "none":
+        return None
+    counter = llm.get_counter(cfg.model.tokenizer)
+    return partial(counter.count_prompt, enable_thinking=thinking_for_count(cfg.model))
+
+
+def settings(cfg: RunConfig, grounder: Grounder) -> dict[str, Any]:
+    """What ``episode_start.settings`` records: the label and each part's resolved config."""
+    dump: Mapping[str, Any] = cfg.model_dump(mode="json")
+    return {
+        "label": cfg.display_label,
+        "env": dump["env"],
+        "suite": {k: dump["suite"][k] for k in ("name", "max_steps", "budget")},
+        "model": dump["model"],
+        "agent": dump["agent"],
+        "grounder": {**dump["grounder"], "name": grounder.name},
+        "limits": dump["limits"],
+    }
+
+
+def library_hash(cfg: RunConfig) -> str | None:
+    """SHA-256 of the rule library file, or ``None`` when the grounder uses none."""
+    path = cfg.grounder.library
+    if path is None or "rules" not in cfg.grounder.kind:
+        return None
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as e:
+        raise ConfigError(f"grounder.library {path}: cannot read it ({e.strerror})") from None

@@ -384,7 +384,16 @@ def run_suite(
     if components is None:
         from harecap.runs.compose import build_components  # imports every component package
 
-        components = build_components(cfg)
+        built = build_components(cfg)
+        try:
+            return run_suite(
+                cfg, run_dir, workers=workers, resume=resume, retry_errors=retry_errors,
+                force=force, progress=progress, components=built, command=command,
+            )  # fmt: skip
+        finally:
+            close = getattr(built.model, "close", None)
+            if callable(close):
+                close()  # the HTTP connections of the run's one model
     keys = [(task, k) for task, k in _episodes(cfg, components)]
     check_unique_filenames((task.id, k) for task, k in keys)
     _prepare(cfg, run_dir, components, force=force, command=command)

@@ -11,8 +11,10 @@ from __future__ import annotations
 import fnmatch
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
+from harecap import envs
+from harecap.config import RunConfig
 from harecap.core import Task
 from harecap.errors import ConfigError
 
@@ -49,6 +51,21 @@ def parse_shard(text: str) -> Shard:
     if not 1 <= index <= count:
         raise ConfigError(f"shard {text!r}: the index counts from 1, so it must be in 1..{count}")
     return Shard(index, count)
+
+
+def suite_tasks(cfg: RunConfig) -> list[Task]:
+    """The tasks ``cfg`` selects from its suite, in suite order (loads the suite from disk)."""
+    suite = cfg.suite
+    tasks = envs.load_suite(cfg.env, suite.name, max_steps=suite.max_steps, budget=suite.budget)
+    check_unique_ids(tasks)
+    return select_tasks(
+        tasks,
+        include=suite.tasks,
+        exclude=suite.exclude,
+        seeds=suite.seeds,
+        limit=suite.limit,
+        shard=parse_shard(suite.shard) if suite.shard else None,
+    )
 
 
 def matches_any(task_id: str, patterns: Sequence[str]) -> bool:
@@ -103,20 +120,6 @@ def select_tasks(
     if shard is not None:
         chosen = chosen[shard.index - 1 :: shard.count]
     return chosen
-
-
-def with_max_steps(tasks: Sequence[Task], max_steps: int | None) -> list[Task]:
-    """Override every task's step budget (``None`` keeps the suite's own budgets).
-
-    >>> t = Task(id="t", env="alfworld", suite="s", goal="g", max_steps=49)
-    >>> with_max_steps([t], 10)[0].max_steps
-    10
-    """
-    if max_steps is None:
-        return list(tasks)
-    if max_steps < 1:
-        raise ConfigError(f"suite.max_steps must be >= 1, got {max_steps}")
-    return [replace(task, max_steps=max_steps) for task in tasks]
 
 
 def episode_keys(
