@@ -96,3 +96,51 @@ def test_renumbering_ids_keeps_the_key(text: str, shift: int) -> None:
 @given(_TEXT)
 def test_case_and_spacing_do_not_matter(text: str) -> None:
     assert canonical_leaf_text(f"  {text.upper()}  ", RT) == canonical_leaf_text(text, RT)
+
+
+@pytest.mark.parametrize(
+    ("action", "key"),
+    [
+        ("Move robot1 from stove1 to board1", "move robot# from stove# to board#"),
+        ("Pick up lettuce1 from board1 using robot1", "pick up lettuce# from board# using robot#"),
+        (
+            "Stack cheese1 on top of bread1 using robot1",
+            "stack cheese# on top of bread# using robot#",
+        ),
+        (
+            "Fill pot1 with water from sink2 using robot1",
+            "fill pot# with water from sink# using robot#",
+        ),
+        (
+            "Boil pot1's contents on stove1 using robot1",
+            "boil pot#'s contents on stove# using robot#",
+        ),
+        (
+            "Fill bowl1 with pot1's contents using robot1",
+            "fill bowl# with pot#'s contents using robot#",
+        ),
+        ("Place lettuce1 on table10 using robot1", "place lettuce# on table# using robot#"),
+        ("Do nothing", "do nothing"),
+    ],
+)
+def test_robotouille_action_templates_with_the_env_syntax(action: str, key: str) -> None:
+    from harecap.envs.robotouille import ROBOTOUILLE_IDS
+
+    assert canonical_leaf_text(action, ROBOTOUILLE_IDS) == key
+
+
+@pytest.mark.parametrize(
+    ("action", "key"),
+    [
+        ("take spraybottle 2 from cabinet 2", "take spraybottle # from cabinet #"),
+        ("put mug 1 in/on desk 2", "put mug # in/on desk #"),
+        ("move apple 2 to fridge 1", "move apple # to fridge #"),
+        ("heat potato 1 with microwave 1", "heat potato # with microwave #"),
+        ("use desklamp 1", "use desklamp #"),
+        ("inventory", "inventory"),
+    ],
+)
+def test_alfworld_commands_with_the_env_syntax(action: str, key: str) -> None:
+    from harecap.envs.alfworld import ALFWORLD_IDS
+
+    assert canonical_leaf_text(action, ALFWORLD_IDS) == key
