@@ -10,6 +10,7 @@ Importing this package needs neither textworld nor alfworld; the first game load
 """
 
 from harecap.envs.alfworld.dialect import ALFWORLD_IDS, NOTHING_HAPPENS, Dialect, to_dialect
+from harecap.envs.alfworld.dump import dump_episode
 from harecap.envs.alfworld.env import AlfworldEnv
 from harecap.envs.alfworld.expert import walkthrough
 from harecap.envs.alfworld.games import (
@@ -32,6 +33,7 @@ __all__ = [
     "AlfworldEnv",
     "Dialect",
     "build_tiny_games",
+    "dump_episode",
     "find_task",
     "load_suite",
     "resolve_alfworld_dir",

@@ -91,9 +91,10 @@ class Engine:
             mods.lisp_parser.ParseError,
             mods.tatsu_exceptions.ParseException,
             SystemExit,  # fast-downward's translator exits on undeclared predicates and the like
-            KeyError,
+            LookupError,
             ValueError,
             TypeError,
+            AttributeError,
             AssertionError,
         )
         self.path: Path | None = None
@@ -113,9 +114,7 @@ class Engine:
             for info in infos.values():
                 info.name = demangler.demangle_alfred_name(info.id)
         except self._errors as e:
-            raise ConfigError(
-                f"{path}: corrupt game file, the engine cannot load it ({_say(e)})"
-            ) from e
+            raise ConfigError(f"{path}: {_cannot_load(e)}") from e
         self.path = path
 
     def reset(self) -> Any:
@@ -124,7 +123,7 @@ class Engine:
             with _argv_kept():
                 return self._env.reset()
         except self._errors as e:
-            raise ConfigError(f"{self.path}: the engine cannot start the game ({_say(e)})") from e
+            raise ConfigError(f"{self.path}: {_cannot_load(e)}") from e
 
     def step(self, command: str) -> Any:
         """Play one admissible command (the game's own dialect); returns the game state."""
@@ -155,6 +154,10 @@ class Engine:
         self.path = None
 
 
-def _say(error: BaseException) -> str:
-    text = str(error).strip().splitlines()
-    return f"{type(error).__name__}: {text[0] if text else ''}"
+def _cannot_load(error: BaseException) -> str:
+    lines = str(error).strip().splitlines()
+    said = f"{type(error).__name__}: {lines[0] if lines else ''}"
+    if isinstance(error, KeyError) and error.args == ("val1",):
+        # TextWorld fails this way when fast-downward's translator proves the goal unreachable.
+        return f"the engine cannot load the game ({said}): its goal cannot be reached"
+    return f"corrupt game file, the engine cannot load it ({said})"

@@ -5,9 +5,10 @@ Only the PDDL problems below are ours. The domain (``alfred.pddl``) and the text
 alfworld wheel; :func:`build_tiny_games` writes the game files into a cache folder the first
 time they are needed. Each game loads in well under a second.
 
-The room, as the engine names it: countertop 1 (a book and a knife), countertop 2 (an apple),
-cabinet 1 (closed, a mug), fridge 1 (closed), microwave 1 (closed), sinkbasin 1 and
-sidetable 1 (an apple and a desklamp). The agent starts in the middle of the room.
+The room, as the engine names it: countertop 1 (apple 2), countertop 2 (book 1, knife 1),
+cabinet 1 (closed; mug 1), fridge 1 (closed), microwave 1 (closed), sinkbasin 1 and
+sidetable 1 (apple 1, desklamp 1). The agent starts in the middle of the room. (ALFWorld
+numbers the objects of a class in reverse order of their PDDL ids.)
 """
 
 from __future__ import annotations

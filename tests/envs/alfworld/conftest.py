@@ -1,0 +1,57 @@
+"""Fixtures for the ALFWorld tests: the engine, a private cache for the tiny games, tasks."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from harecap.core import Task
+from harecap.envs.alfworld import load_suite
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """Build the tiny games under a temporary cache, not the user's."""
+    cache = tmp_path_factory.mktemp("cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("XDG_CACHE_HOME", str(cache))
+        yield cache
+
+
+@pytest.fixture(scope="session")
+def engine() -> None:
+    """Skip (fail in CI) when the alfworld extra is not installed."""
+    if importlib.util.find_spec("textworld") and importlib.util.find_spec("alfworld"):
+        return
+    message = "the ALFWorld engine is missing: pip install 'harecap[alfworld]'"
+    if os.environ.get("HARECAP_REQUIRE_SHARED") == "1":
+        pytest.fail(message)
+    pytest.skip(message)
+
+
+@pytest.fixture(scope="session")
+def tiny_tasks(engine: None) -> dict[str, Task]:
+    """The tiny games' tasks by task type."""
+    return {str(t.meta["task_type"]): t for t in load_suite("alfworld/tiny")}
+
+
+@pytest.fixture(scope="session")
+def eval_tasks(alfworld_data: Path) -> list[Task]:
+    return load_suite("alfworld/eval_out_of_distribution", alfworld_data)
+
+
+@pytest.fixture(scope="session")
+def small_real_games(eval_tasks: list[Task], alfworld_data: Path) -> dict[int, Task]:
+    """The evaluation game with the smallest file of each task type (the fastest to load)."""
+    smallest: dict[int, Task] = {}
+    for task in eval_tasks:
+        type_id = int(task.meta["type_id"])
+        size = (alfworld_data / str(task.meta["game"])).stat().st_size
+        best = smallest.get(type_id)
+        if best is None or size < (alfworld_data / str(best.meta["game"])).stat().st_size:
+            smallest[type_id] = task
+    return smallest
