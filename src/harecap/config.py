@@ -113,7 +113,9 @@ class RunConfig(_Config):
 
     method: Method
     """What the run evaluates: ``recap``, ``harecap`` (ReCAP with a rule library), ``react`` or
-    ``cot``. Reports pair each method with the ``recap`` run of the same suite and model."""
+    ``cot``. Reports pair each method with the ``recap`` run of the same suite and model. When
+    omitted it follows from the agent and grounder (a ReCAP agent with rules is ``harecap``), so
+    the ReCAP and HaReCAP presets differ in their grounder line only."""
     label: str = ""
     """Name of the run in reports; empty: the method, plus ``s=<min_support>`` for HaReCAP."""
     env: EnvConfig
@@ -129,6 +131,19 @@ class RunConfig(_Config):
     anew)."""
     repeats: int = Field(default=1, ge=1)
     """Play every task this many times, with sample indices ``sample_index ..``."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _derive_method(cls, data: Any) -> Any:
+        if not isinstance(data, Mapping) or "method" in data:
+            return data
+        agent_kind = _kind_of(data.get("agent"))
+        if agent_kind in ("react", "cot"):
+            return {**data, "method": agent_kind}
+        if agent_kind == "recap":
+            rules = "rules" in str(_kind_of(data.get("grounder")) or "none")
+            return {**data, "method": "harecap" if rules else "recap"}
+        return data  # the agent's own validation names the problem
 
     @model_validator(mode="after")
     def _consistent(self) -> RunConfig:
@@ -169,11 +184,21 @@ class RunConfig(_Config):
         return self.method
 
 
+def _kind_of(section: Any) -> Any:
+    if isinstance(section, Mapping):
+        return section.get("kind")
+    return getattr(section, "kind", None)
+
+
 # -- loading -----------------------------------------------------------------------------------
 
 
-def load_config(path: Path, overrides: Sequence[str] = ()) -> RunConfig:
+def load_config(
+    path: Path, overrides: Sequence[str] = (), *, updates: Mapping[str, Any] | None = None
+) -> RunConfig:
     """Read a YAML run config and apply ``a.b=value`` overrides (values parsed as JSON).
+
+    ``updates`` (nested plain values, e.g. from command-line flags) are merged in last.
 
     Raises:
         ConfigError: The file is missing or not YAML, an override is malformed, or the result
@@ -191,7 +216,8 @@ def load_config(path: Path, overrides: Sequence[str] = ()) -> RunConfig:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: a run config must be a mapping of sections, got {data!r}")
-    return config_from_data(apply_overrides(data, overrides), where=str(path))
+    merged = recursive_merge(apply_overrides(data, overrides), updates or {})
+    return config_from_data(merged, where=str(path))
 
 
 def config_from_data(data: Mapping[str, Any], *, where: str = "<config>") -> RunConfig:

@@ -1,7 +1,48 @@
-"""`harecap report`: placeholder until the command is implemented."""
+"""`harecap report`: the paper's tables and better statistics, from trajectories only."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
 
 import typer
+
+from harecap.cli.common import err_console
+from harecap.report.build import build_report, write_report
+
+DEFAULT_OUT = Path("harecap-out/report")
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the main app."""
+    app.command("report")(report)
+
+
+def report(
+    runs: Annotated[
+        list[Path], typer.Argument(help="Run directories (or episode files); shards merge.")
+    ],
+    baseline: Annotated[
+        list[Path] | None,
+        typer.Option(help="Run directory of the baseline (default: the recap runs)."),
+    ] = None,
+    out: Annotated[
+        Path, typer.Option("-o", "--out", help="Folder for report.md, CSV, LaTeX and PNG files.")
+    ] = DEFAULT_OUT,
+    seed: Annotated[int, typer.Option(help="Seed of the bootstrap resampling.")] = 0,
+    resamples: Annotated[int, typer.Option(help="Bootstrap resamples per interval.")] = 2000,
+    plots: Annotated[bool, typer.Option(help="Draw PNG plots.")] = True,
+) -> None:
+    """Print the report as Markdown and write its tables and plots to a folder.
+
+    Episodes are grouped by method, suite and model, as their trajectories
+    say. Each group is compared with the ReCAP run of its suite and model
+    (or with --baseline).
+
+    Example:
+        harecap report runs/recap-robotouille-sync-* runs/harecap-* -o out
+    """
+    built = build_report(runs, baselines=baseline or [], seed=seed, resamples=resamples)
+    files = write_report(built, out, plots=plots)
+    typer.echo(built.to_markdown(), nl=False)
+    err_console.print(f"wrote {len(files)} files to {out}", highlight=False, soft_wrap=True)

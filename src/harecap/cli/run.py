@@ -1,7 +1,236 @@
-"""`harecap run`: placeholder until the command is implemented."""
+"""`harecap run`: play a suite with one method and one model into a run directory."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Annotated, Any
 
 import typer
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+from harecap.cli.common import console, err_console
+from harecap.config import RunConfig, config_hash, load_config
+from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.progress import RunTotals
+from harecap.runs.runner import run_suite
+
+DEFAULT_ROOT = Path("runs")
+"""Where run directories go when ``-o`` is not given (relative to the working directory)."""
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the main app."""
+    app.command("run")(run)
+
+
+def run(
+    config: Annotated[Path, typer.Argument(help="Run config (YAML), e.g. configs/*.yaml.")],
+    overrides: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a config key: a.b=value (value parsed as JSON)."),
+    ] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option("-o", "--out", help="Run directory (default: runs/CONFIG-HASH)."),
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option("-w", "--workers", help="Episodes at once (one shared model).")
+    ] = None,
+    limit: Annotated[int | None, typer.Option(help="Play the first N selected tasks.")] = None,
+    tasks: Annotated[
+        list[str] | None, typer.Option("--tasks", help="Glob on task ids (repeatable).")
+    ] = None,
+    shard: Annotated[str | None, typer.Option(help="Play part i of n: i/n (from 1).")] = None,
+    resume: Annotated[
+        bool, typer.Option(help="Skip finished episodes; --no-resume plays all again.")
+    ] = True,
+    retry_errors: Annotated[
+        bool, typer.Option("--retry-errors", help="Play errored episodes again.")
+    ] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Add to a run directory of another config.")
+    ] = False,
+    no_cache: Annotated[
+        bool, typer.Option("--no-cache", help="Do not use the response cache.")
+    ] = False,
+    base_url: Annotated[
+        str | None, typer.Option("--base-url", help="OpenAI-compatible server URL.")
+    ] = None,
+    model: Annotated[str | None, typer.Option("--model", help="Model name to request.")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+) -> None:
+    """Run every selected task of a suite and write a resumable run directory.
+
+    Rerunning the same command resumes: finished episodes are skipped,
+    interrupted ones are played again. Ctrl-C stops at once; nothing
+    finished is lost.
+
+    Example:
+        harecap run configs/recap-robotouille-sync.yaml --workers 8 --limit 20
+            --base-url http://localhost:8000/v1 --model Qwen/Qwen3.5-27B
+    """
+    cfg = load_config(
+        config,
+        overrides or [],
+        updates=flag_updates(
+            workers=workers,
+            limit=limit,
+            tasks=tasks,
+            shard=shard,
+            no_cache=no_cache,
+            base_url=base_url,
+            model=model,
+        ),
+    )
+    run_dir = RunDir(out or default_run_dir(config, cfg))
+    err_console.print(f"run directory: {run_dir.root}", highlight=False, soft_wrap=True)
+    progress = None if quiet else RichProgress(label=cfg.display_label)
+    try:
+        results = run_suite(
+            cfg,
+            run_dir,
+            resume=resume,
+            retry_errors=retry_errors,
+            force=force,
+            progress=progress,
+        )
+    except KeyboardInterrupt:
+        if progress is not None:
+            progress.close()
+        err_console.print(
+            f"[yellow]interrupted[/]: finished episodes are kept in {run_dir.root}; rerun the "
+            "same command to resume",
+            highlight=False,
+            soft_wrap=True,
+        )
+        sys.stderr.flush()
+        os._exit(130)  # do not wait for the episodes still running: a resume redoes them
+    console.print(summary(results, cfg, run_dir), highlight=False, soft_wrap=True)
+
+
+def flag_updates(
+    *,
+    workers: int | None = None,
+    limit: int | None = None,
+    tasks: list[str] | None = None,
+    shard: str | None = None,
+    no_cache: bool = False,
+    base_url: str | None = None,
+    model: str | None = None,
+) -> dict[str, Any]:
+    """The config updates the command-line flags stand for.
+
+    >>> flag_updates(limit=3, base_url="http://localhost:8000/v1", no_cache=True)
+    {'suite': {'limit': 3}, 'model': {'cache': False, 'base_url': 'http://localhost:8000/v1'}}
+    """
+    updates: dict[str, Any] = {}
+    suite = {
+        key: value
+        for key, value in (("limit", limit), ("tasks", tasks), ("shard", shard))
+        if value is not None
+    }
+    model_updates: dict[str, Any] = {"cache": False} if no_cache else {}
+    if base_url is not None:
+        model_updates["base_url"] = base_url
+    if model is not None:
+        model_updates["model"] = model
+    if workers is not None:
+        updates["workers"] = workers
+    if suite:
+        updates["suite"] = suite
+    if model_updates:
+        updates["model"] = model_updates
+    return updates
+
+
+def default_run_dir(config_path: Path, cfg: RunConfig) -> Path:
+    """``runs/<config name>-<config hash>[-shard<i>of<n>]``: the same command, the same folder.
+
+    The hash leaves out task selection, so ``--limit 10`` and a later full run share a folder;
+    shards get their own folders so they can be merged by ``harecap report``.
+    """
+    name = f"{config_path.stem}-{config_hash(cfg)[:8]}"
+    if cfg.suite.shard:
+        index, count = cfg.suite.shard.split("/")
+        name += f"-shard{index}of{count}"
+    return DEFAULT_ROOT / name
+
+
+def summary(results: list[EpisodeResult], cfg: RunConfig, run_dir: RunDir) -> str:
+    """A few lines on what the run did."""
+    finished = [r for r in results if r.finished]
+    successes = sum(r.success for r in finished)
+    errors = sum(r.status == "error" for r in finished)
+    not_run = len(results) - len(finished)
+    rate = f"{100 * successes / len(finished):.1f}%" if finished else "n/a"
+    tokens = sum(r.total_tokens for r in finished)
+    calls = sum(r.n_calls for r in finished)
+    lines = [
+        f"[bold]{cfg.display_label}[/] on {cfg.suite.name}: {len(finished)} episodes, "
+        f"{successes} solved ({rate}), {errors} errors"
+        + (f", {not_run} not run (run cap reached)" if not_run else ""),
+        f"{calls:,} model calls, {tokens:,} tokens",
+    ]
+    if cfg.model.kind == "sim":
+        lines.append("[yellow]SIMULATED MODEL[/]: these are not a language model's results")
+    if errors:
+        lines.append(
+            f"[red]{errors} episodes raised[/]: see their 'error' in {run_dir.results_path}; "
+            "--retry-errors plays them again"
+        )
+    lines.append(f"report: harecap report {run_dir.root}")
+    return "\n".join(lines)
+
+
+class RichProgress:
+    """A rich progress bar with the success rate, calls and tokens so far."""
+
+    def __init__(self, *, label: str) -> None:
+        self._bar = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("solved {task.fields[rate]}"),
+            TextColumn("{task.fields[calls]} calls"),
+            TextColumn("{task.fields[tokens]} tokens"),
+            TextColumn("{task.fields[errors]}"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=err_console,
+        )
+        self._task = self._bar.add_task(
+            label, total=None, start=False, rate="-", calls="0", tokens="0", errors=""
+        )
+
+    def start(self, totals: RunTotals) -> None:
+        self._bar.start()
+        self._bar.start_task(self._task)
+        self.update(totals)
+
+    def update(self, totals: RunTotals) -> None:
+        self._bar.update(
+            self._task,
+            total=totals.total,
+            completed=totals.finished + totals.not_run,
+            rate=f"{100 * totals.success_rate:.1f}%" if totals.finished else "-",
+            calls=f"{totals.calls:,}",
+            tokens=f"{totals.tokens:,}",
+            errors=f"[red]{totals.errors} errors[/]" if totals.errors else "",
+        )
+
+    def stop(self, totals: RunTotals) -> None:
+        self.update(totals)
+        self.close()
+
+    def close(self) -> None:
+        """Stop redrawing (safe to call twice)."""
+        self._bar.stop()

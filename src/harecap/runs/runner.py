@@ -514,7 +514,9 @@ def _play_all(
         raise ConfigError(f"workers must be >= 1, got {workers}")
     results: dict[tuple[str, int], EpisodeResult] = {}
     queue = list(reversed(pending))
-    with _EnvPool(components.make_env) as envs, ThreadPoolExecutor(workers) as pool:
+    envs = _EnvPool(components.make_env)
+    pool = ThreadPoolExecutor(workers, thread_name_prefix="harecap-episode")
+    try:
         running: set[Future[EpisodeResult]] = set()
         while queue or running:
             while queue and len(running) < workers and not _capped(cfg, meter):
@@ -526,6 +528,12 @@ def _play_all(
             for future in finished:
                 result = future.result()
                 results[result.key] = result
+    except KeyboardInterrupt:
+        # Do not wait for running episodes: their partial files are redone on resume.
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+    envs.close()
     for task, k in reversed(queue):
         skipped = EpisodeResult(
             task_id=task.id, sample_index=k, status="not_run", termination="run_budget"
@@ -617,10 +625,8 @@ class _EnvPool:
         self._lock = threading.Lock()
         self._all: list[TextEnv] = []
 
-    def __enter__(self) -> _EnvPool:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
+    def close(self) -> None:
+        """Close every env made so far."""
         with self._lock:
             envs, self._all = self._all, []
         for env in envs:

@@ -1,0 +1,143 @@
+"""`harecap run` end to end: presets, flags, the run directory, resume, errors."""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from harecap.cli import app, main
+from harecap.config import load_config
+from harecap.llm.testserver import OpenAICompatServer, Step
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIGS = REPO / "configs"
+runner = CliRunner()
+
+WAIT = Step(content=json.dumps({"think": "wait", "subtasks": ["Do nothing", "Do nothing"]}),
+            prompt_tokens=50, completion_tokens=5)  # fmt: skip
+
+
+@pytest.fixture
+def server() -> Iterator[OpenAICompatServer]:
+    with OpenAICompatServer([WAIT], repeat_last=True, model="test-model") as s:
+        yield s
+
+
+def content_lines(path: Path) -> list[str]:
+    lines = path.read_text().splitlines()
+    return [line for line in lines if line.strip() and not line.lstrip().startswith("#")]
+
+
+@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.name)
+def test_every_preset_loads(path: Path) -> None:
+    cfg = load_config(path)
+    method = path.name.split("-")[0]
+    assert cfg.method == method
+    assert cfg.suite.name.startswith(cfg.env.kind + "/")
+
+
+@pytest.mark.parametrize("twin", ["robotouille-sync", "robotouille-async", "alfworld"])
+def test_recap_and_harecap_presets_differ_in_the_grounder_line_only(twin: str) -> None:
+    recap = content_lines(CONFIGS / f"recap-{twin}.yaml")
+    harecap = content_lines(CONFIGS / f"harecap-{twin}.yaml")
+    assert len(recap) == len(harecap)
+    differing = [(a, b) for a, b in zip(recap, harecap, strict=True) if a != b]
+    assert len(differing) == 1
+    assert all(line.startswith("grounder:") for line in differing[0])
+
+
+def run_args(server: OpenAICompatServer, data: Path, *extra: str) -> list[str]:
+    return [
+        "run",
+        str(CONFIGS / "recap-robotouille-sync.yaml"),
+        "--base-url", server.base_url,
+        "--model", "test-model",
+        "--set", f"env.data_dir={data}",
+        "--set", "model.tokenizer=none",
+        "--set", "model.api_key_env=HARECAP_NO_KEY",
+        "--set", "limits.max_calls=2",
+        "--tasks", "synchronous/0_*",
+        "--limit", "3",
+        "--workers", "2",
+        *extra,
+    ]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_run_writes_a_run_directory_resumes_and_reports(
+    tmp_path: Path, server: OpenAICompatServer, robotouille_data: Path
+) -> None:
+    out = tmp_path / "run"
+    result = runner.invoke(app, run_args(server, robotouille_data, "-o", str(out)))
+    assert result.exit_code == 0, result.output
+    assert "recap on robotouille/synchronous: 3 episodes, 0 solved (0.0%), 0 errors" in (
+        result.stdout
+    )
+    assert f"report: harecap report {out}" in result.stdout
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["config"]["model"]["base_url"] == server.base_url
+    assert manifest["config"]["suite"]["limit"] == 3
+    assert manifest["config"]["workers"] == 2
+    assert len((out / "results.jsonl").read_text().splitlines()) == 3
+    requests = len(server.chat_requests)
+    assert requests == 3 * 2
+
+    again = runner.invoke(app, run_args(server, robotouille_data, "-o", str(out)))
+    assert again.exit_code == 0, again.output
+    assert len(server.chat_requests) == requests  # everything was resumed, nothing re-asked
+    assert len(json.loads((out / "manifest.json").read_text())["sessions"]) == 2
+
+    report = runner.invoke(app, ["report", str(out), "-o", str(tmp_path / "report"), "--no-plots"])
+    assert report.exit_code == 0, report.output
+    assert "| test-model | recap | 0.0% ± 0.0 (n=3) |" in report.stdout
+    assert (tmp_path / "report" / "success.csv").exists()
+
+
+@pytest.mark.slow
+def test_run_default_directory_is_stable_per_config_and_shard(
+    tmp_path: Path,
+    server: OpenAICompatServer,
+    robotouille_data: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    for shard in ("1/2", "2/2"):
+        result = runner.invoke(app, [*run_args(server, robotouille_data, "--shard", shard), "-q"])
+        assert result.exit_code == 0, result.output
+    shards = sorted(p.name for p in (tmp_path / "runs").iterdir())
+    assert len(shards) == 2
+    assert shards[0].startswith("recap-robotouille-sync-")
+    assert shards[0].endswith("-shard1of2")
+    assert shards[1].endswith("-shard2of2")
+    counts = [
+        len((tmp_path / "runs" / s / "results.jsonl").read_text().splitlines()) for s in shards
+    ]
+    assert counts == [2, 1]  # the first 3 tasks, round robin
+    report = runner.invoke(app, ["report", *(f"runs/{s}" for s in shards), "--no-plots"])
+    assert report.exit_code == 0, report.output
+    assert "(n=3)" in report.stdout  # the shards merge into one group
+
+
+def test_bad_config_is_one_line_error_with_exit_code_2(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    config = tmp_path / "bad.yaml"
+    config.write_text((CONFIGS / "recap-robotouille-sync.yaml").read_text() + "wokers: 3\n")
+    monkeypatch.setattr(sys, "argv", ["harecap", "run", str(config)])
+    with pytest.raises(SystemExit) as exit_info:
+        main()
+    assert exit_info.value.code == 2
+    err = " ".join(capsys.readouterr().err.split())  # the error line may wrap
+    assert "wokers: Extra inputs are not permitted" in err
+
+
+def test_run_help_has_an_example() -> None:
+    result = runner.invoke(app, ["run", "--help"])
+    assert result.exit_code == 0
+    assert "Example:" in result.stdout
+    assert "--shard" in result.stdout
