@@ -211,14 +211,18 @@ class RunDir:
                 os.fsync(f.fileno())
 
     def append_result(self, result: EpisodeResult) -> None:
-        """Append one row and flush it to disk before returning."""
+        """Append one row and hand it to the operating system before returning.
+
+        Like trajectory lines, rows are flushed but not fsync'ed: they survive the process being
+        killed at any moment; after a crash of the machine itself, a row lost with the page
+        cache is rebuilt from its trajectory on resume (if that survived) or the episode is
+        played again.
+        """
         line = result.model_dump_json() + "\n"
         with self._lock:
             self.root.mkdir(parents=True, exist_ok=True)
             with self.results_path.open("a", encoding="utf-8") as f:
                 f.write(line)
-                f.flush()
-                os.fsync(f.fileno())
 
     # -- trajectories --------------------------------------------------------------------------
 
