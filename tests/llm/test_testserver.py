@@ -17,7 +17,7 @@ import pytest
 from harecap.core import Completion, Message, Usage
 from harecap.errors import ConfigError, LLMError
 from harecap.llm import ModelConfig, OpenAICompatModel, get_counter
-from harecap.llm.testserver import OpenAICompatServer, Step, load_script
+from harecap.llm.testserver import STATS_PATH, OpenAICompatServer, Step, load_script
 
 StartServer = Callable[..., OpenAICompatServer]
 MakeClient = Callable[..., OpenAICompatModel]
@@ -42,6 +42,18 @@ def test_binds_loopback_on_an_ephemeral_port(serve: StartServer) -> None:
     server = serve([Step()])
     assert server.base_url.startswith("http://127.0.0.1:")
     assert not server.base_url.endswith(":0/v1")
+
+
+def test_stats_report_counts_and_handling_times(serve: StartServer, client: MakeClient) -> None:
+    server = serve([Step(content="x")], repeat_last=True)
+    model = client(server)
+    model.complete(HI)
+    model.complete(HI)
+    stats = _get(server.base_url.removesuffix("/v1") + STATS_PATH)
+    assert (stats["chat_requests"], stats["max_in_flight"]) == (2, 1)
+    assert len(stats["handle_times_s"]) == 2
+    assert all(t > 0 for t in stats["handle_times_s"])
+    assert len(server.requests) == 2  # reading the stats is not recorded
 
 
 def test_unknown_route_is_404(serve: StartServer) -> None:

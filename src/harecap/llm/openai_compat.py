@@ -7,6 +7,12 @@ One object serves every episode of a run from many threads: it holds one sync
 an immediate retry for 200 answers whose body is not a chat completion, and turns every final
 failure into an :class:`~harecap.errors.LLMError` that says what to fix.
 
+Requests go through the SDK's raw route, ``client.post("/chat/completions", body=...,
+cast_to=httpx2.Response)``, which keeps its retries, timeouts and headers but skips the
+per-call conversion of the parameters into the SDK's typed dicts (about 0.3 ms per message,
+9 ms for a 30-message conversation). The body is parsed here; the retries taken are read from
+the last attempt's ``x-stainless-retry-count`` header.
+
 The ``openai`` package is imported when the first model is built, not when this module is.
 """
 
@@ -115,12 +121,12 @@ class OpenAICompatModel:
             LLMError: The server failed after the retry budget, or answered an error that a
                 retry cannot fix; the message names the status, the server and what to do.
         """
-        params = request_params(self.config, messages)
+        body = request_body(self.config, messages)
         retries = 0
         with self._slots:
             started = time.perf_counter()
             for attempt in range(self.config.max_retries + 1):
-                raw_body, retries_taken = self._post(params)
+                raw_body, retries_taken = self._post(body)
                 retries += retries_taken
                 try:
                     parsed = parse_reply(raw_body)
@@ -153,12 +159,13 @@ class OpenAICompatModel:
     ) -> None:
         self.close()
 
-    def _post(self, params: Mapping[str, Any]) -> tuple[bytes, int]:
+    def _post(self, body: Mapping[str, Any]) -> tuple[bytes, int]:
         """POST once through the SDK (which retries); return the body and the retries taken."""
-        import openai  # already imported by _build_client; cheap here
+        import httpx2  # both already imported by _build_client
+        import openai
 
         try:
-            raw = self._client.chat.completions.with_raw_response.create(**params)
+            response = self._client.post("/chat/completions", body=body, cast_to=httpx2.Response)
         except openai.APIStatusError as e:
             raise LLMError(_status_message(self.config, e.status_code, e.response.text)) from e
         except openai.APITimeoutError as e:
@@ -174,7 +181,7 @@ class OpenAICompatModel:
             ) from e
         except openai.APIError as e:
             raise LLMError(f"{self.config.base_url}: request failed: {e}") from e
-        return raw.content, raw.retries_taken
+        return response.content, int(response.request.headers.get("x-stainless-retry-count", 0))
 
     def _completion(
         self, messages: Sequence[Message], parsed: ParsedReply, *, latency_s: float, retries: int
@@ -222,17 +229,17 @@ def request_identity(config: ModelConfig) -> dict[str, Any]:
     }
 
 
-def request_params(config: ModelConfig, messages: Sequence[Message]) -> dict[str, Any]:
-    """Keyword arguments for ``client.chat.completions.create`` (pure).
+def request_body(config: ModelConfig, messages: Sequence[Message]) -> dict[str, Any]:
+    """The JSON body of a chat request (pure); ``extra_body`` is merged last, as the SDK does.
 
     >>> cfg = ModelConfig(model="m", temperature=0.0, json_mode=True, max_tokens=None,
     ...                   extra_body={"chat_template_kwargs": {"enable_thinking": False}})
-    >>> request_params(cfg, [Message("user", "hi")])  # doctest: +NORMALIZE_WHITESPACE
+    >>> request_body(cfg, [Message("user", "hi")])  # doctest: +NORMALIZE_WHITESPACE
     {'model': 'm', 'messages': [{'role': 'user', 'content': 'hi'}], 'temperature': 0.0,
      'response_format': {'type': 'json_object'},
-     'extra_body': {'chat_template_kwargs': {'enable_thinking': False}}}
+     'chat_template_kwargs': {'enable_thinking': False}}
     """
-    params: dict[str, Any] = {
+    body: dict[str, Any] = {
         "model": config.model,
         "messages": [{"role": m.role, "content": m.content} for m in messages],
     }
@@ -242,12 +249,11 @@ def request_params(config: ModelConfig, messages: Sequence[Message]) -> dict[str
         "max_tokens": config.max_tokens,
         "seed": config.seed,
     }
-    params.update({k: v for k, v in optional.items() if v is not None})
+    body.update({k: v for k, v in optional.items() if v is not None})
     if config.json_mode:
-        params["response_format"] = {"type": "json_object"}
-    if config.extra_body:
-        params["extra_body"] = dict(config.extra_body)
-    return params
+        body["response_format"] = {"type": "json_object"}
+    body.update(config.extra_body)
+    return body
 
 
 def parse_reply(raw: bytes) -> ParsedReply:

@@ -2,7 +2,8 @@
 
 It answers ``POST /v1/chat/completions`` either from a *script* (a list of :class:`Step`, one per
 request, in order) or from a *responder*, a function from the request to a
-:class:`~harecap.core.Completion`. It also answers ``GET /v1/models`` and records every request.
+:class:`~harecap.core.Completion`. It also answers ``GET /v1/models``, records every request,
+and reports counts and handling times at ``GET /harecap/stats``.
 
 A script can play every failure a client must survive: status codes (429/500 with
 ``Retry-After``), delays (to trigger client timeouts), dropped connections, malformed bodies,
@@ -55,6 +56,10 @@ ReasoningField = Literal["reasoning", "reasoning_content"]
 """Where the reasoning text goes in the reply message (vLLM: ``reasoning``; SGLang and
 llama.cpp: ``reasoning_content``)."""
 
+STATS_PATH = "/harecap/stats"
+"""``GET`` this path (on the server root, not under ``/v1``) for :meth:`OpenAICompatServer.stats`,
+e.g. from another process when the server runs under ``harecap serve``."""
+
 _POLL_S = 0.02
 """How often the serving loop checks for shutdown (``close()`` waits at most this long)."""
 _ROLES: frozenset[str] = frozenset({"system", "user", "assistant"})
@@ -92,7 +97,7 @@ class Step(BaseModel):
     retry_after_s: float | None = None
     """``Retry-After`` header (seconds, fractions allowed) on an error status."""
     delay_s: float = Field(default=0.0, ge=0)
-    """Wait this long before answering (triggers client timeouts)."""
+    """Answer this long after the request arrived (plays latency; triggers client timeouts)."""
     fault: Literal["drop", "malformed", "no_choices"] | None = None
     """``drop``: close the connection without answering; ``malformed``: a 200 whose body is not
     JSON; ``no_choices``: valid JSON without ``choices``."""
@@ -219,9 +224,18 @@ class OpenAICompatServer:
 
     @property
     def handle_times_s(self) -> tuple[float, ...]:
-        """Seconds spent handling each chat request after its headers were parsed (with delays)."""
+        """Seconds spent on each chat request from its request line to the reply (with delays)."""
         with self._lock:
             return tuple(self._handle_s)
+
+    def stats(self) -> dict[str, Any]:
+        """What ``GET /harecap/stats`` returns: request count, peak concurrency, handling times."""
+        with self._lock:
+            return {
+                "chat_requests": self._chat_count,
+                "max_in_flight": self._max_in_flight,
+                "handle_times_s": list(self._handle_s),
+            }
 
     def start(self) -> OpenAICompatServer:
         """Serve in a background thread; returns ``self``."""
@@ -301,6 +315,7 @@ class OpenAICompatServer:
 
 class _Httpd(ThreadingHTTPServer):
     daemon_threads = True
+    request_queue_size = 256  # socketserver's default backlog of 5 resets bursts of connections
 
     def __init__(
         self,
@@ -323,6 +338,13 @@ class _Reply:
 class _Handler(BaseHTTPRequestHandler):
     protocol_version = "HTTP/1.1"
     server_version = "harecap-testserver"
+    disable_nagle_algorithm = True  # else a small reply can wait ~40 ms for a delayed ACK
+    _started = 0.0
+
+    def parse_request(self) -> bool:
+        """Parse the headers, noting when the request line arrived (for ``handle_times_s``)."""
+        self._started = time.perf_counter()
+        return super().parse_request()
 
     def log_message(self, format: str, *args: Any) -> None:  # stdlib's name
         """Silence the default per-request log on stderr."""
@@ -332,6 +354,9 @@ class _Handler(BaseHTTPRequestHandler):
         return cast(_Httpd, self.server).app
 
     def do_GET(self) -> None:
+        if self.path.rstrip("/") == STATS_PATH:  # not recorded: it reads the records
+            self._send(_json_reply(200, self.app.stats()))
+            return
         self.app._record("GET", self.path, _lower(self.headers.items()), {}, chat=False)
         if self.path.rstrip("/").endswith("/models"):
             models = {"object": "list", "data": [
@@ -342,7 +367,7 @@ class _Handler(BaseHTTPRequestHandler):
             self._send(_error(404, f"no route GET {self.path}", "not_found_error"))
 
     def do_POST(self) -> None:
-        started = time.perf_counter()
+        started = self._started or time.perf_counter()
         raw = self.rfile.read(int(self.headers.get("Content-Length") or 0))
         body = _parse_body(raw)
         chat = self.path.rstrip("/").endswith("/chat/completions")
@@ -381,7 +406,7 @@ class _Handler(BaseHTTPRequestHandler):
                 f"test server script exhausted after {len(self.app.script)} replies",
                 "invalid_request_error",
             )
-        self.app._wait(step.delay_s)
+        self.app._wait(step.delay_s - (time.perf_counter() - self._started))  # from arrival
         return _scripted_reply(step, messages, body, index=request.index, model=self.app.model)
 
     def _send(self, reply: _Reply) -> None:
@@ -393,7 +418,6 @@ class _Handler(BaseHTTPRequestHandler):
                 self.send_header(name, value)
             self.end_headers()
             self.wfile.write(reply.body)
-            self.wfile.flush()
         except (BrokenPipeError, ConnectionResetError):
             self.close_connection = True  # the client gave up (e.g. its timeout fired)
 
