@@ -141,3 +141,31 @@ def test_run_help_has_an_example() -> None:
     assert result.exit_code == 0
     assert "Example:" in result.stdout
     assert "--shard" in result.stdout
+
+
+@pytest.mark.slow
+def test_experiment_runs_every_stage_and_prints_the_report(
+    tmp_path: Path, server: OpenAICompatServer, robotouille_data: Path
+) -> None:
+    args = [
+        "experiment",
+        str(CONFIGS / "recap-robotouille-sync.yaml"),
+        "--base-url", server.base_url,
+        "--model", "test-model",
+        "--set", f"env.data_dir={robotouille_data}",
+        "--set", "model.tokenizer=none",
+        "--set", "limits.max_calls=2",
+        "--tasks", "synchronous/0_*",
+        "--limit", "2",
+        "--support", "1",
+        "--support", "2",
+        "-o", str(tmp_path / "exp"),
+        "-q",
+    ]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    stages = sorted(p.name for p in (tmp_path / "exp").iterdir())
+    assert stages == ["harecap-s1", "harecap-s2", "harecap-s2-heldout-1",
+                      "harecap-s2-heldout-2", "recap", "report", "rules"]  # fmt: skip
+    assert "| test-model | harecap s=2 held-out |" in result.stdout
+    assert (tmp_path / "exp" / "report" / "report.md").exists()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -234,6 +235,16 @@ def test_run_suite_refuses_a_run_dir_of_another_config(tmp_path: Path) -> None:
         run_dir,
         components=components(walk_tasks(1)),
     )  # fmt: skip
+
+
+def test_run_suite_refuses_a_run_dir_played_with_another_library(tmp_path: Path) -> None:
+    run_dir = RunDir(tmp_path / "run")
+    first = dataclasses.replace(components(walk_tasks(1)), library_hash="aaa")
+    run_suite(make_cfg(), run_dir, components=first)
+    run_suite(make_cfg(), run_dir, components=first)
+    other = dataclasses.replace(components(walk_tasks(1)), library_hash="bbb")
+    with pytest.raises(ConfigError, match="another rule library"):
+        run_suite(make_cfg(), run_dir, components=other)
 
 
 def test_run_suite_run_cap_records_the_rest_as_not_run_and_resume_plays_them(

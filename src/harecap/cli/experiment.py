@@ -1,7 +1,103 @@
-"""`harecap experiment`: placeholder until the command is implemented."""
+"""`harecap experiment`: the paper's protocol in one resumable command, then the report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
 
 import typer
+
+from harecap.cli.common import err_console
+from harecap.cli.run import DEFAULT_ROOT, RichProgress, flag_updates
+from harecap.config import config_hash, load_config
+from harecap.report.build import build_report, write_report
+from harecap.runs.experiment import run_experiment
+from harecap.runs.progress import Progress
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the main app."""
+    app.command("experiment")(experiment)
+
+
+def experiment(
+    config: Annotated[Path, typer.Argument(help="The ReCAP baseline config (YAML).")],
+    overrides: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a config key: a.b=value (value parsed as JSON)."),
+    ] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option("-o", "--out", help="Experiment folder (default: runs/experiment-...)."),
+    ] = None,
+    support: Annotated[
+        list[int] | None,
+        typer.Option("--support", help="Support threshold m (repeatable; default 1 2 4)."),
+    ] = None,
+    heldout_support: Annotated[
+        list[int] | None,
+        typer.Option("--heldout-support", help="m of the held-out variant (default 2)."),
+    ] = None,
+    heldout: Annotated[
+        bool, typer.Option(help="Also learn rules on disjoint episodes (two folds).")
+    ] = True,
+    workers: Annotated[
+        int | None, typer.Option("-w", "--workers", help="Episodes at once (one shared model).")
+    ] = None,
+    limit: Annotated[int | None, typer.Option(help="Play the first N selected tasks.")] = None,
+    tasks: Annotated[
+        list[str] | None, typer.Option("--tasks", help="Glob on task ids (repeatable).")
+    ] = None,
+    no_cache: Annotated[
+        bool, typer.Option("--no-cache", help="Do not use the response cache.")
+    ] = False,
+    base_url: Annotated[
+        str | None, typer.Option("--base-url", help="OpenAI-compatible server URL.")
+    ] = None,
+    model: Annotated[str | None, typer.Option("--model", help="Model name to request.")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the report's bootstrap.")] = 0,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")] = False,
+) -> None:
+    """ReCAP baseline, rules from its successes, HaReCAP at each m, the report.
+
+    The held-out variant learns each fold's rules from the other fold's
+    episodes, so no task is evaluated with rules learned on it. Rerunning
+    the same command resumes every stage.
+
+    Example:
+        harecap experiment configs/recap-robotouille-sync.yaml --limit 20
+            --base-url http://localhost:8000/v1 --model Qwen/Qwen3.5-27B -w 8
+    """
+    cfg = load_config(
+        config,
+        overrides or [],
+        updates=flag_updates(
+            workers=workers,
+            limit=limit,
+            tasks=tasks,
+            no_cache=no_cache,
+            base_url=base_url,
+            model=model,
+        ),
+    )
+    folder = out or DEFAULT_ROOT / f"experiment-{config.stem}-{config_hash(cfg)[:8]}"
+
+    def progress(label: str) -> Progress | None:
+        err_console.print(f"[bold]{label}[/] -> {folder}", highlight=False, soft_wrap=True)
+        return None if quiet else RichProgress(label=label)
+
+    done = run_experiment(
+        cfg,
+        folder,
+        supports=support or [1, 2, 4],
+        heldout_supports=(heldout_support or [2]) if heldout else [],
+        progress=progress,
+    )
+    report = build_report(done.run_dirs, seed=seed)
+    files = write_report(report, folder / "report")
+    typer.echo(report.to_markdown(), nl=False)
+    err_console.print(
+        f"report: {folder / 'report' / 'report.md'} ({len(files)} files)",
+        highlight=False,
+        soft_wrap=True,
+    )

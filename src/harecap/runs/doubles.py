@@ -65,11 +65,14 @@ def walk_tasks(
 class WalkEnv:
     """A corridor of cells: ``forward`` moves one cell, ``wait`` does nothing.
 
-    ``Task.meta["target"]`` is the winning cell (default 3). ``Task.meta["explode_at"]`` makes
-    that step raise ``RuntimeError``, to test how the runner handles a failing episode.
+    With ``named=True`` the actions name the cells (``step to cell3``, ``wait at cell2``), so
+    rules can be learned from the episodes. ``Task.meta["target"]`` is the winning cell
+    (default 3). ``Task.meta["explode_at"]`` makes that step raise ``RuntimeError``, to test how
+    the runner handles a failing episode.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, *, named: bool = False) -> None:
+        self.named = named
         self.position = 0
         self.target = 3
         self.t = 0
@@ -86,14 +89,15 @@ class WalkEnv:
         self.t += 1
         if self.t == self.explode_at:
             raise RuntimeError(f"the walk env exploded at step {self.t}")
-        valid = action in WALK_ACTIONS
-        if action == "forward":
+        actions = self.actions()
+        valid = action in actions
+        if valid and action == actions[0]:
             self.position += 1
         success = self.position >= self.target
         observation = (
             self._observation()
             if valid
-            else Observation(text="Nothing happens.", valid_actions=WALK_ACTIONS)
+            else Observation(text="Nothing happens.", valid_actions=actions)
         )
         return StepResult(
             observation, float(success), success, False, {"success": success, "valid_action": valid}
@@ -102,10 +106,16 @@ class WalkEnv:
     def close(self) -> None:
         self.closed = True
 
+    def actions(self) -> tuple[str, ...]:
+        """The valid actions here: move on first, then wait."""
+        if self.named:
+            return (f"step to cell{self.position + 1}", f"wait at cell{self.position}")
+        return WALK_ACTIONS
+
     def _observation(self) -> Observation:
         return Observation(
             text=f"You stand on cell{self.position}. The goal is cell{self.target}.",
-            valid_actions=WALK_ACTIONS,
+            valid_actions=self.actions(),
         )
 
 
@@ -115,7 +125,8 @@ class StepAgent:
     A reply that is not a valid action is answered with feedback and asked again, up to
     ``max_retries`` times; then the episode ends with a parse error. The reply ``finish`` stops.
     Every call is recorded as an ``llm_call`` event (``grounding`` when the reply is a valid
-    action).
+    action). ``node_task`` (a format string over ``{action}``) becomes every action's leaf
+    task, so rules can be learned from the episodes.
     """
 
     def __init__(
@@ -126,8 +137,10 @@ class StepAgent:
         episode_id: str = "",
         sample_index: int = 0,
         max_retries: int = 2,
+        node_task: str | None = None,
     ) -> None:
         self.model = model
+        self.node_task = node_task
         self.recorder = recorder
         self.episode_id = episode_id
         self.sample_index = sample_index
@@ -151,7 +164,8 @@ class StepAgent:
             if text == "finish":
                 return Finish("the model said finish")
             if text in observation.valid_actions:
-                return Act(action=text, source="llm", call_id=call_id)
+                task = self.node_task.format(action=text) if self.node_task else None
+                return Act(action=text, source="llm", call_id=call_id, node_task=task)
             messages = [
                 *messages,
                 Message("assistant", text),

@@ -439,6 +439,12 @@ def _prepare(
             f"{run_dir.root} holds a run of another config (hash {old.config_hash}, this one "
             f"{digest}); choose another output directory with -o, or pass --force to add to it"
         )
+    if old is not None and old.library_hash != components.library_hash and not force:
+        raise ConfigError(
+            f"{run_dir.root} was played with another rule library (sha256 {old.library_hash}, "
+            f"now {components.library_hash}); its episodes would mix two libraries. Choose "
+            "another output directory with -o, or pass --force to add to it"
+        )
     run_dir.repair_results()
     session = Session(
         started_at=_now(),

@@ -1,0 +1,205 @@
+"""The paper's protocol as one resumable function, plus the held-out variant the paper lacks.
+
+``run_experiment(baseline_cfg, out)``:
+
+1. plays the ReCAP baseline into ``out/recap``;
+2. learns a rule library from its successful episodes (``out/rules/all.json``);
+3. plays HaReCAP with that library at each support threshold m into ``out/harecap-s<m>``
+   (the paper: m = 1, 2, 4);
+4. the held-out variant: splits the tasks into two folds (alternating within each task type, so
+   both folds hold every type), learns one library per fold from the baseline's episodes of that
+   fold, and plays each fold with the *other* fold's library (``out/harecap-s<m>-heldout-<f>``).
+   Every task is then evaluated with rules learned on episodes disjoint from it; the two folds
+   share the label ``harecap s=<m> held-out`` and merge into one group in the report.
+
+Every step is a normal run directory, so rerunning the experiment resumes it. The report is
+built by the caller (``harecap experiment``) from ``out``.
+"""
+
+from __future__ import annotations
+
+import glob
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from harecap import rules
+from harecap.config import RunConfig, config_from_data
+from harecap.core import Task
+from harecap.errors import ConfigError
+from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.progress import Progress
+from harecap.runs.runner import Components, run_suite
+from harecap.runs.tasks import suite_tasks
+from harecap.trajectory import read_episodes
+
+ProgressFactory = Callable[[str], Progress | None]
+"""Makes the progress display of one stage from its label (the CLI's progress bar)."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Stage:
+    """One run of an experiment."""
+
+    label: str
+    run_dir: Path
+    results: tuple[EpisodeResult, ...]
+    library: Path | None = None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Experiment:
+    """What :func:`run_experiment` played, in order; every stage is a run directory."""
+
+    out: Path
+    stages: tuple[Stage, ...]
+
+    @property
+    def run_dirs(self) -> list[Path]:
+        """The run directories, baseline first (what ``harecap report`` takes)."""
+        return [s.run_dir for s in self.stages]
+
+
+def run_experiment(
+    baseline: RunConfig,
+    out: Path,
+    *,
+    supports: Sequence[int] = (1, 2, 4),
+    heldout_supports: Sequence[int] = (2,),
+    workers: int | None = None,
+    progress: ProgressFactory | None = None,
+    tasks: Sequence[Task] | None = None,
+    build: Callable[[RunConfig], Components] | None = None,
+) -> Experiment:
+    """Play the ReCAP baseline, learn libraries, play HaReCAP at each support threshold.
+
+    Args:
+        baseline: A ReCAP config (``method: recap``); its suite, model and agent are used by
+            every stage.
+        out: The experiment folder (one run directory per stage, libraries in ``rules/``).
+        supports: Support thresholds of the paper protocol (library from every success).
+        heldout_supports: Thresholds of the held-out variant (empty: skip it).
+        workers: Episodes at once in each stage (default: the config's).
+        progress: Makes a progress display per stage.
+        tasks: The baseline's selected tasks, when already loaded (default: from the config).
+        build: Builds each stage's parts from its config (default: the composition root;
+            tests pass doubles).
+
+    Raises:
+        ConfigError: ``baseline`` is not a ReCAP config, or a threshold is below 1.
+    """
+    if baseline.method != "recap":
+        raise ConfigError(
+            f"an experiment starts from a ReCAP config (method: recap), got {baseline.method!r}"
+        )
+    if any(m < 1 for m in (*supports, *heldout_supports)):
+        raise ConfigError("support thresholds must be >= 1")
+    show = progress or (lambda label: None)
+    if tasks is not None:
+        selected = list(tasks)
+    elif build is not None:
+        selected = list(build(baseline).tasks)
+    else:
+        selected = suite_tasks(baseline)
+
+    def play(label: str, cfg: RunConfig, name: str, library: Path | None = None) -> Stage:
+        run_dir = out / name
+        parts = build(cfg) if build is not None else None
+        results = run_suite(
+            cfg, RunDir(run_dir), workers=workers, progress=show(label), components=parts
+        )
+        return Stage(label=label, run_dir=run_dir, results=tuple(results), library=library)
+
+    stages = [play("recap", baseline, "recap")]
+    base_dir = stages[0].run_dir
+    everything = out / "rules" / "all.json"
+    _learn(base_dir, everything, task_ids=None)
+    for m in supports:
+        cfg = harecap_config(baseline, library=everything, min_support=m)
+        stages.append(play(cfg.display_label, cfg, f"harecap-s{m}", everything))
+
+    if heldout_supports:
+        folds = assign_folds(selected)
+        fold_ids = [{t.id for t in selected if folds[t.id] == f} for f in (0, 1)]
+        libraries = [out / "rules" / f"fold{f + 1}.json" for f in (0, 1)]
+        for f in (0, 1):
+            _learn(base_dir, libraries[f], task_ids=fold_ids[f])
+        for m in heldout_supports:
+            label = f"harecap s={m} held-out"
+            for f in (0, 1):
+                if not fold_ids[f]:
+                    continue
+                other = libraries[1 - f]
+                cfg = harecap_config(
+                    baseline, library=other, min_support=m, label=label, task_ids=fold_ids[f]
+                )
+                stages.append(play(label, cfg, f"harecap-s{m}-heldout-{f + 1}", other))
+    return Experiment(out=out, stages=tuple(stages))
+
+
+def harecap_config(
+    baseline: RunConfig,
+    *,
+    library: Path,
+    min_support: int,
+    label: str = "",
+    task_ids: Sequence[str] | set[str] | None = None,
+) -> RunConfig:
+    """The HaReCAP twin of a ReCAP config: the same everything plus a rule library.
+
+    The library goes behind the baseline's grounder (``exact`` becomes ``exact+rules``,
+    ``none`` becomes ``rules``). With ``task_ids`` the twin plays exactly those tasks (no
+    limit or shard).
+    """
+    data: dict[str, Any] = baseline.model_dump(mode="json")
+    kind = "exact+rules" if baseline.grounder.kind.startswith("exact") else "rules"
+    data["method"] = "harecap"
+    data["label"] = label
+    data["grounder"] = {
+        **data["grounder"],
+        "kind": kind,
+        "library": str(library),
+        "min_support": min_support,
+    }
+    if task_ids is not None:
+        data["suite"] = {
+            **data["suite"],
+            "tasks": [glob.escape(i) for i in sorted(task_ids)],
+            "exclude": [],
+            "limit": None,
+            "shard": None,
+        }
+    return config_from_data(data, where=f"HaReCAP s={min_support} twin of the baseline")
+
+
+def assign_folds(tasks: Sequence[Task]) -> Mapping[str, int]:
+    """Fold 0 or 1 per task id, alternating in suite order within each task type.
+
+    The type is ``meta.task_name`` (Robotouille), ``meta.task_type`` (ALFWorld), else the id
+    without its last part, so both folds hold every type.
+
+    >>> ts = [Task(id=f"sync/0_x/{s}", env="robotouille", suite="s", goal="g", seed=s)
+    ...       for s in (42, 84, 126)]
+    >>> dict(assign_folds(ts))
+    {'sync/0_x/42': 0, 'sync/0_x/84': 1, 'sync/0_x/126': 0}
+    """
+    seen: dict[str, int] = {}
+    folds: dict[str, int] = {}
+    for task in tasks:
+        kind = str(task.meta.get("task_name") or task.meta.get("task_type") or "")
+        kind = kind or task.id.rsplit("/", 1)[0]
+        folds[task.id] = seen.get(kind, 0) % 2
+        seen[kind] = seen.get(kind, 0) + 1
+    return folds
+
+
+def _learn(run_dir: Path, path: Path, *, task_ids: set[str] | None) -> None:
+    """Learn a library from the successful episodes of ``run_dir`` (of ``task_ids`` only)."""
+    episodes = [
+        e
+        for e in read_episodes([run_dir])
+        if e.finished and (task_ids is None or e.start.task_id in task_ids)
+    ]
+    library = rules.learn_library(episodes, source_runs=(run_dir.name,))
+    library.save(path)

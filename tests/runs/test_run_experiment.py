@@ -1,0 +1,134 @@
+"""The experiment protocol: baseline, libraries, thresholds, held-out folds, resume."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from harecap.config import RunConfig, config_from_data
+from harecap.core import ChatModel, Task
+from harecap.errors import ConfigError
+from harecap.report.build import build_report
+from harecap.rules import load_library
+from harecap.runs.compose import library_hash
+from harecap.runs.doubles import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
+from harecap.runs.experiment import assign_folds, harecap_config, run_experiment
+from harecap.runs.runner import Components, RunHeader, episode_id
+from harecap.runs.tasks import select_tasks
+from harecap.trajectory import Recorder
+
+TASKS = walk_tasks(6, target=2)
+BASE = config_from_data(
+    {
+        "env": {"kind": "robotouille"},
+        "suite": {"name": "robotouille/walk", "limit": 6},
+        "model": {"kind": "scripted", "model": "walk-model"},
+        "agent": {"kind": "recap", "prompt_pack": "robotouille_sync"},
+        "grounder": {"kind": "exact"},
+    }
+)
+
+
+class Builder:
+    """Builds a stage's parts from its config, as the composition root does, with doubles."""
+
+    def __init__(self) -> None:
+        self.model = WalkModel()
+        self.configs: list[RunConfig] = []
+
+    def __call__(self, cfg: RunConfig) -> Components:
+        self.configs.append(cfg)
+        s = cfg.suite
+        tasks = select_tasks(TASKS, include=s.tasks, exclude=s.exclude, limit=s.limit)
+
+        def make_agent(m: ChatModel, recorder: Recorder, task: Task, k: int) -> StepAgent:
+            return StepAgent(
+                m, recorder, episode_id=episode_id(task.id, k), node_task="go on: {action}"
+            )
+
+        settings: dict[str, Any] = {
+            "label": cfg.display_label,
+            "grounder": cfg.grounder.model_dump(mode="json"),
+        }
+        return Components(
+            tasks=tasks,
+            model=self.model,
+            make_env=lambda: WalkEnv(named=True),
+            make_agent=make_agent,
+            header=RunHeader(
+                method=cfg.method, model="walk-model", id_syntax=WALK_IDS, settings=settings
+            ),  # fmt: skip
+            library_hash=library_hash(cfg),
+        )
+
+
+def test_experiment_plays_every_stage_and_resumes(tmp_path: Path) -> None:
+    out = tmp_path / "exp"
+    builder = Builder()
+    experiment = run_experiment(BASE, out, supports=(1, 2), build=builder)
+    labels = [stage.label for stage in experiment.stages]
+    assert labels == ["recap", "harecap s=1", "harecap s=2", *["harecap s=2 held-out"] * 2]
+    assert [p.name for p in experiment.run_dirs] == [
+        "recap", "harecap-s1", "harecap-s2", "harecap-s2-heldout-1", "harecap-s2-heldout-2"
+    ]  # fmt: skip
+    assert all(len(s.results) == 6 for s in experiment.stages[:3])
+
+    everything = load_library(out / "rules" / "all.json")
+    assert [(r.task_key, r.action_key, r.support) for r in everything.rules] == [
+        ("go on step to cell#", "step to cell#", 6)
+    ]
+    fold1 = load_library(out / "rules" / "fold1.json")
+    assert fold1.rules[0].support == 3
+
+    harecap = builder.configs[2]
+    assert (harecap.method, harecap.grounder.kind, harecap.grounder.min_support) == (
+        "harecap", "exact+rules", 1
+    )  # fmt: skip
+    first, second = builder.configs[4], builder.configs[5]
+    assert first.grounder.library == out / "rules" / "fold2.json"  # the other fold's rules
+    assert second.grounder.library == out / "rules" / "fold1.json"
+    assert set(first.suite.tasks).isdisjoint(second.suite.tasks)
+    assert sorted((*first.suite.tasks, *second.suite.tasks)) == sorted(t.id for t in TASKS)
+
+    report = build_report(experiment.run_dirs)
+    groups = {g.label: len(g.rows) for g in report.groups}
+    assert groups == {"recap": 6, "harecap s=1": 6, "harecap s=2": 6, "harecap s=2 held-out": 6}
+
+    calls = builder.model.calls
+    run_experiment(BASE, out, supports=(1, 2), build=Builder())
+    again = Builder()
+    run_experiment(BASE, out, supports=(1, 2), build=again)
+    assert again.model.calls == 0  # everything resumed
+    assert calls == builder.model.calls
+    manifest = json.loads((out / "harecap-s2" / "manifest.json").read_text())
+    assert manifest["library_hash"] == library_hash(harecap)
+
+
+def test_experiment_needs_a_recap_baseline(tmp_path: Path) -> None:
+    cfg = harecap_config(BASE, library=tmp_path / "l.json", min_support=2)
+    with pytest.raises(ConfigError, match="starts from a ReCAP config"):
+        run_experiment(cfg, tmp_path, build=Builder())
+
+
+def test_harecap_twin_keeps_everything_but_the_grounder() -> None:
+    twin = harecap_config(BASE, library=Path("lib.json"), min_support=4)
+    assert twin.display_label == "harecap s=4"
+    base, other = BASE.model_dump(), twin.model_dump()
+    assert {k for k in base if base[k] != other[k]} == {"method", "grounder"}
+    alfworld = BASE.model_copy(
+        update={"grounder": BASE.grounder.model_copy(update={"kind": "none"})}
+    )
+    assert harecap_config(alfworld, library=Path("l"), min_support=2).grounder.kind == "rules"
+
+
+def test_folds_alternate_within_each_task_type() -> None:
+    tasks = [
+        Task(id=f"{name}/{seed}", env="robotouille", suite="s", goal="g", seed=seed,
+             meta={"task_name": name})
+        for name in ("sync/0_a", "sync/1_b") for seed in (42, 84, 126)
+    ]  # fmt: skip
+    folds = assign_folds(tasks)
+    assert [folds[t.id] for t in tasks] == [0, 1, 0, 0, 1, 0]
