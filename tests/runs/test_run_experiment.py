@@ -60,7 +60,7 @@ class Builder:
             make_agent=make_agent,
             header=RunHeader(
                 method=cfg.method, model="walk-model", id_syntax=WALK_IDS, settings=settings
-            ),  # fmt: skip
+            ),
             library_hash=library_hash(cfg),
         )
 
