@@ -153,6 +153,31 @@ def test_responder_without_usage_sends_none(serve: StartServer, client: MakeClie
     assert client(server).complete(HI).usage_source == "none"
 
 
+def test_failing_responder_drops_the_connection_and_logs(
+    serve: StartServer, client: MakeClient, caplog: pytest.LogCaptureFixture
+) -> None:
+    def responder(messages: list[Message], body: dict[str, Any]) -> Completion:
+        raise ValueError("simulator broke")
+
+    server = serve(responder=responder)
+    with pytest.raises(LLMError, match="connection failed"):
+        client(server, max_retries=0).complete(HI)
+    assert "simulator broke" in caplog.text
+
+
+def test_streaming_requests_are_refused(serve: StartServer) -> None:
+    server = serve([Step()])
+    body = {"model": "m", "stream": True, "messages": [{"role": "user", "content": "hi"}]}
+    request = urllib.request.Request(
+        server.base_url + "/chat/completions", json.dumps(body).encode()
+    )
+    with pytest.raises(urllib.error.HTTPError) as raised:
+        urllib.request.urlopen(request, timeout=5)
+    assert raised.value.code == 400
+    assert "does not stream" in json.load(raised.value)["error"]["message"]
+    raised.value.close()
+
+
 def test_needs_exactly_one_source_of_replies() -> None:
     with pytest.raises(ConfigError, match="exactly one of script= or responder="):
         OpenAICompatServer()
@@ -184,6 +209,9 @@ def test_invalid_script_names_the_file_and_key(tmp_path: Path) -> None:
         load_script(path)
     with pytest.raises(ConfigError, match="cannot read"):
         load_script(tmp_path / "missing.yaml")
+    path.write_text("[]\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match="steps: Tuple should have at least 1 item"):
+        load_script(path)
 
 
 # -- the CLI ---------------------------------------------------------------------------------------

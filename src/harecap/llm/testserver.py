@@ -32,6 +32,7 @@ responder-backed command (``--sim``) only has to construct the responder.
 from __future__ import annotations
 
 import json
+import logging
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -60,6 +61,7 @@ STATS_PATH = "/harecap/stats"
 """``GET`` this path (on the server root, not under ``/v1``) for :meth:`OpenAICompatServer.stats`,
 e.g. from another process when the server runs under ``harecap serve``."""
 
+_log = logging.getLogger(__name__)
 _POLL_S = 0.02
 """How often the serving loop checks for shutdown (``close()`` waits at most this long)."""
 _ROLES: frozenset[str] = frozenset({"system", "user", "assistant"})
@@ -92,7 +94,7 @@ class Step(BaseModel):
     the request's ``chat_template_kwargs.enable_thinking``)."""
     usage: bool = True
     """Send a ``usage`` object at all (``False`` plays a server that reports none)."""
-    status: int = 200
+    status: int = Field(default=200, ge=100, le=599)
     """HTTP status; anything but 200 sends an OpenAI-style error body."""
     retry_after_s: float | None = None
     """``Retry-After`` header (seconds, fractions allowed) on an error status."""
@@ -115,7 +117,7 @@ class ServerScript(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", use_attribute_docstrings=True)
 
-    steps: tuple[Step, ...]
+    steps: tuple[Step, ...] = Field(min_length=1)
     """One step per request, in order."""
     model: str = "scripted-model"
     """The model the server lists and answers with."""
@@ -327,6 +329,10 @@ class _Httpd(ThreadingHTTPServer):
         self.app = app
         super().__init__(address, handler)
 
+    def handle_error(self, request: Any, client_address: Any) -> None:
+        """Log a failing handler (e.g. a responder that raised); the client sees a drop."""
+        _log.exception("test server: request from %s failed", client_address)
+
 
 @dataclass(frozen=True, slots=True)
 class _Reply:
@@ -396,6 +402,10 @@ class _Handler(BaseHTTPRequestHandler):
         messages = _messages(body)
         if isinstance(messages, str):
             return _error(400, messages, "invalid_request_error")
+        if body.get("stream"):
+            return _error(
+                400, "the test server does not stream; send stream=false", "invalid_request_error"
+            )
         if self.app.responder is not None:
             completion = self.app.responder(messages, body)
             return _json_reply(200, completion_body(completion, index=request.index))
