@@ -27,8 +27,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from harecap.agents.config import AgentConfig
-from harecap.envs import AlfworldEnvConfig, EnvConfig, RobotouilleEnvConfig
-from harecap.envs.robotouille.suites import Budget
+from harecap.envs import AlfworldEnvConfig, Budget, EnvConfig, RobotouilleEnvConfig
 from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig
 from harecap.rules.factory import GrounderConfig

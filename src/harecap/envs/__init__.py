@@ -20,8 +20,11 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harecap.core import IdSyntax, Task, TextEnv
 from harecap.envs.alfworld.dialect import Dialect
-from harecap.envs.robotouille.suites import Budget
 from harecap.errors import ConfigError
+
+Budget = Literal["recap", "robotouille"]
+"""Robotouille's step-budget conventions (see ``harecap.envs.robotouille.suites``); spelled out
+here so that importing the registry does not load the Robotouille engine."""
 
 
 class RobotouilleEnvConfig(BaseModel):
