@@ -49,6 +49,22 @@ from harecap.trajectory import (
 _ALFWORLD_TASK = re.compile(r"Your\stask\sis\sto:\s*([a-zA-Z\s]+)")
 
 
+def root_task(goal: str, observation: Observation, env: str) -> str:
+    """The root task ReCAP states: the goal, or in ALFWorld the task read from the observation.
+
+    The original ALFWorld code matches ``Your task is to: <letters and spaces>``, which stops at
+    the period that ends the task.
+
+    >>> start = Observation(text="A room. Your task is to: put a mug in desk.")
+    >>> root_task("g", start, "alfworld"), root_task("g", start, "robotouille")
+    ('put a mug in desk', 'g')
+    """
+    if env != "alfworld":
+        return goal
+    found = _ALFWORLD_TASK.search(observation.text)
+    return found.group(1).strip() if found else goal.strip().removesuffix(".")
+
+
 @dataclass(frozen=True, slots=True)
 class _Grounded:
     """A grounder's decision waiting to go through branch A as a synthetic reply."""
@@ -125,12 +141,7 @@ class RecapAgent:
 
     def reset(self, task: Task, observation: Observation) -> None:
         """Start an episode: a root node for the goal and the INIT prompt."""
-        goal = task.goal
-        if self.pack.info.env == "alfworld":
-            # The original reads the task from the first observation; the match stops at the
-            # period that ends it.
-            found = _ALFWORLD_TASK.search(observation.text)
-            goal = found.group(1).strip() if found else goal.strip().removesuffix(".")
+        goal = root_task(task.goal, observation, self.pack.info.env)
         self._tree = PlanTree(
             goal, max_depth=self.config.max_depth, root_fail=self.config.root_fail
         )
