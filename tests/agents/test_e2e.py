@@ -15,17 +15,14 @@ from pathlib import Path
 import pytest
 
 from harecap.agents import RecapAgent, RecapConfig
+from harecap.agents.config import PackName
 from harecap.core import Message, Task, TextEnv
+from harecap.demos import load_demo
 from harecap.llm import ModelConfig, OpenAICompatModel, get_counter
 from harecap.llm.testserver import OpenAICompatServer, Step
 from harecap.rules.exact import ExactGrounder, NoGrounder
 from harecap.runs.runner import RunHeader, run_episode
 from harecap.trajectory import Action, Episode, JsonlRecorder, LLMCall, read_episode
-
-DEMO = [
-    Message("user", "Your current task: a demo task"),
-    Message("assistant", json.dumps({"think": "demo", "subtasks": []})),
-]
 
 
 def plan(*subtasks: str, think: str = "step") -> Step:
@@ -49,7 +46,7 @@ def play(
     env: TextEnv,
     task: Task,
     *,
-    pack: str,
+    pack: PackName,
     exact: bool,
 ) -> tuple[Episode, OpenAICompatServer]:
     server = OpenAICompatServer(script).start()
@@ -68,9 +65,9 @@ def play(
         agent = RecapAgent(
             model,
             ExactGrounder() if exact else NoGrounder(),
-            config=RecapConfig.model_validate({"prompt_pack": pack}),
+            config=RecapConfig(prompt_pack=pack),
             recorder=recorder,
-            demo=DEMO,
+            demo=load_demo(pack, str(task.meta.get("task_type", ""))),
             count_tokens=get_counter("qwen3").count_prompt,
             episode_id=task.id,
         )
