@@ -53,8 +53,10 @@ class RecapConfig(_Config):
     max_json_retries: int | None = Field(default=5, ge=0)
     """Re-asks allowed for one prompt after unparsable replies; past it the episode ends with a
     parse error. ``None`` = unlimited, as the original."""
-    max_calls: int | None = Field(default=200, ge=1)
+    max_calls: int | None = Field(default=1000, ge=1)
     """Model calls allowed in one episode (shadow calls included); past it the episode ends.
+    The default stays above what the longest step budget needs (Robotouille: 328 steps at two
+    to three calls each), so it only stops a model that keeps calling without acting.
     ``None`` = unlimited, as the original."""
     root_fail: RootFail = "target_root"
     """A failed grounding at the root: ``target_root`` sends the FAIL prompt to the root itself
@@ -78,7 +80,7 @@ class _FlatConfig(_Config):
     answered with error feedback)."""
     max_strikes: int = Field(default=3, ge=1)
     """Strikes (steps that ran out of tries) before the agent gives up."""
-    max_calls: int | None = Field(default=200, ge=1)
+    max_calls: int | None = Field(default=1000, ge=1)
     """Model calls allowed in one episode; ``None`` = unlimited."""
     max_context_tokens: int | None = Field(default=30000, ge=1)
     """Token budget of one request (messages plus ``max_generation_tokens``); ``None`` disables."""
