@@ -3,6 +3,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -213,3 +214,19 @@ def test_real_game_speaks_put_and_strips_the_loc_prefix(
         assert last.info["native_action"] == plan[-1]
         assert last.observation.text.startswith("You move the ")
         assert last.info["raw_observation"].startswith("You put the ")
+
+
+def test_envs_in_two_threads_do_not_disturb_each_other(tiny_tasks: dict[str, Task]) -> None:
+    tasks = [tiny_tasks["pick_two_obj_and_place"], tiny_tasks["look_at_obj_in_light"]]
+    with AlfworldEnv() as env:
+        alone = {t.id: env.reset(t).observation for t in tasks}
+    argv = list(sys.argv)
+
+    def play(task: Task) -> list[bool]:
+        with AlfworldEnv() as env:
+            return [env.reset(task).observation == alone[task.id] for _ in range(3)]
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(play, tasks))
+    assert results == [[True] * 3, [True] * 3]
+    assert sys.argv == argv

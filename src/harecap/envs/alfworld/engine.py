@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -21,6 +22,11 @@ from harecap.errors import ConfigError
 
 INSTALL_HINT = "pip install 'harecap[alfworld]'"
 
+_TRANSLATION = threading.Lock()
+"""Held while fast-downward translates a problem (every game load and reset). The translator
+keeps its options in module globals and TextWorld swaps ``sys.argv`` and ``sys.stdout`` around
+it, so two threads must never translate at once."""
+
 
 @dataclass(frozen=True, slots=True)
 class _Modules:
@@ -32,25 +38,26 @@ class _Modules:
 
 
 @contextmanager
-def _argv_kept() -> Iterator[None]:
-    """Keep ``sys.argv`` as it is across engine calls.
+def _translating() -> Iterator[None]:
+    """Run an engine call that translates PDDL: one thread at a time, ``sys.argv`` kept.
 
     fast-downward's translator parses ``sys.argv`` when it is first imported, and TextWorld sets
     ``sys.argv = ["translate.py", "domain", "task"]`` before every translation (each game load
     and reset) to satisfy it; without this guard our process would lose its command line.
     """
-    saved = sys.argv
-    sys.argv = ["translate.py", "domain", "task"]
-    try:
-        yield
-    finally:
-        sys.argv = saved
+    with _TRANSLATION:
+        saved = sys.argv
+        sys.argv = ["translate.py", "domain", "task"]
+        try:
+            yield
+        finally:
+            sys.argv = saved
 
 
 def _modules() -> _Modules:
     """Import the engine's modules, or raise ConfigError saying how to install them."""
     try:
-        with _argv_kept():
+        with _translating():
             return _Modules(
                 textworld=importlib.import_module("textworld"),
                 pddl=importlib.import_module("textworld.envs.pddl"),
@@ -78,7 +85,8 @@ class Engine:
     """A TextWorld ``PddlEnv`` with ALFWorld's object names, playing one game file at a time.
 
     Each instance owns a private copy of fast-downward's library (TextWorld loads one per
-    ``PddlEnv``, about 33 MB), so engines do not share state. Reuse one engine for many games.
+    ``PddlEnv``, about 33 MB), so engines do not share the planner's state; loads and resets
+    (PDDL translation) run one thread at a time. Reuse one engine for many games.
     """
 
     def __init__(self, *, walkthrough: bool = False) -> None:
@@ -107,7 +115,7 @@ class Engine:
         """
         self.path = None
         try:
-            with _argv_kept():
+            with _translating():
                 self._env.load(data)
             infos = self._env._entity_infos
             demangler = self._mods.misc.Demangler(game_infos=infos, shuffle=False)
@@ -120,7 +128,7 @@ class Engine:
     def reset(self) -> Any:
         """Restart the loaded game; returns TextWorld's game state."""
         try:
-            with _argv_kept():
+            with _translating():
                 return self._env.reset()
         except self._errors as e:
             raise ConfigError(f"{self.path}: {_cannot_load(e)}") from e
