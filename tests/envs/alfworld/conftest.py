@@ -13,9 +13,10 @@ from harecap.core import Task
 from harecap.envs.alfworld import load_suite
 
 
-@pytest.fixture(scope="session", autouse=True)
+@pytest.fixture(scope="module", autouse=True)
 def _private_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    """Build the tiny games under a temporary cache, not the user's."""
+    """Build the tiny games under a temporary cache, not the user's (module scope, so that the
+    setting ends with these tests)."""
     cache = tmp_path_factory.mktemp("cache")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("XDG_CACHE_HOME", str(cache))
@@ -33,8 +34,8 @@ def engine() -> None:
     pytest.skip(message)
 
 
-@pytest.fixture(scope="session")
-def tiny_tasks(engine: None) -> dict[str, Task]:
+@pytest.fixture(scope="module")
+def tiny_tasks(engine: None, _private_cache: Path) -> dict[str, Task]:
     """The tiny games' tasks by task type."""
     return {str(t.meta["task_type"]): t for t in load_suite("alfworld/tiny")}
 
