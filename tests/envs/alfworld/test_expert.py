@@ -64,7 +64,7 @@ def test_an_unsolvable_game_has_no_walkthrough(tiny_tasks: dict[str, Task], tmp_
     problem = json.loads(game_path(original).read_text(encoding="utf-8"))["pddl_problem"]
     no_room = problem.replace("(canContain CabinetType AppleType)", "")
     task = _copy_with(original, tmp_path / "b", pddl_problem=no_room)
-    with pytest.raises(ConfigError, match="its goal cannot be reached"):
+    with pytest.raises(ConfigError, match="found its goal unreachable"):
         walkthrough(task)
 
 

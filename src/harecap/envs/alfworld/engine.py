@@ -166,6 +166,10 @@ def _cannot_load(error: BaseException) -> str:
     lines = str(error).strip().splitlines()
     said = f"{type(error).__name__}: {lines[0] if lines else ''}"
     if isinstance(error, KeyError) and error.args == ("val1",):
-        # TextWorld fails this way when fast-downward's translator proves the goal unreachable.
-        return f"the engine cannot load the game ({said}): its goal cannot be reached"
+        # fast-downward's translator replaced the task by a one-variable dummy, which TextWorld
+        # cannot read: it does so when it proves the goal unreachable (or trivially true).
+        return (
+            f"the engine cannot load the game ({said}): fast-downward found its goal "
+            "unreachable (or trivially true)"
+        )
     return f"corrupt game file, the engine cannot load it ({said})"

@@ -82,7 +82,7 @@ class AlfworldEnv:
         self._game_info = {"native_dialect": self._native, "dialect": self.dialect}
         info = {
             **self._game_info,
-            "game": str(path),
+            "game": str(task.meta.get("game", path)),
             "task_type": task.meta.get("task_type", ""),
             "success": self._won,
             "won": self._won,
