@@ -1,0 +1,343 @@
+"""The expert: shortest action sequences by A* over the exact engine.
+
+Search nodes are engine states (atoms, objects and active effects with their counters), so a
+plan found here replays exactly on :class:`RobotouilleEnv`. Two facts keep the search small:
+
+* **Move macros.** A move only changes where the robot is, and no special effect reads or writes
+  that, so "move, move" equals "wait, move" and "move, wait" equals "wait, move". Every plan can
+  therefore be rewritten, at the same length, so that each move is directly followed by an
+  action that is neither a move nor a wait. The search steps are "one non-move action" (cost 1)
+  and "move, then one such action" (cost 2). The rewrite is checked on the loaded domain; if a
+  domain breaks it, plain single actions are used.
+* **An admissible heuristic** (:mod:`harecap.envs.robotouille.heuristic`): a lower bound on the
+  remaining steps from the work each goal object still needs, and from the timers it waits on.
+
+With an admissible heuristic A* returns a shortest plan (``optimal=True``). If the node budget
+runs out, a weighted A* (``f = g + w h``) finds a plan at most ``w`` times longer than the
+shortest; :class:`PlanResult` says which of the two produced a plan.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from harecap.core import Task
+from harecap.envs.robotouille.domain import ActionDef, Domain
+from harecap.envs.robotouille.effects import Effect, split_name
+from harecap.envs.robotouille.env import parse_task_id
+from harecap.envs.robotouille.goal import index_atoms
+from harecap.envs.robotouille.heuristic import Heuristic, make_heuristic
+from harecap.envs.robotouille.instance import load_instance
+from harecap.envs.robotouille.state import (
+    Grounding,
+    State,
+    apply_grounding,
+    groundings,
+    is_goal,
+    match_action,
+)
+from harecap.errors import HarecapError
+
+DEFAULT_MAX_NODES = 400_000
+"""Expansions before the optimal search gives way to the weighted fallback."""
+
+FALLBACK_WEIGHTS = (1.5, 2.0, 3.0)
+"""Weights tried in turn by the fallback (each bounds the plan at ``w`` x the shortest)."""
+
+
+class NoPlanError(HarecapError):
+    """No plan was found within the search budget (or the goal is unreachable)."""
+
+
+@dataclass(frozen=True, slots=True)
+class PlanResult:
+    """A plan and how much it is worth."""
+
+    actions: tuple[str, ...]
+    optimal: bool
+    """True when A* with the admissible heuristic found it: no shorter plan exists."""
+    weight: float
+    """1.0 for an optimal search; else the fallback's weight (length <= weight x shortest)."""
+    lower_bound: int
+    """A proven lower bound on the shortest plan (equals the length when optimal)."""
+    expanded: int
+
+
+def expert_plan(task: Task, data_dir: Path | None = None) -> list[str]:
+    """A shortest action sequence for a suite task (see :func:`plan_from`)."""
+    name, seed = parse_task_id(task)
+    return plan_from(load_instance(name, seed, data_dir).state)
+
+
+def plan_from(state: State) -> list[str]:
+    """A shortest action sequence from ``state`` to the goal.
+
+    Falls back to a bounded-suboptimal plan when the optimal search exceeds its budget; use
+    :func:`search_plan` to learn which one you got.
+
+    Raises:
+        NoPlanError: the goal cannot be reached (or no plan was found at all).
+    """
+    return list(search_plan(state).actions)
+
+
+def search_plan(
+    state: State,
+    *,
+    max_nodes: int = DEFAULT_MAX_NODES,
+    fallback_weights: Sequence[float] = FALLBACK_WEIGHTS,
+) -> PlanResult:
+    """Search a plan from ``state``: optimal A* first, then weighted A* within ``max_nodes``.
+
+    Raises:
+        NoPlanError: every search ran out of nodes, or the goal is unreachable.
+    """
+    if is_goal(state):
+        return PlanResult((), True, 1.0, 0, 0)
+    heuristic = make_heuristic(state)
+    successors = _successor_function(state.domain)
+    found = _astar(state, successors, heuristic, 1.0, max_nodes)
+    if found.actions is not None:
+        return PlanResult(found.actions, True, 1.0, len(found.actions), found.expanded)
+    bound = found.lower_bound
+    for weight in fallback_weights:
+        attempt = _astar(state, successors, heuristic, weight, max_nodes)
+        if attempt.actions is not None:
+            return PlanResult(attempt.actions, False, weight, bound, attempt.expanded)
+    raise NoPlanError(
+        f"no plan found within {max_nodes} expansions (proved lower bound {bound} steps)"
+    )
+
+
+# --------------------------------------------------------------------------- A*
+
+
+@dataclass(frozen=True, slots=True)
+class _Outcome:
+    actions: tuple[str, ...] | None
+    lower_bound: int
+    expanded: int
+
+
+Successors = Callable[[State], list[tuple[int, tuple[str, ...], State]]]
+
+
+def _astar(
+    start: State, successors: Successors, heuristic: Heuristic, weight: float, max_nodes: int
+) -> _Outcome:
+    """A* (``weight`` 1) or weighted A* with lazy heuristic evaluation and pathmax.
+
+    Children enter the queue with their parent's key and get their own heuristic value only
+    when popped; pathmax (``h(child) >= h(parent) - cost``) keeps keys monotone along paths,
+    so the first goal popped with ``weight`` 1 is a shortest plan.
+    """
+    h0 = heuristic(start)
+    if h0 is None:
+        raise NoPlanError("the goal is unreachable from this state")
+    counter = itertools.count()
+    best_g: dict[State, int] = {start: 0}
+    parent: dict[State, tuple[State, tuple[str, ...]]] = {}
+    known_h: dict[State, float] = {start: h0}
+    # (key, -g, tie, state, inherited h or -1 when the state's own h is known)
+    heap: list[tuple[float, int, int, State, float]] = [(weight * h0, 0, next(counter), start, -1)]
+    closed: set[State] = set()
+    expanded = 0
+    lower = h0
+    while heap:
+        key, neg_g, _, node, inherited = heapq.heappop(heap)
+        g = -neg_g
+        if node in closed or best_g.get(node, g) < g:
+            continue
+        h = known_h.get(node)
+        if h is None:
+            value = heuristic(node)
+            if value is None:
+                closed.add(node)
+                continue
+            h = max(float(value), inherited)
+            known_h[node] = h
+        f = g + weight * h
+        if f > key:
+            heapq.heappush(heap, (f, neg_g, next(counter), node, -1))
+            continue
+        if weight == 1.0:
+            lower = max(lower, int(f))
+        if is_goal(node):
+            return _Outcome(_path(parent, node), lower, expanded)
+        closed.add(node)
+        expanded += 1
+        if expanded > max_nodes:
+            return _Outcome(None, lower, expanded)
+        for cost, actions, child in successors(node):
+            g2 = g + cost
+            if g2 >= best_g.get(child, 1 << 30):
+                continue
+            best_g[child] = g2
+            parent[child] = (node, actions)
+            closed.discard(child)
+            child_h = known_h.get(child)
+            inherited_h = max(h - cost, 0.0)
+            if child_h is not None:
+                heapq.heappush(heap, (g2 + weight * max(child_h, inherited_h), -g2, next(counter), child, -1))
+            else:
+                heapq.heappush(heap, (g2 + weight * inherited_h, -g2, next(counter), child, inherited_h))
+    return _Outcome(None, lower, expanded)
+
+
+def _interchangeable(state: State) -> dict[str, str]:
+    """Empty stations that no running effect mentions, mapped to their kind (``board``...).
+
+    Two such stations of one kind (neither the robot's) can be swapped without changing the
+    state, the goal (which ranges over all stations of a kind) or any timer.
+    """
+    busy: set[str] = set()
+    for atom in state.atoms:
+        if atom[0] in ("item_at", "container_at", "loc"):
+            busy.add(atom[-1])
+    for e in state.effects:
+        for sub in _walk(e):
+            for atom, _ in (*sub.fx, *sub.conditions):
+                busy.update(atom[1:])
+    return {
+        o.name: split_name(o.name)[0]
+        for o in state.objects
+        if o.type == "station" and o.name not in busy and ("station_empty", o.name) in state.atoms
+    }
+
+
+def _walk(effect: Effect) -> list[Effect]:
+    out = [effect]
+    for sub in effect.nested:
+        out.extend(_walk(sub))
+    return out
+
+
+def _path(parent: dict[State, tuple[State, tuple[str, ...]]], node: State) -> tuple[str, ...]:
+    parts: list[tuple[str, ...]] = []
+    while node in parent:
+        node, actions = parent[node]
+        parts.append(actions)
+    return tuple(a for actions in reversed(parts) for a in actions)
+
+
+# --------------------------------------------------------------------------- successors
+
+
+def _successor_function(domain: Domain) -> Successors:
+    move = next((a for a in domain.actions if a.name == "move"), None)
+    wait = next((a for a in domain.actions if not a.params), None)
+    if move is None or wait is None or not moves_commute(domain):
+        return _plain_successors
+    relocatable = _relocatable_actions(domain, move)
+    goes_to = [lit for lit in move.immediate_fx if lit.predicate == "loc" and lit.is_true]
+    if relocatable is None or len(goes_to) != 1:
+        return _plain_successors
+    return _MacroSuccessors(move, wait, move.params.index(goes_to[0].params[1]), relocatable)
+
+
+def _plain_successors(state: State) -> list[tuple[int, tuple[str, ...], State]]:
+    return [(1, (g.text,), apply_grounding(state, g)) for g in groundings(state)]
+
+
+def moves_commute(domain: Domain) -> bool:
+    """Whether moving commutes with every special effect.
+
+    True when ``move`` has no special effects and no special effect of any action reads or
+    writes a predicate that ``move`` changes; then a move can be swapped with a following wait
+    (both orders give the same state).
+    """
+    move = next((a for a in domain.actions if a.name == "move"), None)
+    if move is None or move.sfx:
+        return False
+    written = {lit.predicate for lit in move.immediate_fx}
+    for action in domain.actions:
+        for spec in action.sfx:
+            if any(lit.predicate in written for lit in spec.literals()):
+                return False
+    return True
+
+
+@dataclass(frozen=True, slots=True)
+class _Relocatable:
+    """A non-move action whose only dependence on the robot's place is one ``loc(p, s)``."""
+
+    index: int
+    station_param: int
+
+
+def _relocatable_actions(domain: Domain, move: ActionDef) -> tuple[_Relocatable, ...] | None:
+    written = {lit.predicate for lit in move.immediate_fx}
+    out = []
+    for i, action in enumerate(domain.actions):
+        if action is move or not action.params:
+            continue
+        uses = [lit for lit in action.precons if lit.predicate in written]
+        if len(uses) != 1 or uses[0].predicate != "loc" or not uses[0].is_true:
+            return None
+        out.append(_Relocatable(i, action.params.index(uses[0].params[1])))
+    return tuple(out)
+
+
+class _MacroSuccessors:
+    """Successors "act here" (cost 1) and "move to s, then act there" (cost 2)."""
+
+    def __init__(
+        self, move: ActionDef, wait: ActionDef, dest_param: int, relocatable: tuple[_Relocatable, ...]
+    ) -> None:
+        self.move = move
+        self.wait = wait
+        self.dest_param = dest_param
+        self.relocatable = relocatable
+
+    def __call__(self, state: State) -> list[tuple[int, tuple[str, ...], State]]:
+        out: list[tuple[int, tuple[str, ...], State]] = []
+        moves: dict[str, Grounding] = {}
+        ticked = state
+        spare = _interchangeable(state)
+        for g in groundings(state):
+            if g.action is self.move:
+                moves[g.args[self.dest_param]] = g
+                continue
+            child = apply_grounding(state, g)
+            if g.action is self.wait:
+                ticked = child
+            out.append((1, (g.text,), child))
+        if not moves:
+            return out
+        seen_kinds: set[tuple[str, str]] = set()
+        for move, g2 in self._after_moves(ticked, moves):
+            dest = move.args[self.dest_param]
+            kind = spare.get(dest)
+            if kind is not None:
+                # Putting something on one of several interchangeable empty stations: the
+                # results are the same state up to renaming them, so try only the first.
+                if (kind, g2.action.name) in seen_kinds:
+                    continue
+                seen_kinds.add((kind, g2.action.name))
+            after_move = apply_grounding(state, move)
+            out.append((2, (move.text, g2.text), apply_grounding(after_move, g2)))
+        return out
+
+    def _after_moves(
+        self, ticked: State, moves: dict[str, Grounding]
+    ) -> list[tuple[Grounding, Grounding]]:
+        """The non-move, non-wait groundings valid right after each move.
+
+        Found in one pass over the state after one tick (a move ticks the effects like a wait
+        does, and the two commute) in which the robot stands at every destination at once.
+        """
+        locs = {a for a in ticked.atoms if a[0] == "loc"}
+        player = next(iter(locs))[1]
+        atoms = (ticked.atoms - locs) | {("loc", player, dest) for dest in moves}
+        index = index_atoms(atoms)
+        found: list[tuple[Grounding, Grounding]] = []
+        for rel in self.relocatable:
+            action = ticked.domain.actions[rel.index]
+            for args in match_action(action, atoms, index, ticked.table):
+                g2 = Grounding(action, args, action.text_format.format(*args))
+                found.append((moves[args[rel.station_param]], g2))
+        return found

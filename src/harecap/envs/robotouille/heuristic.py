@@ -1,0 +1,776 @@
+"""An admissible lower bound on the steps from a state to the goal (for the expert's A*).
+
+It reads the goal literals of the upstream domain (``item_on``, ``item_at``, ``atop``,
+``addedto``, ``iscut``, ``iscooked``, ``isfried``, ``container_at``, ``in``, ``isboiling``;
+others are ignored, which only weakens it) and counts work that every plan must still do:
+
+* **Actions on each goal object.** One robot holds one thing, so moving an object from one
+  station to another is a *leg*: pick up, at least one move while holding it, put down (3
+  steps; 1 or 2 if it is already held). Cutting needs a cutting board and ``3 - cuts so far``
+  Cut actions; cooking a stove, frying a fryer (each 1 action, 0 if its timer already runs);
+  a soup needs a pot filled at a sink, boiled on a stove and poured into the bowl.
+* **Moves between objects.** After the robot finishes with one object, the next object is on
+  another station (a station holds one thing), so each further object costs one more move;
+  the exception, adding an item into the pot and then handling the pot, is not counted.
+  If the robot holds nothing and its station is empty, it must move before anything else.
+* **Timers.** Cooking, frying, filling and boiling finish 3 steps after the action step; the
+  steps before a timer can start, the wait and the steps after it bound the plan from below.
+
+The bound is the larger of the action count (summed over objects, with the goal's variables
+chosen to minimise it; each variable is minimised on its own, which can only lower the sum)
+and the longest timer chain. ``None`` means the goal is unreachable (e.g. an item that must be
+cut was already added to the soup).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+from harecap.envs.robotouille.effects import Effect, split_name
+from harecap.envs.robotouille.goal import Goal
+from harecap.envs.robotouille.problem import TYPE_OF_BASE
+from harecap.envs.robotouille.state import State
+
+Heuristic = Callable[[State], int | None]
+"""Maps a state to a lower bound on the steps to the goal, or ``None`` if unreachable."""
+
+INF = 1 << 20
+TICKS_AFTER_START = 3
+"""Steps after a timed action until its result shows (the action's own step ticks once)."""
+CUTS = 3
+
+_PROCESS_STATION = {"cut": "board", "cook": "stove", "fry": "fryer"}
+_PRODUCT = {"cook": "iscooked", "fry": "isfried"}
+_REQUIRED_ACTIONS = {"move", "pick-up-item", "place-item", "cut", "cook", "fry", "fill-pot",
+                     "boil-water", "add-to", "fill-bowl", "stack", "unstack"}  # fmt: skip
+
+
+def make_heuristic(state: State) -> Heuristic:
+    """The lower bound for ``state``'s goal, or the zero heuristic for an unknown domain."""
+    names = {a.name for a in state.domain.actions}
+    if not _REQUIRED_ACTIONS <= names:
+        return lambda s: 0
+    return GoalBound(state.goal)
+
+
+# --------------------------------------------------------------------------- goal structure
+
+
+@dataclass(slots=True)
+class _ItemNeed:
+    var: int
+    cut: bool = False
+    cook: bool = False
+    fry: bool = False
+    final: str = "none"
+    """``none``, ``on`` (directly on the table), ``at`` (at the table), ``atop``, ``added``."""
+    table: int | None = None
+    """The table variable it ends at (through ``atop`` chains)."""
+    below: int | None = None
+    meal: int | None = None
+    clear: bool = False
+    """The goal wants nothing on top of it (the top of a sandwich)."""
+
+
+@dataclass(slots=True)
+class _MealNeed:
+    var: int
+    boiling: bool = False
+    bowl: int | None = None
+
+
+@dataclass(slots=True)
+class _BowlNeed:
+    var: int
+    table: int | None = None
+
+
+@dataclass(slots=True)
+class _Structure:
+    items: dict[int, _ItemNeed] = field(default_factory=dict)
+    meals: dict[int, _MealNeed] = field(default_factory=dict)
+    bowls: dict[int, _BowlNeed] = field(default_factory=dict)
+
+
+_STRENGTH = {"none": 0, "at": 1, "atop": 2, "on": 3, "added": 4}
+
+
+def _structure(goal: Goal) -> _Structure:
+    kind = [TYPE_OF_BASE.get(goal.group_names[g], "") for g in goal.groups]
+    st = _Structure()
+
+    def item(v: int) -> _ItemNeed:
+        return st.items.setdefault(v, _ItemNeed(v))
+
+    def final(v: int, how: str, **kw: int) -> None:
+        need = item(v)
+        if _STRENGTH[how] >= _STRENGTH[need.final]:
+            need.final = how
+            for k, value in kw.items():
+                setattr(need, k, value)
+
+    for lit in goal.literals:
+        p, vs = lit.predicate, lit.variables
+        if p in ("item_on", "item_at") and kind[vs[0]] == "item":
+            final(vs[0], "on" if p == "item_on" else "at", table=vs[1])
+        elif p == "atop" and kind[vs[0]] == "item":
+            final(vs[0], "atop", below=vs[1])
+        elif p == "addedto" and kind[vs[0]] == "item":
+            final(vs[0], "added", meal=vs[1])
+        elif p in ("iscut", "iscooked", "isfried") and kind[vs[0]] == "item":
+            setattr(item(vs[0]), {"iscut": "cut", "iscooked": "cook", "isfried": "fry"}[p], True)
+        elif p == "container_at" and kind[vs[0]] == "container":
+            st.bowls.setdefault(vs[0], _BowlNeed(vs[0])).table = vs[1]
+        elif p == "in" and kind[vs[0]] == "meal":
+            st.meals.setdefault(vs[0], _MealNeed(vs[0])).bowl = vs[1]
+        elif p == "isboiling" and kind[vs[0]] == "meal":
+            st.meals.setdefault(vs[0], _MealNeed(vs[0])).boiling = True
+        elif p == "clear" and kind[vs[0]] == "item":
+            item(vs[0]).clear = True
+    for need in st.items.values():
+        if need.final == "atop":
+            need.table = _table_of(st, need.below, set())
+    return st
+
+
+def _table_of(st: _Structure, v: int | None, seen: set[int]) -> int | None:
+    if v is None or v in seen or v not in st.items:
+        return None
+    seen.add(v)
+    need = st.items[v]
+    if need.final in ("on", "at"):
+        return need.table
+    if need.final == "atop":
+        return _table_of(st, need.below, seen)
+    return None
+
+
+# --------------------------------------------------------------------------- state view
+
+
+@dataclass(frozen=True, slots=True)
+class _Timer:
+    progress: int
+    station: str
+    running: bool
+
+
+class _View:
+    """What the bound needs to know about a state, read once."""
+
+    def __init__(self, state: State) -> None:
+        self.robot_at = ""
+        self.held = ""
+        self.station_of: dict[str, str] = {}
+        self.direct: set[str] = set()
+        self.below: dict[str, str] = {}
+        self.added: dict[str, str] = {}
+        self.container_of_meal: dict[str, str] = {}
+        self.flags: set[tuple[str, str]] = set()
+        self.occupied: set[str] = set()
+        self.bottom: dict[str, str] = {}
+        """Station -> the item directly on it, or the container on it."""
+        for atom in state.atoms:
+            p = atom[0]
+            if p == "loc":
+                self.robot_at = atom[2]
+            elif p in ("has_item", "has_container"):
+                self.held = atom[2]
+            elif p in ("item_at", "container_at"):
+                self.station_of[atom[1]] = atom[2]
+                self.occupied.add(atom[2])
+                if p == "container_at":
+                    self.bottom[atom[2]] = atom[1]
+            elif p == "item_on":
+                self.direct.add(atom[1])
+                self.bottom[atom[2]] = atom[1]
+            elif p == "atop":
+                self.below[atom[1]] = atom[2]
+            elif p == "addedto":
+                self.added[atom[1]] = atom[2]
+            elif p == "in":
+                self.container_of_meal[atom[1]] = atom[2]
+            elif len(atom) == 2:
+                self.flags.add((p, atom[1]))
+        self.exists = set(state.table.position)
+        above = {low: up for up, low in self.below.items()}
+        self.columns: dict[str, list[str]] = {}
+        """Station -> its items from bottom to top."""
+        for station, bottom in self.bottom.items():
+            if bottom in self.direct:
+                column = [bottom]
+                while column[-1] in above:
+                    column.append(above[column[-1]])
+                self.columns[station] = column
+        self.cuts: dict[str, int] = {}
+        self.timers: dict[tuple[str, str], _Timer] = {}
+        for e in state.effects:
+            self._read_effect(e, state)
+
+    def _read_effect(self, e: Effect, state: State) -> None:
+        if e.completed:
+            return
+        if e.kind == "repetitive" and any(a[0] == "iscut" for a, _ in e.fx):
+            self.cuts[e.arg] = max(self.cuts.get(e.arg, 0), e.progress)
+            return
+        if e.kind != "conditional" or not e.nested or e.nested[0].kind != "delayed":
+            return
+        delayed = e.nested[0]
+        products = [a[0] for a, value in delayed.fx if value]
+        if any(n.kind == "creation" for n in delayed.nested):
+            products.append("create")
+        running = all((a in state.atoms) == want for a, want in e.conditions)
+        station = e.conditions[0][0][-1] if e.conditions else ""
+        for product in products:
+            key = (e.arg, product)
+            old = self.timers.get(key)
+            new = _Timer(delayed.progress, station, running)
+            if old is None or (new.running, new.progress) > (old.running, old.progress):
+                self.timers[key] = new
+
+    def flag(self, predicate: str, name: str) -> bool:
+        return (predicate, name) in self.flags
+
+    def kind(self, station: str) -> str:
+        return split_name(station)[0]
+
+
+# --------------------------------------------------------------------------- the bound
+
+
+class GoalBound:
+    """The admissible lower bound of this module for one goal."""
+
+    def __init__(self, goal: Goal) -> None:
+        self.goal = goal
+        self.structure = _structure(goal)
+        st = self.structure
+        tables = {n.table for n in st.items.values()} | {b.table for b in st.bowls.values()}
+        self.dishes = sorted(t for t in tables if t is not None)
+        self.members: dict[int | None, list[list[int]]] = {}
+        """Per dish (``None``: no table), the item variables grouped by argument name."""
+        for key in [*self.dishes, None]:
+            groups: dict[int, list[int]] = {}
+            for need in st.items.values():
+                if need.table == key:
+                    groups.setdefault(goal.groups[need.var], []).append(need.var)
+            self.members[key] = list(groups.values())
+        groups_all: dict[int, list[int]] = {}
+        for need in st.items.values():
+            groups_all.setdefault(goal.groups[need.var], []).append(need.var)
+        self.groups = list(groups_all.values())
+        """Item variables grouped by argument name, over the whole goal."""
+        self.keepers: dict[int, frozenset[str]] = {}
+        """Per dish, the objects that may stay at the bottom of its table."""
+        for d in self.dishes:
+            ons = [n.var for n in st.items.values() if n.table == d and n.final == "on"]
+            bowls = [b.var for b in st.bowls.values() if b.table == d]
+            self.keepers[d] = frozenset(o for v in [*ons, *bowls] for o in goal.domains[v])
+        self.has_on = {
+            d: any(n.table == d and n.final == "on" for n in st.items.values()) for d in self.dishes
+        }
+        self.goal_objects = frozenset(
+            o for v in [*st.items, *st.bowls] for o in goal.domains[v]
+        )
+
+    def __call__(self, state: State) -> int | None:
+        view = _View(state)
+        goal = self.goal
+        st = self.structure
+        memo: dict[tuple[int, str, str | None, str], int] = {}
+
+        def item_cost(v: int, o: str, table: str | None, placement: str = "auto") -> int:
+            # Only a table the item stands at (or the robot holding it stands at) matters.
+            if table is not None and view.station_of.get(o) != table:
+                placement = "auto"
+                if view.held != o or view.robot_at != table:
+                    table = None
+            key = (v, o, table, placement)
+            found = memo.get(key)
+            if found is None:
+                need = st.items[v]
+                below = goal.domains[need.below] if need.below is not None else ()
+                meals = goal.domains[need.meal] if need.meal is not None else ()
+                cost = _item_bounds(view, o, need, table, below, meals, placement)[0]
+                found = cost + (1 if cost and need.final != "added" else 0)
+                memo[key] = found
+            return found
+
+        longest = 0
+        for need in st.items.values():
+            below = goal.domains[need.below] if need.below is not None else ()
+            meals = goal.domains[need.meal] if need.meal is not None else ()
+            path = min(
+                _item_bounds(view, o, need, None, below, meals)[1] for o in goal.domains[need.var]
+            )
+            if path >= INF:
+                return None
+            longest = max(longest, path)
+        shared = 0  # bowls without a table, and soups
+        for bowl in st.bowls.values():
+            if bowl.table is None:
+                shared += min(_charged(_bowl_cost(view, b, None)) for b in goal.domains[bowl.var])
+        for meal in st.meals.values():
+            soup = _soup(view, goal.domains[meal.var], meal)
+            if soup is None:
+                return None
+            actions, path = soup
+            shared += _charged(actions)
+            longest = max(longest, path)
+        by_dish = self._by_dish(view, item_cost)
+        if by_dish is None:
+            return None
+        by_group = self._by_group(view, item_cost)
+        total = shared + max(by_dish, by_group)
+        if total >= INF:
+            return None
+        if total:
+            total -= 1  # N objects need N - 1 moves between them
+            if not view.held and view.robot_at not in view.occupied:
+                total += 1  # the robot must move before it can touch anything
+        return max(total, longest)
+
+    def _by_dish(self, view: _View, item_cost: Callable[..., int]) -> int | None:
+        """Item and bowl work with each dish's table chosen jointly (objects distinct within
+        a dish, tables distinct between dishes)."""
+        goal = self.goal
+        total = sum(
+            _match_min(vars_, goal.domains[vars_[0]], lambda v, o: item_cost(v, o, None))
+            for vars_ in self.members[None]
+        )
+        if self.dishes:
+            options = [self._dish_options(view, d, item_cost) for d in self.dishes]
+            best = _assign(goal, self.dishes, options)
+            if best is None:
+                return None
+            total += best
+        return total
+
+    def _by_group(self, view: _View, item_cost: Callable[..., int]) -> int:
+        """Item and bowl work with objects distinct across the whole goal; each variable picks
+        its own table among those its dish could use (a table whose bottom can stay, the
+        robot's, or an empty one)."""
+        goal = self.goal
+        st = self.structure
+        anchors = {
+            d: {t for t, o in view.bottom.items() if o in self.keepers[d]} | {view.robot_at}
+            for d in self.dishes
+        }
+
+        def cost(v: int, o: str) -> int:
+            need = st.items[v]
+            if need.table is None:
+                return item_cost(v, o, None)
+            spot = view.station_of.get(o)
+            best = item_cost(v, o, None)
+            for table in (spot, view.robot_at):
+                if table in anchors[need.table] and table in goal.domains[need.table]:
+                    placement = "auto"
+                    if (
+                        need.final != "on"
+                        and self.has_on[need.table]
+                        and view.bottom.get(table) == o
+                    ):
+                        placement = "displaced"  # it holds the place the bottom item needs
+                    best = min(best, item_cost(v, o, table, placement))
+            return best
+
+        total = sum(_match_min(vars_, goal.domains[vars_[0]], cost) for vars_ in self.groups)
+        for bowl in st.bowls.values():
+            if bowl.table is not None:
+                total += min(
+                    _charged(_bowl_cost(view, b, t))
+                    for b in goal.domains[bowl.var]
+                    for t in (None, view.station_of.get(b))
+                    if t is None or t in goal.domains[bowl.table]
+                )
+        return total
+
+    def _dish_options(
+        self, view: _View, dish: int, item_cost: Callable[..., int]
+    ) -> list[tuple[int, str | None]]:
+        """(cost, table) per table the dish can use (lower bounds).
+
+        Only a table whose bottom can stay, or where the robot stands holding something, can
+        be cheaper than an empty table; any other table costs at least as much as an empty one
+        (what stands there must go), so the empty-table cost bounds it from below.
+        """
+        goal = self.goal
+        bowls = [b for b in self.structure.bowls.values() if b.table == dish]
+        spots = {t for t, o in view.bottom.items() if o in self.keepers[dish]}
+        if view.held:
+            spots.add(view.robot_at)
+        out: list[tuple[int, str | None]] = []
+        generic: int | None = None
+        for table in goal.domains[dish]:
+            if table in spots:
+                cost = self._dish_at(view, dish, table, item_cost)
+            else:
+                if generic is None:
+                    generic = self._dish_at(view, dish, None, item_cost)
+                cost = generic
+            cost += sum(
+                min(_charged(_bowl_cost(view, o, table)) for o in goal.domains[b.var])
+                for b in bowls
+            )
+            out.append((cost, table))
+        return out
+
+    def _dish_at(
+        self, view: _View, dish: int, table: str | None, item_cost: Callable[..., int]
+    ) -> int:
+        """The dish's item work if it is built at ``table`` (``None``: an empty table).
+
+        The items standing at the table form a column. Some bottom part of it may stay (its
+        bottom must be able to stay); everything above must be lifted and put back (2 steps
+        each), or, if even the bottom must go, taken away and brought back (6 steps). The top
+        of the dish (the item that must be clear) can stay only as the last item of a
+        complete dish.
+        """
+        goal = self.goal
+        groups = self.members[dish]
+        column = view.columns.get(table, []) if table is not None else []
+        best = INF
+        for keep in range(len(column) + 1):
+            if keep and self.has_on[dish] and column[0] not in self.keepers[dish]:
+                break
+            if keep and not self.has_on[dish]:
+                break
+            kept = set(column[:keep])
+            lifted = set(column[keep:])
+            placement = "displaced" if keep == 0 else "lifted"
+            base = column[0] if keep else None
+
+            def cost(v: int, o: str, t: str | None = table, kept: set[str] = kept,
+                     lifted: set[str] = lifted, placement: str = placement,
+                     base: str | None = base) -> int:
+                need = self.structure.items[v]
+                if base is not None and need.final == "on":
+                    # The item directly on the table stays: it is the dish's bottom.
+                    return 0 if o == base and item_cost(v, o, t) == 0 else INF
+                if o in kept:
+                    if need.clear or o == base:
+                        return INF
+                    return 0 if item_cost(v, o, t) == 0 else INF
+                if o in lifted:
+                    return item_cost(v, o, t, placement)
+                return item_cost(v, o, t)
+
+            total = sum(_match_min(vs, goal.domains[vs[0]], cost) for vs in groups)
+            # Lifted objects no goal variable wants: put aside (2), or taken away when even
+            # the bottom goes (a leg and one more object to visit: 4).
+            total += sum(4 if keep == 0 else 2 for o in lifted if o not in self.goal_objects)
+            best = min(best, total)
+            if keep:
+                best = min(best, self._complete(dish, column[:keep], table, item_cost))
+        if table is not None and not column and table in view.bottom:
+            best += self._clearing(view, dish, table)
+        return best
+
+    def _complete(
+        self, dish: int, kept: Sequence[str], table: str | None, item_cost: Callable[..., int]
+    ) -> int:
+        """0 if the kept column already is the whole dish with its top last, else INF."""
+        goal = self.goal
+        top = kept[-1]
+        tops = [v for vs in self.members[dish] for v in vs if self.structure.items[v].clear]
+        if len(tops) != 1 or top not in goal.domains[tops[0]] or item_cost(tops[0], top, table):
+            return INF
+        rest = set(kept[:-1])
+
+        def cost(v: int, o: str) -> int:
+            if v == tops[0]:
+                return 0 if o == top else INF
+            if self.structure.items[v].final == "on":
+                return 0 if o == kept[0] and item_cost(v, o, table) == 0 else INF
+            return 0 if o in rest and item_cost(v, o, table) == 0 else INF
+
+        total = sum(_match_min(vs, goal.domains[vs[0]], cost) for vs in self.members[dish])
+        return 0 if total == 0 else INF
+
+    def _blocked(self, view: _View, dish: int, table: str) -> bool:
+        """Whether what stands at the bottom of ``table`` cannot stay there for ``dish``."""
+        occupant = view.bottom.get(table)
+        if occupant is None:
+            return False
+        return occupant not in self.keepers[dish] and (
+            self.has_on[dish] or split_name(occupant)[0] != "pot"
+        )
+
+    def _clearing(self, view: _View, dish: int, table: str) -> int:
+        """Steps to clear ``table`` of a blocking container no goal variable can use."""
+        if not self._blocked(view, dish, table):
+            return 0
+        occupant = view.bottom[table]
+        if occupant in self.goal_objects or split_name(occupant)[0] == "pot":
+            return 0
+        return 4
+
+
+def _charged(cost: int) -> int:
+    """An object's cost plus the move that reaching it takes (counted once per object)."""
+    return cost + 1 if cost else 0
+
+
+def _match_min(vars_: Sequence[int], cands: Sequence[str], cost: Callable[[int, str], int]) -> int:
+    """Minimum summed cost over assignments of distinct candidates to ``vars_``."""
+    if len(vars_) == 1:
+        v = vars_[0]
+        return min([cost(v, o) for o in cands], default=INF)
+    if len(vars_) == 2:
+        v, w = vars_
+        first = [(cost(v, o), o) for o in cands]
+        second = [(cost(w, o), o) for o in cands]
+        return min(
+            [a + b for a, o in first if a < INF for b, p in second if p != o],
+            default=INF,
+        )
+    best = INF
+    used: list[str] = []
+
+    def rec(i: int, acc: int) -> None:
+        nonlocal best
+        if acc >= best:
+            return
+        if i == len(vars_):
+            best = acc
+            return
+        for o in cands:
+            if o in used:
+                continue
+            used.append(o)
+            rec(i + 1, acc + cost(vars_[i], o))
+            used.pop()
+
+    rec(0, 0)
+    return best
+
+
+def _assign(
+    goal: Goal, dishes: Sequence[int], options: Sequence[list[tuple[int, str | None]]]
+) -> int | None:
+    """Minimum over table choices (distinct within a group) of the dishes' summed costs."""
+    k = len(dishes)
+    pruned = [sorted(opts, key=lambda ct: ct[0])[:k] for opts in options]
+    best: int | None = None
+    for combo in itertools.product(*pruned):
+        chosen = [(goal.groups[d], t) for d, (_, t) in zip(dishes, combo, strict=True)]
+        if len(set(chosen)) < len(chosen):
+            continue
+        value = sum(c for c, _ in combo)
+        if best is None or value < best:
+            best = value
+    return best
+
+
+# --------------------------------------------------------------------------- per object
+
+
+def _move_to(view: _View, o: str, accept: Callable[[str], bool], ok_now: bool) -> int:
+    """Steps to bring ``o`` onto a station that ``accept``s it (the put-down included).
+
+    Already there: 0. Held: put down (1), after a move if the robot's station does not accept.
+    At an accepting station but in the wrong spot: pick up and put down (2). Elsewhere: a leg
+    of pick up, move, put down (3).
+    """
+    if view.held == o:
+        return 1 if accept(view.robot_at) else 2
+    if ok_now:
+        return 0
+    at = view.station_of.get(o)
+    if at is None:
+        return INF
+    return 2 if accept(at) else 3
+
+
+def _remaining_ticks(timer: _Timer | None, resumed: bool) -> int:
+    """Steps after the step that starts (or resumes) a timer until its result shows.
+
+    A new timer ticks once in its action's step; a paused one in the step that puts its object
+    back; a running one has already ticked ``progress`` times.
+    """
+    if timer is None:
+        return TICKS_AFTER_START
+    if resumed:
+        return TICKS_AFTER_START - timer.progress
+    return TICKS_AFTER_START + 1 - timer.progress
+
+
+def _item_bounds(
+    view: _View,
+    o: str,
+    need: _ItemNeed,
+    table: str | None,
+    below: Sequence[str],
+    meals: Sequence[str],
+    placement: str = "auto",
+) -> tuple[int, int]:
+    """(actions with leg moves, longest timer chain) still needed on item ``o``.
+
+    ``table`` is the station it must end at; ``None`` stands for a table where it is not.
+    ``placement`` for an item standing at ``table``: ``auto`` (its own literals decide),
+    ``lifted`` (it must be lifted and put back: 2 steps), ``displaced`` (it must leave the
+    table and come back: 6 steps).
+    """
+    cut = need.cut and not view.flag("iscut", o)
+    timed: list[str] = []
+    for process in ("cook", "fry"):
+        if not getattr(need, process) or view.flag(_PRODUCT[process], o):
+            continue
+        if process == "cook" and not view.flag("iscookable", o):
+            return INF, INF
+        if process == "fry" and not view.flag("isfryable", o):
+            if not view.flag("isfryableifcut", o) or view.flag("iscut", o):
+                return INF, INF
+            cut = True
+        timed.append(process)
+    if cut and not view.flag("iscuttable", o):
+        return INF, INF
+    if o in view.added:
+        done = need.final == "added" and view.added[o] in meals
+        return (0, 0) if done and not cut and not timed else (INF, INF)
+    actions = 0
+    path = 0
+    moved = False  # has the item left its current spot in this plan?
+    first_acts = view.held != o and view.station_of.get(o) != view.robot_at
+    if cut:
+        actions += _move_to(view, o, _kind_is(view, "board"), _on_kind(view, o, "board"))
+        actions += CUTS - view.cuts.get(o, 0)
+        moved = True
+    for process in timed:
+        kind = _PROCESS_STATION[process]
+        timer = view.timers.get((o, _PRODUCT[process]))
+        if not moved and timer is not None and timer.running:
+            if not path and not actions:
+                first_acts = False
+            path = actions + _remaining_ticks(timer, resumed=False)
+        else:
+            step = 3 if moved else _move_to(view, o, _kind_is(view, kind), _on_kind(view, o, kind))
+            start = 0 if timer is not None else 1
+            actions += step + start
+            path = actions + _remaining_ticks(timer, resumed=timer is not None and start == 0)
+        moved = True
+    if timed and first_acts:
+        path += 1
+    if need.final == "none":
+        return actions, path
+    if need.final == "added":
+        if moved:
+            last = 3
+        elif view.held == o:
+            last = 1 + (0 if view.robot_at in _pot_stations(view) else 1)
+        else:
+            last = 3
+    elif moved:
+        last = 3
+    elif table is None:
+        last = 2 if view.held == o else 3
+    elif placement == "displaced" and view.station_of.get(o) == table:
+        last = 6
+    elif placement == "lifted" and view.station_of.get(o) == table:
+        last = 2
+    else:
+        last = _move_to(view, o, lambda s: s == table, _final_ok(view, o, need, table, below))
+    return actions + last, (path + 3 if timed else 0)
+
+
+def _kind_is(view: _View, kind: str) -> Callable[[str], bool]:
+    return lambda s: view.kind(s) == kind
+
+
+def _on_kind(view: _View, o: str, kind: str) -> bool:
+    at = view.station_of.get(o)
+    return at is not None and o in view.direct and view.kind(at) == kind
+
+
+def _final_ok(view: _View, o: str, need: _ItemNeed, table: str, below: Sequence[str]) -> bool:
+    if view.station_of.get(o) != table:
+        return False
+    if need.final == "on":
+        return o in view.direct
+    if need.final == "atop":
+        return view.below.get(o) in below
+    return True
+
+
+def _pot_stations(view: _View) -> set[str]:
+    return {s for o, s in view.station_of.items() if split_name(o)[0] == "pot"}
+
+
+def _bowl_cost(view: _View, b: str, table: str | None) -> int:
+    if table is None:
+        return 2 if view.held == b else 3
+    return _move_to(view, b, lambda s: s == table, view.station_of.get(b) == table)
+
+
+def _soup(view: _View, meals: Sequence[str], need: _MealNeed) -> tuple[int, int] | None:
+    """(actions, longest timer chain) still needed for a meal variable, or None if impossible."""
+    found = [b for m in meals if (b := _soup_for(view, m, need)) is not None]
+    return min(found) if found else None
+
+
+def _soup_for(view: _View, m: str, need: _MealNeed) -> tuple[int, int] | None:
+    container = view.container_of_meal.get(m)
+    in_bowl = container is not None and split_name(container)[0] == "bowl"
+    need_bowl = need.bowl is not None and not in_bowl
+    need_boil = need.boiling and not view.flag("isboiling", m)
+    exists = m in view.exists
+    if exists and not need_bowl and not need_boil:
+        return 0, 0
+    boil_timer = view.timers.get((m, "isboiling"))
+    if need_boil and in_bowl and boil_timer is None:
+        return None  # water in a bowl can only boil through a timer already started
+    options: list[tuple[int, int]] = []
+    for pot in sorted(o for o in view.exists if split_name(o)[0] == "pot"):
+        if exists and container != pot and not in_bowl:
+            continue  # the water is in another pot
+        actions = 0
+        path = 0
+        moved = False
+        first_acts = view.held != pot and view.station_of.get(pot) != view.robot_at
+        if not exists:
+            timer = view.timers.get((pot, "create"))
+            if timer is not None and timer.running:
+                first_acts = False
+                path = _remaining_ticks(timer, resumed=False)
+            else:
+                step = _move_to(view, pot, _kind_is(view, "sink"), _pot_on(view, pot, "sink"))
+                start = 0 if timer is not None else 1
+                actions += step + start
+                path = actions + _remaining_ticks(timer, resumed=timer is not None)
+            moved = True
+        if need_boil:
+            if not moved and boil_timer is not None and boil_timer.running:
+                if not path and not actions:
+                    first_acts = False
+                path += _remaining_ticks(boil_timer, resumed=False)
+            else:
+                step = 3 if moved else _move_to(
+                    view, pot, _kind_is(view, "stove"), _pot_on(view, pot, "stove")
+                )
+                start = 0 if boil_timer is not None else 1
+                actions += step + start
+                path += step + start + _remaining_ticks(boil_timer, resumed=start == 0)
+            moved = True
+        if need_bowl:
+            if not moved and view.held == pot:
+                fill = 1 + (0 if view.robot_at in _bowl_stations(view) else 1)
+            else:
+                fill = 3
+            actions += fill
+            path += fill
+        if first_acts and (actions or path):
+            path += 1
+        options.append((actions, path))
+    return min(options) if options else None
+
+
+def _pot_on(view: _View, pot: str, kind: str) -> bool:
+    at = view.station_of.get(pot)
+    return at is not None and view.kind(at) == kind
+
+
+def _bowl_stations(view: _View) -> set[str]:
+    return {s for o, s in view.station_of.items() if split_name(o)[0] == "bowl"}
