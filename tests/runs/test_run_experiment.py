@@ -131,4 +131,7 @@ def test_folds_alternate_within_each_task_type() -> None:
         for name in ("sync/0_a", "sync/1_b") for seed in (42, 84, 126)
     ]  # fmt: skip
     folds = assign_folds(tasks)
-    assert [folds[t.id] for t in tasks] == [0, 1, 0, 0, 1, 0]
+    assert [folds[t.id] for t in tasks] == [0, 1, 0, 1, 0, 1]
+    singletons = [Task(id=f"t{i}", env="alfworld", suite="s", goal="g", meta={"task_type": f"k{i}"})
+                  for i in range(4)]  # fmt: skip
+    assert list(assign_folds(singletons).values()) == [0, 1, 0, 1]

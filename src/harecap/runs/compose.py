@@ -9,14 +9,24 @@ parts ready-made.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Mapping
+import threading
+from collections.abc import Callable, Mapping
 from functools import partial
 from typing import Any
 
-from harecap import agents, envs, llm, rules
+from harecap import agents, demos, envs, llm, rules
 from harecap.agents.context import TokenCounter
 from harecap.config import RunConfig, config_hash
-from harecap.core import Agent, ChatModel, Grounder, Message, Task
+from harecap.core import (
+    Agent,
+    ChatModel,
+    Grounder,
+    Message,
+    ResetResult,
+    StepResult,
+    Task,
+    TextEnv,
+)
 from harecap.errors import ConfigError
 from harecap.llm.config import thinking_for_count
 from harecap.runs.runner import Components, RunHeader, episode_id
@@ -36,7 +46,7 @@ def build_components(cfg: RunConfig) -> Components:
     model = make_run_model(cfg)
     grounder = rules.make_grounder(cfg.grounder, ids)
     count_tokens = prompt_counter(cfg)
-    demo: tuple[Message, ...] | None = None  # the one-shot demo comes with harecap.demos
+    demo_of = demo_loader(cfg)
 
     def make_agent(episode_model: ChatModel, recorder: Recorder, task: Task, k: int) -> Agent:
         return agents.make_agent(
@@ -44,7 +54,7 @@ def build_components(cfg: RunConfig) -> Components:
             episode_model,
             grounder,
             recorder=recorder,
-            demo=demo,
+            demo=demo_of(task),
             count_tokens=count_tokens,
             episode_id=episode_id(task.id, k),
             sample_index=k,
@@ -52,20 +62,68 @@ def build_components(cfg: RunConfig) -> Components:
 
     header = RunHeader(
         method=cfg.method,
-        model=cfg.model.model or model.name,
-        simulated_model=cfg.model.kind == "sim",
+        model=model_name(cfg, model),
+        simulated_model=bool(getattr(model, "is_simulated", False)),
         config_hash=config_hash(cfg),
         id_syntax=ids,
         settings=settings(cfg, grounder),
     )
+    make_env: Callable[[], TextEnv] = partial(envs.make_env, cfg.env)
+    if isinstance(cfg.env, envs.AlfworldEnvConfig):
+        # TextWorld's PDDL parser is shared by every engine in the process and breaks when two
+        # threads load games at once; the env's own steps are fast, so serialise them all.
+        make_env = partial(SerializedEnv.around, make_env, threading.Lock())
     return Components(
         tasks=tasks,
         model=model,
-        make_env=partial(envs.make_env, cfg.env),
+        make_env=make_env,
         make_agent=make_agent,
         header=header,
         library_hash=library_hash(cfg),
     )
+
+
+class SerializedEnv:
+    """An env whose calls hold a lock shared with its siblings (for envs that share state)."""
+
+    def __init__(self, env: TextEnv, lock: threading.Lock) -> None:
+        self.env = env
+        self.lock = lock
+
+    @classmethod
+    def around(cls, make_env: Callable[[], TextEnv], lock: threading.Lock) -> SerializedEnv:
+        """A new env from ``make_env``, built and used under ``lock``."""
+        with lock:
+            return cls(make_env(), lock)
+
+    def reset(self, task: Task) -> ResetResult:
+        with self.lock:
+            return self.env.reset(task)
+
+    def step(self, action: str) -> StepResult:
+        with self.lock:
+            return self.env.step(action)
+
+    def close(self) -> None:
+        with self.lock:
+            self.env.close()
+
+
+def demo_loader(cfg: RunConfig) -> Callable[[Task], list[Message]]:
+    """The one-shot demo of each task: one per Robotouille pack, one per ALFWorld task type.
+
+    Demos are read once per task type and shared by the run's episodes.
+    """
+    loaded: dict[str, list[Message]] = {}
+    pack, kind = cfg.agent.prompt_pack, cfg.agent.kind
+
+    def demo_of(task: Task) -> list[Message]:
+        task_type = str(task.meta.get("task_type", "")) if pack == "alfworld" else ""
+        if task_type not in loaded:
+            loaded[task_type] = demos.load_demo(pack, task_type or None, agent=kind)
+        return loaded[task_type]
+
+    return demo_of
 
 
 def make_run_model(cfg: RunConfig) -> ChatModel:
@@ -76,6 +134,11 @@ def make_run_model(cfg: RunConfig) -> ChatModel:
             "provide yet; use model.kind 'openai' with --base-url, or 'scripted'"
         )
     return llm.make_model(cfg.model)
+
+
+def model_name(cfg: RunConfig, model: ChatModel) -> str:
+    """The model name episodes record: the configured name, else what the model calls itself."""
+    return cfg.model.model or model.name
 
 
 def prompt_counter(cfg: RunConfig) -> TokenCounter | None:

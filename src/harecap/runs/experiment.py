@@ -22,6 +22,7 @@ import glob
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 from harecap import rules
@@ -33,6 +34,33 @@ from harecap.runs.progress import Progress
 from harecap.runs.runner import Components, run_suite
 from harecap.runs.tasks import suite_tasks
 from harecap.trajectory import read_episodes
+
+DEMO_CONFIGS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
+    {
+        "robotouille": {
+            "env": {"kind": "robotouille"},
+            "suite": {
+                "name": "robotouille/synchronous",
+                "tasks": [f"synchronous/{i}_*" for i in range(6)],
+                "seeds": [42, 84],
+            },
+            "model": {"kind": "sim", "profile": "default", "seed": 0},
+            "agent": {"kind": "recap", "prompt_pack": "robotouille_sync"},
+            "grounder": {"kind": "exact"},
+            "workers": 2,
+        },
+        "alfworld": {
+            "env": {"kind": "alfworld"},
+            "suite": {"name": "alfworld/tiny"},
+            "model": {"kind": "sim", "profile": "default", "seed": 0},
+            "agent": {"kind": "recap", "prompt_pack": "alfworld"},
+            "grounder": {"kind": "none"},
+            "workers": 2,
+        },
+    }
+)
+"""The baselines of ``harecap demo`` (also ``configs/demo-*.yaml``): the simulated LLM on a few
+short Robotouille tasks and on the project's tiny ALFWorld games."""
 
 ProgressFactory = Callable[[str], Progress | None]
 """Makes the progress display of one stage from its label (the CLI's progress bar)."""
@@ -177,7 +205,8 @@ def assign_folds(tasks: Sequence[Task]) -> Mapping[str, int]:
     """Fold 0 or 1 per task id, alternating in suite order within each task type.
 
     The type is ``meta.task_name`` (Robotouille), ``meta.task_type`` (ALFWorld), else the id
-    without its last part, so both folds hold every type.
+    without its last part, so both folds hold every type that has two tasks or more; the
+    first task of each new type goes to alternate folds.
 
     >>> ts = [Task(id=f"sync/0_x/{s}", env="robotouille", suite="s", goal="g", seed=s)
     ...       for s in (42, 84, 126)]
@@ -185,11 +214,13 @@ def assign_folds(tasks: Sequence[Task]) -> Mapping[str, int]:
     {'sync/0_x/42': 0, 'sync/0_x/84': 1, 'sync/0_x/126': 0}
     """
     seen: dict[str, int] = {}
+    order: dict[str, int] = {}
     folds: dict[str, int] = {}
     for task in tasks:
         kind = str(task.meta.get("task_name") or task.meta.get("task_type") or "")
         kind = kind or task.id.rsplit("/", 1)[0]
-        folds[task.id] = seen.get(kind, 0) % 2
+        start = order.setdefault(kind, len(order))  # types with one task alternate too
+        folds[task.id] = (start + seen.get(kind, 0)) % 2
         seen[kind] = seen.get(kind, 0) + 1
     return folds
 
