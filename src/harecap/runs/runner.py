@@ -12,14 +12,14 @@ any episode that raises as an error and goes on, and stops scheduling at a run-l
 
 from __future__ import annotations
 
+import logging
 import platform
 import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from importlib import metadata
@@ -55,7 +55,6 @@ from harecap.trajectory import (
     EpisodeEnd,
     EpisodeStart,
     Event,
-    GroundFire,
     JsonlRecorder,
     LLMCall,
     Recorder,
@@ -63,6 +62,8 @@ from harecap.trajectory import (
     UsageRecord,
     read_episode,
 )
+
+_log = logging.getLogger(__name__)
 
 AgentFactory = Callable[[ChatModel, Recorder, Task, int], Agent]
 """Builds the agent of one episode from the (per-episode) model, its recorder, the task and the
@@ -158,7 +159,7 @@ def run_episode(
         error=message,
     )
     recorder.record(end)
-    return _result(task, sample_index, end, recorder)
+    return _result(end, recorder)
 
 
 def start_event(task: Task, header: RunHeader, *, sample_index: int, goal: str) -> EpisodeStart:
@@ -231,14 +232,13 @@ def end_event(
     for call in calls:
         usage = _add_usage(usage, call.usage)
     local = [c.local_prompt_tokens for c in calls if c.local_prompt_tokens is not None]
-    fires = [e for e in events if isinstance(e, GroundFire)]
     return EpisodeEnd(
         success=success,
         steps=steps,
         termination=termination,
         n_calls=len(calls),
         n_grounding_calls=sum(c.grounding for c in calls),
-        n_rule_fires=sum(a.source == "rule" for a in actions) if actions else _rule_fires(fires),
+        n_rule_fires=sum(a.source == "rule" for a in actions),
         n_shortcuts=sum(a.source == "exact_shortcut" for a in actions),
         usage=usage,
         local_prompt_tokens=sum(local) if local else None,
@@ -247,10 +247,6 @@ def end_event(
         error=error,
         traceback=traceback_text,
     )
-
-
-def _rule_fires(fires: Sequence[GroundFire]) -> int:
-    return sum(f.grounder != "exact_shortcut" for f in fires)
 
 
 def _add_usage(a: UsageRecord, b: UsageRecord) -> UsageRecord:
@@ -287,11 +283,10 @@ def episode_id(task_id: str, sample_index: int) -> str:
     return f"{task_id}@{sample_index}" if sample_index else task_id
 
 
-def _result(task: Task, sample_index: int, end: EpisodeEnd, recorder: Recorder) -> EpisodeResult:
+def _result(end: EpisodeEnd, recorder: Recorder) -> EpisodeResult:
     start = next(e for e in recorder.events if isinstance(e, EpisodeStart))
     path = getattr(recorder, "path", None)
     name = path.name if path is not None else ""
-    del task, sample_index
     return EpisodeResult.of(start, end, episode_file=f"episodes/{name}" if name else "")
 
 
@@ -381,29 +376,51 @@ def run_suite(
     Raises:
         ConfigError: The run directory belongs to a different config and ``force`` is False.
     """
-    if components is None:
-        from harecap.runs.compose import build_components  # imports every component package
+    options = _Options(
+        workers=workers or cfg.workers, resume=resume, retry_errors=retry_errors, force=force,
+        command=command,
+    )  # fmt: skip
+    if components is not None:
+        return _run(cfg, run_dir, components, options, progress)
+    from harecap.runs.compose import build_components  # imports every component package
 
-        built = build_components(cfg)
-        try:
-            return run_suite(
-                cfg, run_dir, workers=workers, resume=resume, retry_errors=retry_errors,
-                force=force, progress=progress, components=built, command=command,
-            )  # fmt: skip
-        finally:
-            close = getattr(built.model, "close", None)
-            if callable(close):
-                close()  # the HTTP connections of the run's one model
-    keys = [(task, k) for task, k in _episodes(cfg, components)]
+    built = build_components(cfg)
+    try:
+        return _run(cfg, run_dir, built, options, progress)
+    finally:
+        close = getattr(built.model, "close", None)
+        if callable(close):
+            close()  # the HTTP connections of the run's one model
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Options:
+    workers: int
+    resume: bool
+    retry_errors: bool
+    force: bool
+    command: Sequence[str] | None
+
+
+def _run(
+    cfg: RunConfig,
+    run_dir: RunDir,
+    components: Components,
+    options: _Options,
+    progress: Progress | None,
+) -> list[EpisodeResult]:
+    keys = _episodes(cfg, components)
     check_unique_filenames((task.id, k) for task, k in keys)
-    _prepare(cfg, run_dir, components, force=force, command=command)
+    _prepare(cfg, run_dir, components, force=options.force, command=options.command)
 
     meter = RunMeter(len(keys), progress)
     previous = run_dir.read_results()
     results: dict[tuple[str, int], EpisodeResult] = {}
     pending: list[tuple[Task, int]] = []
     for task, k in keys:
-        done = _already_done(run_dir, task, k, previous, retry_errors=retry_errors, redo=not resume)
+        done = _already_done(
+            run_dir, task, k, previous, retry_errors=options.retry_errors, redo=not options.resume
+        )
         if done is not None:
             results[done.key] = done
             meter.add_resumed(done)
@@ -412,7 +429,7 @@ def run_suite(
 
     meter.start()
     try:
-        played = _play_all(cfg, run_dir, components, pending, meter, workers or cfg.workers)
+        played = _play_all(cfg, run_dir, components, pending, meter, options.workers)
     finally:
         meter.stop()
     results.update(played)
@@ -607,7 +624,7 @@ def _record_error(
         recorder.record(start_event(task, header, sample_index=sample_index, goal=task.goal))
     ended = [e for e in recorder.events if isinstance(e, EpisodeEnd)]
     if ended:  # it failed after its end was written: the episode itself is complete
-        return _result(task, sample_index, ended[-1], recorder)
+        return _result(ended[-1], recorder)
     steps = sum(isinstance(e, Action) for e in recorder.events)
     end = end_event(
         recorder.events,
@@ -619,7 +636,7 @@ def _record_error(
         traceback_text="".join(traceback.format_exception(error)),
     )
     recorder.record(end)
-    return _result(task, sample_index, end, recorder)
+    return _result(end, recorder)
 
 
 class _EnvPool:
@@ -654,16 +671,10 @@ class _EnvPool:
             self._local.env = None
             with self._lock:
                 self._all.remove(env)
-            with _closing_quietly():
+            try:
                 env.close()
-
-
-@contextmanager
-def _closing_quietly() -> Iterator[None]:
-    try:
-        yield
-    except Exception:  # part of the episode boundary: a broken env may fail to close
-        return
+            except Exception as e:  # the episode boundary: a broken env may fail to close too
+                _log.warning("closing the env of a failed episode failed: %r", e)
 
 
 def versions() -> dict[str, str]:
