@@ -250,3 +250,15 @@ def test_write_report_writes_markdown_csv_latex_and_png(tmp_path: Path) -> None:
     assert (
         "| qwen | robotouille/synchronous | 2 | harecap s=2 | 2 | 550 ± 330 | 37.50% |" in markdown
     )
+
+
+def test_a_folder_of_run_directories_is_expanded(tmp_path: Path) -> None:
+    recap, harecap = write_runs(tmp_path / "experiment")
+    (recap / "results.jsonl").write_text('{"not": "a trajectory"}\n')
+    aside = recap / "interrupted"
+    aside.mkdir()
+    (aside / "t1.1.jsonl").write_text((recap / "episodes" / "t1.jsonl").read_text())
+    report = build_report([tmp_path / "experiment"])
+    assert report.table("cost_both_success") == build_report([recap, harecap]).table(
+        "cost_both_success"
+    )

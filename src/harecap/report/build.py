@@ -88,7 +88,7 @@ def build_report(
         seed: Seed of the bootstrap resampling (the report is deterministic given it).
         resamples: Bootstrap resamples per interval.
     """
-    episodes = read_episodes([*paths, *baselines])
+    episodes = read_episodes(run_dirs([*paths, *baselines]))
     groups = group_episodes(episodes, baseline_paths=baselines)
     comparisons = compare(groups)
     simulated = any(g.key.simulated for g in groups)
@@ -123,6 +123,24 @@ def build_report(
         seed=seed,
         resamples=resamples,
     )
+
+
+def run_dirs(paths: Sequence[Path]) -> list[Path]:
+    """Expand folders of run directories (an experiment folder) into the run directories.
+
+    A run directory (it holds ``episodes/``) and a file are kept as given; any other folder
+    is replaced by the run directories below it, so the moved-aside files in ``interrupted/``
+    and ``replaced/`` and the ``results.jsonl`` tables are never read as trajectories. A folder
+    with no run directory below it is kept (it may hold bare episode files).
+    """
+    expanded: list[Path] = []
+    for path in paths:
+        if path.is_dir() and not (path / "episodes").is_dir():
+            found = sorted(p.parent for p in path.rglob("episodes") if p.is_dir())
+            expanded.extend(found or [path])
+        else:
+            expanded.append(path)
+    return expanded
 
 
 def _with_note(table: Table, note: str) -> Table:
@@ -364,7 +382,9 @@ def cache_table(groups: Sequence[Group], comparisons: Sequence[Comparison]) -> T
         reduction_cell: Cell = None
         if comparison is not None and cached is not None:
             pairs = comparison.both_success
-            if all(b.cached_tokens is not None for b, _ in pairs):
+            reported = all(b.cached_tokens is not None and m.cached_tokens is not None
+                           for b, m in pairs)  # fmt: skip
+            if pairs and reported:
                 reduction_cell = paired_reduction(
                     [_billable(b) for b, _ in pairs], [_billable(m) for _, m in pairs]
                 )
