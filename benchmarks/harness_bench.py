@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/harness_bench.py
     .venv/bin/python benchmarks/harness_bench.py --latency-ms 20 --episodes 128 --workers 1 8 32
     .venv/bin/python benchmarks/harness_bench.py --server     # through HTTP to the local server
+    .venv/bin/python benchmarks/harness_bench.py --sim --robotouille-data DIR   # real parts
 
 Part 1 plays episodes with a zero-latency model through the whole runner (run directory,
 trajectory files, results rows, manifest) and reports the time per episode and per step: that
@@ -18,13 +19,17 @@ client, server and harness share one interpreter lock and the measured call time
 The second ratio divides by the ideal computed from the latency the model really showed (sleep
 overshoot and HTTP included), which isolates the harness from the model's own jitter.
 
-The model is a fixed-latency double (``harecap.runs.doubles.WalkModel``); the simulated LLM can
-take its place once it exists.
+Part 3 (``--sim``) plays ReCAP on the demo's Robotouille tasks with the simulated LLM at a fixed
+latency, through the real composition root. Episodes differ in length there, so the ideal is the
+schedule the runner uses (episodes started in order as workers free up) with zero overhead. On 2
+cores the simulator's and the agent's own CPU time per call is part of what it measures.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import heapq
 import json
 import math
 import tempfile
@@ -36,7 +41,9 @@ from pathlib import Path
 
 from harecap.config import RunConfig, config_from_data
 from harecap.core import CallContext, ChatModel, Completion, Message, Task
+from harecap.runs.compose import build_components
 from harecap.runs.doubles import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
+from harecap.runs.experiment import DEMO_CONFIGS
 from harecap.runs.layout import RunDir
 from harecap.runs.runner import Components, RunHeader, episode_id, run_suite
 from harecap.trajectory import Recorder
@@ -190,6 +197,60 @@ def scaling(episodes: int, steps: int, latency_s: float, workers: list[int], ser
     print(json.dumps({"scaling": rows}))
 
 
+def fifo_ideal(lengths: Sequence[float], workers: int) -> float:
+    """Wall time of episodes of these model-time lengths started in order on ``workers`` slots,
+    each as soon as a slot is free, with no overhead at all (the runner's schedule)."""
+    free = [0.0] * workers
+    for length in lengths:
+        start = heapq.heappop(free)
+        heapq.heappush(free, start + length)
+    return max(free)
+
+
+def sim_scaling(
+    episodes: int, latency_s: float, workers: list[int], robotouille_data: Path | None
+) -> None:
+    """The real composition (ReCAP agent, Robotouille, the simulated LLM at a fixed latency)."""
+    data = dict(DEMO_CONFIGS["robotouille"])
+    data["model"] = {**data["model"], "latency_s": latency_s, "tokenizer": "none"}
+    data["suite"] = {**data["suite"], "limit": episodes}
+    if robotouille_data is not None:
+        data["env"] = {**data["env"], "data_dir": str(robotouille_data)}
+    cfg = config_from_data(data)
+    print(f"\nsimulated LLM, ReCAP on Robotouille ({episodes} episodes, {1e3 * latency_s:g} ms "
+          "per call on top of the simulator's own time):")  # fmt: skip
+    print(f"  {'workers':>7}  {'calls':>6}  {'wall s':>8}  {'ideal s':>8}  {'wall/ideal':>10}  "
+          f"{'measured call ms':>16}  {'wall/ideal(measured)':>20}")  # fmt: skip
+    rows = []
+    for n in workers:
+        parts = build_components(cfg)
+        model = _Timed(parts.model)
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            results = run_suite(
+                cfg, RunDir(Path(tmp)), components=dataclasses.replace(parts, model=model),
+                workers=n, command=["harness_bench"],
+            )  # fmt: skip
+            wall = time.perf_counter() - start
+        calls = [r.n_calls for r in results]
+        measured = model.seconds / model.calls
+        ideal = fifo_ideal([c * latency_s for c in calls], n)
+        ideal_measured = fifo_ideal([c * measured for c in calls], n)
+        rows.append(
+            {
+                "workers": n,
+                "calls": sum(calls),
+                "wall_s": wall,
+                "ideal_s": ideal,
+                "measured_call_s": measured,
+                "ratio_measured": wall / ideal_measured,
+            }
+        )
+        print(f"  {n:>7}  {sum(calls):>6}  {wall:>8.3f}  {ideal:>8.3f}  {wall / ideal:>10.3f}  "
+              f"{1e3 * measured:>16.2f}  {wall / ideal_measured:>20.3f}")  # fmt: skip
+    print(json.dumps({"sim_scaling": rows}))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0] if __doc__ else None)
     parser.add_argument("--episodes", type=int, default=64)
@@ -197,9 +258,16 @@ def main() -> None:
     parser.add_argument("--latency-ms", type=float, default=50.0)
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 8, 32])
     parser.add_argument("--server", action="store_true", help="real client, local HTTP server")
+    parser.add_argument(
+        "--sim", action="store_true", help="also: ReCAP on Robotouille with the simulated LLM"
+    )
+    parser.add_argument("--sim-episodes", type=int, default=12)
+    parser.add_argument("--robotouille-data", type=Path, default=None)
     args = parser.parse_args()
     overhead(args.episodes, args.steps)
     scaling(args.episodes, args.steps, args.latency_ms / 1e3, args.workers, args.server)
+    if args.sim:
+        sim_scaling(args.sim_episodes, args.latency_ms / 1e3, args.workers, args.robotouille_data)
 
 
 if __name__ == "__main__":
