@@ -165,8 +165,11 @@ class JoinStep:
 
 @dataclass(frozen=True, slots=True)
 class JoinPlan:
-    """How to enumerate an action's groundings: join the positive preconditions in ``steps``
-    order, enumerate the ``free`` parameters by type, then test the ``negatives``."""
+    """How to enumerate an action's groundings.
+
+    Join the positive preconditions in ``steps`` order, enumerate the ``free`` parameters by
+    type, then test the ``negatives``.
+    """
 
     steps: tuple[JoinStep, ...]
     free: tuple[int, ...]
@@ -317,8 +320,7 @@ def _compile_action(
         for j, lit in enumerate(a.immediate_fx)
     )
     sfx = tuple(
-        _effect(e, predicates, types, param_table, f"{where}.sfx[{j}]")
-        for j, e in enumerate(a.sfx)
+        _effect(e, predicates, types, param_table, f"{where}.sfx[{j}]") for j, e in enumerate(a.sfx)
     )
     params: list[str] = []
     for lit in (*precons, *immediate):
@@ -360,8 +362,11 @@ def _compile_action(
 
 
 def join_plan(precons: Sequence[Lit], params: Sequence[str]) -> JoinPlan:
-    """Order the positive preconditions so each joins on as many bound parameters as possible
-    (file order breaks ties); parameters no positive literal binds are enumerated."""
+    """Order the positive preconditions for joining.
+
+    Each next literal is the one with the most already-bound parameters (file order breaks
+    ties); parameters that no positive literal binds are enumerated by type.
+    """
     pindex = {p: i for i, p in enumerate(params)}
     todo = [lit for lit in precons if lit.is_true]
     bound: set[str] = set()
@@ -428,7 +433,9 @@ def _effect(
     created = None
     if e.created_obj is not None:
         if e.created_obj.type not in types:
-            raise ConfigError(f"{where}.created_obj.type: unknown object type {e.created_obj.type!r}")
+            raise ConfigError(
+                f"{where}.created_obj.type: unknown object type {e.created_obj.type!r}"
+            )
         created = CreatedObject(e.created_obj.name, e.created_obj.type, e.created_obj.param)
         param_table.setdefault(created.param, created.type)
     if e.type == "deletion" and e.fx:
@@ -440,9 +447,7 @@ def _effect(
         _lit(lit, predicates, param_table, f"{where}.conditions[{j}]")
         for j, lit in enumerate(e.conditions or [])
     )
-    fx = tuple(
-        _lit(lit, predicates, param_table, f"{where}.fx[{j}]") for j, lit in enumerate(e.fx)
-    )
+    fx = tuple(_lit(lit, predicates, param_table, f"{where}.fx[{j}]") for j, lit in enumerate(e.fx))
     nested = tuple(
         _effect(sub, predicates, types, param_table, f"{where}.sfx[{j}]")
         for j, sub in enumerate(e.sfx)

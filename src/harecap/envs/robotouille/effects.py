@@ -73,16 +73,20 @@ class Effect:
         )
 
     def header(self) -> str:
-        """Upstream's repr, e.g. ``DelayedEffect(i1, False, 1, chicken1)`` (param, completed,
-        counter for delayed/repetitive effects, argument)."""
+        """Upstream's repr, e.g. ``DelayedEffect(i1, False, 1, chicken1)``.
+
+        The fields are param, completed, the counter (delayed/repetitive only) and argument.
+        """
         name = f"{self.kind.capitalize()}Effect"
         if self.kind in ("delayed", "repetitive"):
             return f"{name}({self.param}, {self.completed}, {self.progress}, {self.arg})"
         return f"{name}({self.param}, {self.completed}, {self.arg})"
 
     def describe(self) -> str:
-        """The header followed by the nested effects' headers in braces, as in the goldens:
-        ``ConditionalEffect(i1, False, chicken1){DelayedEffect(i1, False, 1, chicken1)}``."""
+        """The header followed by the nested effects' headers in braces, as in the goldens.
+
+        E.g. ``ConditionalEffect(i1, False, chicken1){DelayedEffect(i1, False, 1, chicken1)}``.
+        """
         return self.header() + "{" + ", ".join(n.header() for n in self.nested) + "}"
 
 
@@ -228,16 +232,17 @@ def _finish_nested(effect: Effect, w: Scratch, active: bool) -> Effect:
 
 
 def activate(effects: list[Effect], new: Effect, w: Scratch) -> None:
-    """Add ``new`` to the active list unless an equal one (ignoring counters) is there, then
-    update the list's instance with ``active=True``."""
+    """Activate a newly issued effect.
+
+    Add ``new`` to the active list unless an equal one (ignoring counters) is there, then
+    update the list's instance with ``active=True``.
+    """
     key = new.key
-    for i, e in enumerate(effects):
-        if e.key == key:
-            break
-    else:
+    index = next((i for i, e in enumerate(effects) if e.key == key), None)
+    if index is None:
         effects.append(new)
-        i = len(effects) - 1
-    effects[i] = update(effects[i], w, True)
+        index = len(effects) - 1
+    effects[index] = update(effects[index], w, True)
 
 
 def tick(effects: list[Effect], w: Scratch) -> None:

@@ -13,8 +13,10 @@ plan found here replays exactly on :class:`RobotouilleEnv`. Two facts keep the s
   remaining steps from the work each goal object still needs, and from the timers it waits on.
 
 With an admissible heuristic A* returns a shortest plan (``optimal=True``). If the node budget
-runs out, a weighted A* (``f = g + w h``) finds a plan at most ``w`` times longer than the
-shortest; :class:`PlanResult` says which of the two produced a plan.
+runs out, the goal's independent parts (one per dish) are reached one after another, each
+stage searched with A*; failing that, a weighted A* (``f = g + w h``) finds a plan at most
+``w`` times longer than the shortest. :class:`PlanResult` says which search produced the plan
+and carries the lower bound the optimal search proved.
 """
 
 from __future__ import annotations
@@ -22,19 +24,20 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from harecap.core import Task
 from harecap.envs.robotouille.domain import ActionDef, Domain
 from harecap.envs.robotouille.effects import Effect, split_name
 from harecap.envs.robotouille.env import parse_task_id
-from harecap.envs.robotouille.goal import index_atoms
+from harecap.envs.robotouille.goal import Goal, find_assignment, index_atoms, restrict_goal
 from harecap.envs.robotouille.heuristic import Heuristic, make_heuristic
 from harecap.envs.robotouille.instance import load_instance
 from harecap.envs.robotouille.state import (
     Grounding,
     State,
+    apply,
     apply_grounding,
     groundings,
     is_goal,
@@ -45,7 +48,7 @@ from harecap.errors import HarecapError
 DEFAULT_MAX_NODES = 400_000
 """Expansions before the optimal search gives way to the weighted fallback."""
 
-FALLBACK_WEIGHTS = (1.5, 2.0, 3.0)
+FALLBACK_WEIGHTS = (1.25, 1.5, 2.0)
 """Weights tried in turn by the fallback (each bounds the plan at ``w`` x the shortest)."""
 
 
@@ -61,7 +64,8 @@ class PlanResult:
     optimal: bool
     """True when A* with the admissible heuristic found it: no shorter plan exists."""
     weight: float
-    """1.0 for an optimal search; else the fallback's weight (length <= weight x shortest)."""
+    """1.0 for an optimal search; ``w > 1`` for a weighted A* plan (length <= w x shortest);
+    0.0 for a staged plan (the goal's parts reached one after another, no length bound)."""
     lower_bound: int
     """A proven lower bound on the shortest plan (equals the length when optimal)."""
     expanded: int
@@ -104,6 +108,11 @@ def search_plan(
     if found.actions is not None:
         return PlanResult(found.actions, True, 1.0, len(found.actions), found.expanded)
     bound = found.lower_bound
+    expanded = found.expanded
+    staged = _staged_plan(state, successors, max_nodes, fallback_weights)
+    if staged is not None:
+        actions, used = staged
+        return PlanResult(actions, False, 0.0, bound, expanded + used)
     for weight in fallback_weights:
         attempt = _astar(state, successors, heuristic, weight, max_nodes)
         if attempt.actions is not None:
@@ -111,6 +120,68 @@ def search_plan(
     raise NoPlanError(
         f"no plan found within {max_nodes} expansions (proved lower bound {bound} steps)"
     )
+
+
+def goal_parts(goal: Goal) -> list[list[int]]:
+    """The goal's literals split into independent parts (e.g. one per dish).
+
+    Two literals are in one part when they share a variable, directly or through others.
+    Parts are listed in the order of their first literal.
+    """
+    parent = list(range(len(goal.domains)))
+
+    def find(v: int) -> int:
+        while parent[v] != v:
+            parent[v] = parent[parent[v]]
+            v = parent[v]
+        return v
+
+    for lit in goal.literals:
+        for v in lit.variables[1:]:
+            parent[find(v)] = find(lit.variables[0])
+    parts: dict[int, list[int]] = {}
+    for i, lit in enumerate(goal.literals):
+        root = find(lit.variables[0]) if lit.variables else -1 - i
+        parts.setdefault(root, []).append(i)
+    return list(parts.values())
+
+
+def _staged_plan(
+    state: State, successors: Successors, max_nodes: int, weights: Sequence[float]
+) -> tuple[tuple[str, ...], int] | None:
+    """A plan that reaches the goal's parts one after another.
+
+    Each stage is searched with A*, or weighted A* when that runs out. ``None`` if the goal
+    has one part or a stage fails.
+    """
+    goal = state.goal
+    parts = goal_parts(goal)
+    if len(parts) < 2:
+        return None
+    actions: list[str] = []
+    used = 0
+    chosen: list[int] = []
+    current = state
+    for part in parts:
+        chosen = sorted(chosen + part)
+        sub = replace(current, goal=restrict_goal(goal, chosen))
+        if is_goal(sub):
+            continue
+        heuristic = make_heuristic(sub)
+        stage: tuple[str, ...] | None = None
+        for weight in (1.0, *weights):
+            found = _astar(sub, successors, heuristic, weight, max_nodes, _tidy_goal)
+            used += found.expanded
+            if found.actions is not None:
+                stage = found.actions
+                break
+        if stage is None:
+            return None
+        for action in stage:
+            current = apply(current, action)
+        actions.extend(stage)
+    current = replace(current, goal=goal)
+    return (tuple(actions), used) if is_goal(current) else None
 
 
 # --------------------------------------------------------------------------- A*
@@ -127,7 +198,12 @@ Successors = Callable[[State], list[tuple[int, tuple[str, ...], State]]]
 
 
 def _astar(
-    start: State, successors: Successors, heuristic: Heuristic, weight: float, max_nodes: int
+    start: State,
+    successors: Successors,
+    heuristic: Heuristic,
+    weight: float,
+    max_nodes: int,
+    accept: Callable[[State], bool] = is_goal,
 ) -> _Outcome:
     """A* (``weight`` 1) or weighted A* with lazy heuristic evaluation and pathmax.
 
@@ -166,7 +242,7 @@ def _astar(
             continue
         if weight == 1.0:
             lower = max(lower, int(f))
-        if is_goal(node):
+        if accept(node):
             return _Outcome(_path(parent, node), lower, expanded)
         closed.add(node)
         expanded += 1
@@ -182,10 +258,38 @@ def _astar(
             child_h = known_h.get(child)
             inherited_h = max(h - cost, 0.0)
             if child_h is not None:
-                heapq.heappush(heap, (g2 + weight * max(child_h, inherited_h), -g2, next(counter), child, -1))
+                heapq.heappush(
+                    heap, (g2 + weight * max(child_h, inherited_h), -g2, next(counter), child, -1)
+                )
             else:
-                heapq.heappush(heap, (g2 + weight * inherited_h, -g2, next(counter), child, inherited_h))
+                heapq.heappush(
+                    heap, (g2 + weight * inherited_h, -g2, next(counter), child, inherited_h)
+                )
     return _Outcome(None, lower, expanded)
+
+
+def _tidy_goal(state: State) -> bool:
+    """The state's goal holds and its tables hold nothing else the whole goal could want.
+
+    Used for the stages of a staged plan: a finished dish must not keep a spare object (a
+    third bread as filler) that a later dish needs.
+    """
+    goal = state.goal
+    found = find_assignment(goal, state.atoms)
+    if found is None:
+        return False
+    used = set(found.values())
+    tables = {
+        found[v]
+        for lit in goal.literals
+        for v in lit.variables
+        if state.table.type_of.get(found[v]) == "station"
+    }
+    wanted = {o for domain in goal.domains for o in domain}
+    for atom in state.atoms:
+        if atom[0] == "item_at" and atom[2] in tables and atom[1] in wanted and atom[1] not in used:
+            return False
+    return True
 
 
 def _interchangeable(state: State) -> dict[str, str]:
@@ -286,7 +390,11 @@ class _MacroSuccessors:
     """Successors "act here" (cost 1) and "move to s, then act there" (cost 2)."""
 
     def __init__(
-        self, move: ActionDef, wait: ActionDef, dest_param: int, relocatable: tuple[_Relocatable, ...]
+        self,
+        move: ActionDef,
+        wait: ActionDef,
+        dest_param: int,
+        relocatable: tuple[_Relocatable, ...],
     ) -> None:
         self.move = move
         self.wait = wait

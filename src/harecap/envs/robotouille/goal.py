@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from harecap.envs.robotouille.domain import Domain
 from harecap.envs.robotouille.effects import Atom, Entity
@@ -80,9 +80,7 @@ def compile_goal(
             if ident not in seen:
                 seen.append(ident)
     group_names = tuple(ids_of)
-    candidates = {
-        arg: _candidates(arg, len(ids), objects) for arg, ids in ids_of.items()
-    }
+    candidates = {arg: _candidates(arg, len(ids), objects) for arg, ids in ids_of.items()}
     var_of_id: dict[int, int] = {}
     domains: list[tuple[str, ...]] = []
     groups: list[int] = []
@@ -109,6 +107,11 @@ def compile_goal(
         feasible=all(c > 0 for c in counts),
         n_conjunctions=math.prod(counts),
     )
+
+
+def restrict_goal(goal: Goal, literals: Sequence[int]) -> Goal:
+    """The goal made of some of its literals (same variables and domains)."""
+    return replace(goal, literals=tuple(goal.literals[i] for i in literals))
 
 
 def _candidates(arg: str, k: int, objects: Sequence[Entity]) -> tuple[str, ...]:

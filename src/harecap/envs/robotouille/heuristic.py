@@ -25,7 +25,7 @@ cut was already added to the soup).
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from harecap.envs.robotouille.effects import Effect, split_name
@@ -50,7 +50,7 @@ _REQUIRED_ACTIONS = {"move", "pick-up-item", "place-item", "cut", "cook", "fry",
 def make_heuristic(state: State) -> Heuristic:
     """The lower bound for ``state``'s goal, or the zero heuristic for an unknown domain."""
     names = {a.name for a in state.domain.actions}
-    if not _REQUIRED_ACTIONS <= names:
+    if not names >= _REQUIRED_ACTIONS:
         return lambda s: 0
     return GoalBound(state.goal)
 
@@ -195,6 +195,10 @@ class _View:
             elif len(atom) == 2:
                 self.flags.add((p, atom[1]))
         self.exists = set(state.table.position)
+        self.stations = [o for o in state.objects if o.type == "station"]
+        self.on_station: dict[str, list[str]] = {}
+        for o, station in self.station_of.items():
+            self.on_station.setdefault(station, []).append(o)
         above = {low: up for up, low in self.below.items()}
         self.columns: dict[str, list[str]] = {}
         """Station -> its items from bottom to top."""
@@ -271,9 +275,7 @@ class GoalBound:
         self.has_on = {
             d: any(n.table == d and n.final == "on" for n in st.items.values()) for d in self.dishes
         }
-        self.goal_objects = frozenset(
-            o for v in [*st.items, *st.bowls] for o in goal.domains[v]
-        )
+        self.goal_objects = frozenset(o for v in [*st.items, *st.bowls] for o in goal.domains[v])
 
     def __call__(self, state: State) -> int | None:
         view = _View(state)
@@ -319,6 +321,13 @@ class GoalBound:
             actions, path = soup
             shared += _charged(actions)
             longest = max(longest, path)
+        shared += self._station_clearing(view)
+        if (
+            view.held
+            and view.held not in self.goal_objects
+            and not (st.meals and split_name(view.held)[0] == "pot")
+        ):
+            shared += 2  # put down what no goal wants (1), then move on to the next object (1)
         by_dish = self._by_dish(view, item_cost)
         if by_dish is None:
             return None
@@ -332,9 +341,43 @@ class GoalBound:
                 total += 1  # the robot must move before it can touch anything
         return max(total, longest)
 
+    def _station_clearing(self, view: _View) -> int:
+        """Steps to free a station of each kind that work needs but that is all occupied.
+
+        A kind is needed when some variable needs it whatever object it takes (cutting
+        needs a board, cooking or boiling a stove, frying a fryer, filling a sink) and the
+        object is not on such a station already. If every station of the kind holds
+        something no goal variable wants, one of those must be carried away: a leg (3)
+        and one more object to visit (1).
+        """
+        goal = self.goal
+        st = self.structure
+        needed: set[str] = set()
+        for need in st.items.values():
+            for kind in ("board", "stove", "fryer"):
+                if all(_needs_station(view, o, need, kind) for o in goal.domains[need.var]):
+                    needed.add(kind)
+        for meal in st.meals.values():
+            needed |= _soup_stations(view, goal.domains[meal.var], meal)
+        extra = 0
+        for kind in needed:
+            stations = [o.name for o in view.stations if view.kind(o.name) == kind]
+            if not stations or any(t not in view.occupied for t in stations):
+                continue
+            if any(
+                o in self.goal_objects or split_name(o)[0] == "pot"
+                for t in stations
+                for o in view.on_station.get(t, ())
+            ):
+                continue
+            extra += 4
+        return extra
+
     def _by_dish(self, view: _View, item_cost: Callable[..., int]) -> int | None:
-        """Item and bowl work with each dish's table chosen jointly (objects distinct within
-        a dish, tables distinct between dishes)."""
+        """Item and bowl work with each dish's table chosen jointly.
+
+        Objects are distinct within a dish, tables distinct between dishes.
+        """
         goal = self.goal
         total = sum(
             _match_min(vars_, goal.domains[vars_[0]], lambda v, o: item_cost(v, o, None))
@@ -349,9 +392,11 @@ class GoalBound:
         return total
 
     def _by_group(self, view: _View, item_cost: Callable[..., int]) -> int:
-        """Item and bowl work with objects distinct across the whole goal; each variable picks
-        its own table among those its dish could use (a table whose bottom can stay, the
-        robot's, or an empty one)."""
+        """Item and bowl work with objects distinct across the whole goal.
+
+        Each variable picks its own table among those its dish could use (a table whose
+        bottom can stay, the robot's, or an empty one).
+        """
         goal = self.goal
         st = self.structure
         anchors = {
@@ -443,9 +488,15 @@ class GoalBound:
             placement = "displaced" if keep == 0 else "lifted"
             base = column[0] if keep else None
 
-            def cost(v: int, o: str, t: str | None = table, kept: set[str] = kept,
-                     lifted: set[str] = lifted, placement: str = placement,
-                     base: str | None = base) -> int:
+            def cost(
+                v: int,
+                o: str,
+                t: str | None = table,
+                kept: set[str] = kept,
+                lifted: set[str] = lifted,
+                placement: str = placement,
+                base: str | None = base,
+            ) -> int:
                 need = self.structure.items[v]
                 if base is not None and need.final == "on":
                     # The item directly on the table stays: it is the dish's bottom.
@@ -705,6 +756,44 @@ def _bowl_cost(view: _View, b: str, table: str | None) -> int:
     return _move_to(view, b, lambda s: s == table, view.station_of.get(b) == table)
 
 
+def _needs_station(view: _View, o: str, need: _ItemNeed, kind: str) -> bool:
+    """Whether item ``o`` must still be processed on a station of ``kind`` it is not on."""
+    if kind == "board":
+        wanted = need.cut or (need.fry and not view.flag("isfryable", o))
+        done = view.flag("iscut", o)
+    elif kind == "stove":
+        wanted, done = need.cook, view.flag("iscooked", o) or (o, "iscooked") in view.timers
+    else:
+        wanted, done = need.fry, view.flag("isfried", o) or (o, "isfried") in view.timers
+    if not wanted or done:
+        return False
+    at = view.station_of.get(o)
+    return not (at is not None and view.kind(at) == kind)
+
+
+def _soup_stations(view: _View, meals: Sequence[str], need: _MealNeed) -> set[str]:
+    """Station kinds a soup surely still needs (a sink to fill, a stove to boil)."""
+    if not meals:
+        return set()
+    kinds: set[str] = set()
+    pots = [o for o in view.exists if split_name(o)[0] == "pot"]
+    if all(m not in view.exists for m in meals) and not any(
+        (p, "create") in view.timers for p in pots
+    ):
+        if not any(_pot_on(view, p, "sink") for p in pots):
+            kinds.add("sink")
+        if need.boiling:
+            kinds.add("stove")
+    elif (
+        need.boiling
+        and all(not view.flag("isboiling", m) for m in meals)
+        and not any((m, "isboiling") in view.timers for m in meals)
+        and not any(_pot_on(view, p, "stove") for p in pots)
+    ):
+        kinds.add("stove")
+    return kinds
+
+
 def _soup(view: _View, meals: Sequence[str], need: _MealNeed) -> tuple[int, int] | None:
     """(actions, longest timer chain) still needed for a meal variable, or None if impossible."""
     found = [b for m in meals if (b := _soup_for(view, m, need)) is not None]
@@ -747,8 +836,10 @@ def _soup_for(view: _View, m: str, need: _MealNeed) -> tuple[int, int] | None:
                     first_acts = False
                 path += _remaining_ticks(boil_timer, resumed=False)
             else:
-                step = 3 if moved else _move_to(
-                    view, pot, _kind_is(view, "stove"), _pot_on(view, pot, "stove")
+                step = (
+                    3
+                    if moved
+                    else _move_to(view, pot, _kind_is(view, "stove"), _pot_on(view, pot, "stove"))
                 )
                 start = 0 if boil_timer is not None else 1
                 actions += step + start

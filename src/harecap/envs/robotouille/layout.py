@@ -82,9 +82,7 @@ def randomize(problem: Problem, seed: int) -> dict[str, tuple[Entity, ...]]:
     # 1. Wildcard extras: stations anywhere, items on random station coordinates.
     n_stations = rng.randrange(0, width * height)
     cells = [(rng.randrange(0, width), rng.randrange(0, height)) for _ in range(n_stations)]
-    extra_stations = [
-        Entity("stations", rng.choice(STATION_NAMES), x, y) for x, y in cells
-    ]
+    extra_stations = [Entity("stations", rng.choice(STATION_NAMES), x, y) for x, y in cells]
     n_items = rng.randrange(0, n_stations + 1)
     spots = [(rng.choice(extra_stations).x, rng.choice(extra_stations).y) for _ in range(n_items)]
     extra_items = []
@@ -246,7 +244,11 @@ def _add_player(grid: _Grid, stations: Sequence[Entity], players: Sequence[Entit
     blocked = {(s.x, s.y) for s in stations}
     for st in stations:
         for nx, ny in _neighbours(st.x, st.y):
-            if grid.inside(nx, ny) and (nx, ny) not in blocked and grid.reachable(stations, (nx, ny)):
+            if (
+                grid.inside(nx, ny)
+                and (nx, ny) not in blocked
+                and grid.reachable(stations, (nx, ny))
+            ):
                 return replace(players[0], x=nx, y=ny, direction=(st.x - nx, st.y - ny))
     raise GenerationError("No position found for the player")
 
@@ -294,11 +296,21 @@ def _add_containers(
         if on_candidate and item_here is None and cont_here is None:
             placed.append(c)
             continue
-        if c.force_add and on_candidate and item_here is not None and not items[item_here].force_add:
+        if (
+            c.force_add
+            and on_candidate
+            and item_here is not None
+            and not items[item_here].force_add
+        ):
             # Upstream indexes a dict with [0] here; the KeyError prints as "0" and the
             # whole generation is retried with the next seed.
             raise GenerationError("0")
-        if c.force_add and on_candidate and cont_here is not None and not placed[cont_here].force_add:
+        if (
+            c.force_add
+            and on_candidate
+            and cont_here is not None
+            and not placed[cont_here].force_add
+        ):
             placed[cont_here] = c
             continue
         for x, y in cells:

@@ -17,7 +17,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from harecap.envs.robotouille.domain import read_json, format_validation_error
+from harecap.envs.robotouille.domain import format_validation_error, read_json
 from harecap.errors import ConfigError
 
 FIELDS = ("stations", "items", "players", "containers", "meals")

@@ -9,6 +9,7 @@ active-effect list with upstream's skip-after-removal quirk (see :func:`effects.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping, Sequence
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from harecap.envs.robotouille.goal import Goal, index_atoms, is_satisfied
 from harecap.envs.robotouille.problem import FIELD_TYPE
 from harecap.envs.robotouille.problem import Entity as Placement
 from harecap.errors import ConfigError, HarecapError
+
 
 class InvalidActionError(HarecapError, ValueError):
     """The action string is not one of the state's valid actions."""
@@ -131,7 +133,7 @@ def initial_atoms(named: Mapping[str, Sequence[Placement]]) -> frozenset[Atom]:
         stack = sorted(here, key=lambda i: i.stack_level or 0)
         if stack:
             atoms.add(("item_on", stack[0].name, s.name))
-            atoms.update(("atop", up.name, low.name) for low, up in zip(stack, stack[1:]))
+            atoms.update(("atop", up.name, low.name) for low, up in itertools.pairwise(stack))
             atoms.add(("clear", stack[-1].name))
     for p in players:
         held = [i for i in items if (i.x, i.y) == (p.x, p.y)]
@@ -182,8 +184,9 @@ def match_action(
     index: Mapping[str, list[tuple[str, ...]]],
     table: ObjectTable,
 ) -> list[tuple[str, ...]]:
-    """All argument tuples (in ``action.params`` order) meeting the preconditions in ``atoms``
-    (``index`` is ``atoms`` grouped by predicate, see :func:`~goal.index_atoms`).
+    """All argument tuples (in ``action.params`` order) meeting the preconditions in ``atoms``.
+
+    ``index`` is ``atoms`` grouped by predicate (see :func:`~goal.index_atoms`).
 
     Arguments are distinct objects of the parameters' types, as upstream's groundings are.
     """

@@ -29,7 +29,7 @@ def render(
     goal_line: bool = True,
     actions: Sequence[str] | None = None,
 ) -> str:
-    """The observation of ``state`` as upstream prints it.
+    r"""The observation of ``state`` as upstream prints it.
 
     Args:
         state: The state to describe.

@@ -1,0 +1,708 @@
+"""ALFWorld knowledge and answers: search the room like a person, then carry out the task.
+
+The sim knows only what the conversation shows: the receptacles of the room (the first
+observation lists them), what each observation revealed (``On the desk 2, you see ...``, ``The
+fridge 1 is closed``, ``You pick up ...``) and the valid actions. It reads the goal sentence into a
+task type, an object class and a target, and plans one *phase* at a time:
+
+* **find**: visit receptacles in a plausible order for the object class (common-sense priors:
+  an apple is looked for in the fridge, on countertops and the dining table first), open closed
+  ones, take the object as soon as it is seen; objects seen earlier are gone back to;
+* **process**: go to the appliance (microwave, fridge, sink basin) and heat, cool or clean;
+* **light**: go to a lamp (found like an object) and turn it on while holding the object;
+* **place**: go to a receptacle of the target class, open it if closed, put the object in.
+
+No expert plan is used: the order of the search is the priors' order, shuffled a little per
+episode, so the sim does not walk straight to hidden objects.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+from harecap.sim.errors import Dice
+from harecap.sim.memo import unit
+from harecap.sim.phrasing import choose
+from harecap.sim.reading import Reading, SeenObservation
+from harecap.sim.replies import PlanAnswer, StepAnswer
+
+STUCK_AFTER = 12
+"""Calls without a new observation after which the sim snaps out and names a valid action."""
+
+TaskKind = Literal["put", "clean", "heat", "cool", "two", "look"]
+Phase = Literal["find", "process", "light", "place", "drop", "tidy", "done"]
+
+_ID = re.compile(r"\b([a-z]+) (\d+)\b")
+_APPLIANCE = {"clean": "sinkbasin", "heat": "microwave", "cool": "fridge"}
+_LAMPS = ("desklamp", "floorlamp")
+
+_FOOD = ("fridge", "countertop", "diningtable", "sinkbasin", "garbagecan", "microwave", "cabinet")
+_DISH = ("cabinet", "countertop", "diningtable", "sinkbasin", "fridge", "microwave", "shelf")
+_CUP = ("coffeemachine", "countertop", "cabinet", "diningtable", "sinkbasin", "fridge", "shelf")
+_COOKWARE = ("stoveburner", "countertop", "cabinet", "diningtable", "sinkbasin", "fridge")
+_CUTLERY = ("drawer", "countertop", "diningtable", "sinkbasin", "cabinet")
+_SPICE = ("countertop", "cabinet", "diningtable", "shelf", "drawer")
+_CLEANING = ("sinkbasin", "countertop", "cabinet", "bathtubbasin", "toilet", "shelf", "drawer")
+_PAPER = ("toiletpaperhanger", "cabinet", "toilet", "countertop", "drawer", "shelf", "garbagecan")
+_BOTTLE = ("fridge", "countertop", "cabinet", "diningtable", "shelf", "garbagecan")
+_SMALL = (
+    "desk",
+    "sidetable",
+    "dresser",
+    "shelf",
+    "drawer",
+    "bed",
+    "coffeetable",
+    "diningtable",
+    "countertop",
+    "armchair",
+    "sofa",
+    "cabinet",
+    "tvstand",
+    "safe",
+    "ottoman",
+)
+_LAMP_PLACES = ("sidetable", "desk", "dresser", "shelf", "nightstand", "coffeetable", "cabinet")
+
+PRIORS: Mapping[str, tuple[str, ...]] = {
+    **dict.fromkeys(("apple", "tomato", "potato", "lettuce", "bread", "egg"), _FOOD),
+    **dict.fromkeys(("bowl", "plate"), _DISH),
+    **dict.fromkeys(("mug", "cup"), _CUP),
+    **dict.fromkeys(("pan", "pot", "kettle"), _COOKWARE),
+    **dict.fromkeys(("fork", "spoon", "knife", "butterknife", "spatula", "ladle"), _CUTLERY),
+    **dict.fromkeys(("saltshaker", "peppershaker"), _SPICE),
+    **dict.fromkeys(("dishsponge", "soapbar", "soapbottle", "spraybottle", "cloth"), _CLEANING),
+    **dict.fromkeys(("toiletpaper", "papertowelroll", "tissuebox"), _PAPER),
+    **dict.fromkeys(("winebottle", "glassbottle"), _BOTTLE),
+    "pillow": ("bed", "sofa", "armchair", "ottoman"),
+    **dict.fromkeys(_LAMPS, _LAMP_PLACES),
+}
+"""Per object class, the receptacle classes where a person looks first (common sense)."""
+
+
+@dataclass(frozen=True, slots=True)
+class GoalSpec:
+    """An ALFWorld task sentence, read."""
+
+    kind: TaskKind
+    obj: str
+    """The object class (``apple``)."""
+    target: str
+    """The receptacle class to put it in, or the lamp class for ``look``."""
+
+
+_GOALS: tuple[tuple[re.Pattern[str], TaskKind | None], ...] = (
+    (
+        re.compile(r"^put (?:a|an|some) (clean|hot|cool) (\w+) (?:in|on|in/on) (?:the )?(\w+)$"),
+        None,
+    ),
+    (
+        re.compile(
+            r"^(clean|heat|cool) (?:a|an|some|the) (\w+) and put it (?:in|on) (?:the )?(\w+)$"
+        ),
+        None,
+    ),
+    (re.compile(r"^(?:put two|find two) (\w+) (?:and put them )?(?:in|on) (?:the )?(\w+)$"), "two"),
+    (re.compile(r"^examine (?:a|an|the) (\w+) with (?:a|an|the) (\w+)$"), "look"),
+    (re.compile(r"^look at (?:a|an|the )?(\w+) under (?:a|an|the) (\w+)$"), "look"),
+    (re.compile(r"^put (?:a|an|some|the) (\w+) (?:in|on|in/on) (?:the )?(\w+)$"), "put"),
+)
+_ADJECTIVE: Mapping[str, TaskKind] = {
+    "clean": "clean",
+    "hot": "heat",
+    "cool": "cool",
+    "heat": "heat",
+}
+
+
+def read_goal(text: str) -> GoalSpec | None:
+    """Read an ALFWorld task sentence.
+
+    >>> read_goal("put a hot cup in cabinet")
+    GoalSpec(kind='heat', obj='cup', target='cabinet')
+    >>> read_goal("find two pillow and put them in sofa.")
+    GoalSpec(kind='two', obj='pillow', target='sofa')
+    >>> read_goal("look at bowl under the desklamp")
+    GoalSpec(kind='look', obj='bowl', target='desklamp')
+    """
+    sentence = " ".join(text.lower().strip().rstrip(".").split())
+    for pattern, kind in _GOALS:
+        m = pattern.match(sentence)
+        if m is None:
+            continue
+        groups = m.groups()
+        if kind is None:
+            return GoalSpec(_ADJECTIVE[groups[0]], groups[1], groups[2])
+        return GoalSpec(kind, groups[0], groups[1])
+    return None
+
+
+def class_of(name: str) -> str:
+    """The class of an id (``countertop`` for ``countertop 2``)."""
+    return name.rsplit(" ", 1)[0]
+
+
+# -- what the conversation shows -----------------------------------------------------------
+
+_SEE_LIST = re.compile(r"you see (.*?)\.(?:\s|$)")
+_ARRIVE = re.compile(r"You arrive at ([a-z]+ \d+)\.")
+_ON = re.compile(r"On the ([a-z]+ \d+), you see (.*?)\.(?:\s|$)")
+_CLOSED = re.compile(r"The ([a-z]+ \d+) is closed\.")
+_OPEN = re.compile(r"The ([a-z]+ \d+) is open\. In it, you see (.*?)\.(?:\s|$)")
+_PICK = re.compile(r"You pick up the ([a-z]+ \d+) from the ([a-z]+ \d+)\.")
+_PUT = re.compile(r"You (?:put|move) the ([a-z]+ \d+) (?:in/on|to) the ([a-z]+ \d+)\.")
+_PROCESS = re.compile(r"You (heat|cool|clean) the ([a-z]+ \d+) using the ([a-z]+ \d+)\.")
+_TOGGLE = re.compile(r"You turn on the ([a-z]+ \d+)\.")
+_CLOSE = re.compile(r"You close the ([a-z]+ \d+)\.")
+_CARRY = re.compile(r"You are carrying: (.*?)\.")
+
+
+def _ids(text: str) -> list[str]:
+    return [f"{m.group(1)} {m.group(2)}" for m in _ID.finditer(text)]
+
+
+@dataclass
+class Room:
+    """What is known of the room after the observations so far (built by :func:`room_of`)."""
+
+    receptacles: list[str] = field(default_factory=list)
+    contents: dict[str, list[str]] = field(default_factory=dict)
+    """Receptacle -> objects seen in it at the last look (only receptacles looked into)."""
+    closed: set[str] = field(default_factory=set)
+    opened: set[str] = field(default_factory=set)
+    """Receptacles seen open and not closed since."""
+    at: str | None = None
+    holding: str | None = None
+    processed: dict[str, set[str]] = field(default_factory=dict)
+    """``heat``/``cool``/``clean`` -> objects done."""
+    placed: list[tuple[str, str]] = field(default_factory=list)
+    """(object, receptacle) for every put, in order."""
+    lamp_on: set[str] = field(default_factory=set)
+    visited: set[str] = field(default_factory=set)
+    dialect: Literal["put", "move"] = "put"
+
+
+def room_of(observations: Sequence[SeenObservation], latest_valid: Sequence[str]) -> Room:
+    """Fold the observations (oldest first) into what is known of the room."""
+    room = Room()
+    for seen in observations:
+        _learn(room, seen.text)
+        for action in seen.valid_actions:
+            if action.startswith("go to "):
+                name = action[len("go to ") :]
+                if name not in room.receptacles:
+                    room.receptacles.append(name)
+            if action.startswith("move ") and " to " in action:
+                room.dialect = "move"
+    _locate(room, latest_valid)
+    return room
+
+
+def _learn(room: Room, text: str) -> None:
+    _learn_places(room, text)
+    _learn_hands(room, text)
+
+
+def _learn_places(room: Room, text: str) -> None:
+    if "Looking quickly around you" in text:
+        found = _SEE_LIST.search(text)
+        if found is not None:
+            for name in _ids(found.group(1)):
+                if name not in room.receptacles:
+                    room.receptacles.append(name)
+    for m in _ARRIVE.finditer(text):
+        room.at = m.group(1)
+        room.visited.add(m.group(1))
+    for m in _ON.finditer(text):
+        room.at = m.group(1)
+        room.visited.add(m.group(1))
+        room.contents[m.group(1)] = _ids(m.group(2))
+    for m in _CLOSED.finditer(text):
+        room.at = m.group(1)
+        room.visited.add(m.group(1))
+        room.closed.add(m.group(1))
+    for m in _OPEN.finditer(text):
+        room.at = m.group(1)
+        room.visited.add(m.group(1))
+        room.closed.discard(m.group(1))
+        room.opened.add(m.group(1))
+        room.contents[m.group(1)] = _ids(m.group(2))
+    for m in _CLOSE.finditer(text):
+        room.closed.add(m.group(1))
+        room.opened.discard(m.group(1))
+
+
+def _learn_hands(room: Room, text: str) -> None:
+    for m in _PICK.finditer(text):
+        room.holding = m.group(1)
+        room.contents[m.group(2)] = [
+            o for o in room.contents.get(m.group(2), []) if o != m.group(1)
+        ]
+    for m in _PUT.finditer(text):
+        room.holding = None
+        room.placed.append((m.group(1), m.group(2)))
+        room.contents.setdefault(m.group(2), []).append(m.group(1))
+    for m in _PROCESS.finditer(text):
+        room.processed.setdefault(m.group(1), set()).add(m.group(2))
+    for m in _TOGGLE.finditer(text):
+        room.lamp_on.add(m.group(1))
+    if "You are not carrying anything." in text:
+        room.holding = None
+    for m in _CARRY.finditer(text):
+        held = _ids(m.group(1))
+        room.holding = held[0] if held else None
+
+
+def _locate(room: Room, valid: Sequence[str]) -> None:
+    """Correct place and hands with the valid actions, which never lie."""
+    if not valid:
+        return
+    go = {a[len("go to ") :] for a in valid if a.startswith("go to ")}
+    here = [r for r in room.receptacles if r not in go]
+    if room.at not in here:
+        examined = [
+            a.split(" ", 1)[1] for a in valid if a.startswith(("examine ", "open ", "close "))
+        ]
+        here_named = [r for r in here if r in examined]
+        room.at = here_named[0] if here_named else (here[0] if len(here) == 1 else room.at)
+    held = None
+    for action in valid:
+        for prefix in ("put ", "move ", "heat ", "cool ", "clean ", "slice "):
+            if action.startswith(prefix):
+                rest = action[len(prefix) :]
+                candidate = _ids(rest)
+                if candidate:
+                    held = candidate[0]
+    if held is not None:
+        room.holding = held
+    elif room.holding is not None and not any(room.holding in a for a in valid):
+        room.holding = None
+
+
+# -- the policy ----------------------------------------------------------------------------
+
+_FIND = (
+    "find a {o}",
+    "look for a {o}",
+    "find and take a {o}",
+    "search the room for a {o}",
+)
+_FIND_AGAIN = ("find another {o}", "find a second {o}", "look for another {o}")
+_PROCESS_WORDS = {
+    "heat": ("heat the {o} with the microwave", "heat the {o} in the microwave"),
+    "cool": ("cool the {o} with the fridge", "cool the {o} in the fridge"),
+    "clean": ("clean the {o} in the sinkbasin", "wash the {o} at the sinkbasin"),
+}
+_PLACE = ("put the {o} in the {t}", "place the {o} in/on the {t}", "put the {o} on the {t}")
+_PLACE_AGAIN = ("put the second {o} in the {t}", "place the other {o} in/on the {t}")
+_LIGHT = ("turn on the {t} while holding the {o}", "examine the {o} under the {t}")
+
+_LEAF_WORDS: Mapping[str, tuple[str, ...]] = {
+    "go": ("go to the {r}", "check {r}", "search {r}", "head to {r}"),
+    "open": ("open the {r}", "open {r} to look inside"),
+    "close": ("close the {r}",),
+    "take": ("take {o}", "pick up the {o}", "grab {o} from {r}"),
+    "put": ("put {o} in {r}", "place the {o} on {r}", "put the {o} in/on {r}"),
+    "heat": ("heat the {o} in {r}", "heat {o} using {r}"),
+    "cool": ("cool the {o} in {r}", "cool {o} with the {r}"),
+    "clean": ("clean the {o} in {r}", "wash {o} in {r}"),
+    "use": ("turn on the {o}", "use the {o}", "switch on {o}"),
+}
+_VERBS: tuple[tuple[str, re.Pattern[str]], ...] = tuple(
+    (name, re.compile(pattern))
+    for name, pattern in (
+        ("use", r"\buse\b|\bturn on\b|\bswitch on\b|\bunder\b|\bexamine\b.*\bwith\b"),
+        ("heat", r"\bheat"),
+        ("cool", r"\bcool"),
+        ("clean", r"\bclean|\bwash|\brinse"),
+        ("open", r"\bopen\b"),
+        ("close", r"\bclose\b"),
+        ("take", r"\btake\b|\bpick up\b|\bgrab\b"),
+        ("find", r"\bfind\b|\blook for\b|\bsearch the room\b"),
+        ("put", r"\bput\b|\bplace\b|\bmove\b"),
+        ("go", r"\bgo to\b|\bcheck\b|\bsearch\b|\bhead to\b|\bvisit\b"),
+        ("examine", r"\bexamine\b"),
+    )
+)
+
+
+def verb_of(text: str) -> str | None:
+    """The verb class of an ALFWorld subtask (``go``, ``take``, ``put``, ``find`` ...)."""
+    lowered = text.lower()
+    return next((name for name, pattern in _VERBS if pattern.search(lowered)), None)
+
+
+class Household:
+    """The answers of one ALFWorld request."""
+
+    def __init__(self, reading: Reading, dice: Dice) -> None:
+        self.reading = reading
+        self.dice = dice
+        latest = reading.observation
+        self.valid: tuple[str, ...] = latest.valid_actions if latest is not None else ()
+        self.room = room_of(reading.observations, self.valid)
+        self.goal = read_goal(reading.goal)
+
+    # -- the state of the task --------------------------------------------------------------
+
+    def _wanted(self, name: str) -> bool:
+        return self.goal is not None and class_of(name) == self.goal.obj
+
+    def _placed_count(self) -> int:
+        if self.goal is None:
+            return 0
+        done = {
+            o for o, r in self.room.placed if self._wanted(o) and class_of(r) == self.goal.target
+        }
+        return len(done)
+
+    def _done_with(self, name: str) -> bool:
+        return self.goal is not None and any(
+            o == name and class_of(r) == self.goal.target for o, r in self.room.placed
+        )
+
+    def phase(self) -> Phase:
+        """What the task needs next, from what is known."""
+        goal, room = self.goal, self.room
+        if goal is None:
+            return "done"
+        held = room.holding
+        if held is not None and not self._wanted(held):
+            return "drop"
+        if held is not None:
+            if goal.kind in _APPLIANCE and held not in room.processed.get(goal.kind, set()):
+                return "process"
+            if goal.kind == "look":
+                return "done" if room.lamp_on else "light"
+            return "place"
+        need = 2 if goal.kind == "two" else 1
+        if goal.kind != "look" and self._placed_count() >= need:
+            return "tidy" if room.opened else "done"
+        return "find"
+
+    def plan(self, phase: Phase | None = None) -> list[str]:
+        """The next actions of ``phase`` (default: the current one), as far as they are known.
+
+        A first step to a place that cannot be reached from here (two receptacles at one
+        location) is left for later.
+        """
+        actions = self._plan(phase or self.phase())
+        while len(actions) > 1 and self.valid and actions[0] not in self.valid:
+            if not actions[0].startswith("go to "):
+                break
+            actions = actions[1:]
+        return actions
+
+    def _plan(self, phase: Phase) -> list[str]:
+        goal, room = self.goal, self.room
+        if goal is None or phase == "done":
+            return []
+        if phase == "find":
+            return self._find(lambda o: self._wanted(o) and not self._done_with(o), goal.obj)
+        held = room.holding or ""
+        if phase == "tidy":
+            steps: list[str] = []
+            at = room.at
+            for r in sorted(room.opened, key=lambda r: (r != at, r)):
+                steps += ([] if r == at else [f"go to {r}"]) + [f"close {r}"]
+                at = r
+            return steps
+        if phase == "drop":
+            return self._put_in(held, room.at) if room.at else []
+        if phase == "process":
+            appliance = self._first_of(_APPLIANCE[goal.kind])
+            if appliance is None:
+                return []
+            act = f"{goal.kind} {held} with {appliance}"
+            return [act] if room.at == appliance else [f"go to {appliance}", act]
+        if phase == "light":
+            return self._find(lambda o: class_of(o) in _LAMPS, goal.target, use=True)
+        target = self._target()
+        if target is None:
+            return []
+        return self._put_in(held, target)
+
+    def _first_of(self, cls: str) -> str | None:
+        if self.room.at is not None and class_of(self.room.at) == cls:
+            return self.room.at
+        return next((r for r in self.room.receptacles if class_of(r) == cls), None)
+
+    def _target(self) -> str | None:
+        assert self.goal is not None
+        return self._first_of(self.goal.target)
+
+    def _put_in(self, held: str, target: str) -> list[str]:
+        put = (
+            f"move {held} to {target}"
+            if self.room.dialect == "move"
+            else f"put {held} in/on {target}"
+        )
+        steps = [] if self.room.at == target else [f"go to {target}"]
+        if target in self.room.closed:
+            steps.append(f"open {target}")
+        return [*steps, put]
+
+    def _find(self, want: Callable[[str], bool], cls: str, *, use: bool = False) -> list[str]:
+        """Go to a known object and take (or use) it, else visit the next places to look."""
+        room = self.room
+        for r in ([room.at] if room.at else []) + list(room.contents):
+            for o in room.contents.get(r, []):
+                if want(o):
+                    act = f"use {o}" if use else f"take {o} from {r}"
+                    return [act] if room.at == r else [f"go to {r}", act]
+        if room.at is not None and room.at in room.closed and room.at not in room.contents:
+            return [f"open {room.at}"]
+        order = self.search_order(cls)
+        return [f"go to {r}" for r in order[:4]]
+
+    def search_order(self, cls: str) -> list[str]:
+        """Receptacles not yet looked into, most likely first (priors, a little shuffled)."""
+        room = self.room
+        priors = PRIORS.get(cls, _SMALL)
+        reachable = {a[len("go to ") :] for a in self.valid if a.startswith("go to ")}
+        unseen = [
+            r
+            for r in room.receptacles
+            if r not in room.contents
+            and r != room.at
+            and not (r in room.visited and r not in room.closed)
+            and (not reachable or r in reachable)
+        ]
+
+        def key(r: str) -> tuple[float, str]:
+            c = class_of(r)
+            rank = priors.index(c) if c in priors else len(priors) + 2
+            noise = unit(self.dice.seed, self.dice.episode, "search", r) * 1.5
+            return (rank + noise, r)
+
+        return sorted(unseen, key=key)
+
+    # -- ReCAP --------------------------------------------------------------------------
+
+    def recap(self) -> PlanAnswer:
+        """The ReCAP reply to the request's prompt."""
+        r = self.reading
+        if self.goal is None:
+            return PlanAnswer(f"I cannot make sense of the task {r.goal!r}.", ())
+        if r.kind == "init" or (r.task == r.goal and r.kind != "down"):
+            return self._root()
+        if r.kind in ("down", "down_max_depth"):
+            return self._down(r.task, max_depth=r.kind == "down_max_depth")
+        if r.kind == "unknown":
+            return PlanAnswer("I cannot tell what this message asks for.", ())
+        return self._refine(r.task)
+
+    def _phrases(self) -> list[tuple[Phase, str, int]]:
+        """The phases still ahead, each with its wording and how many puts it completes."""
+        goal = self.goal
+        assert goal is not None
+        o, t = goal.obj, goal.target
+        draw = self.dice.stable("phases")
+        phase = self.phase()
+        order: list[tuple[Phase, str, int]] = []
+        if goal.kind == "two":
+            placed = self._placed_count()
+            if placed == 0:
+                if phase == "find":
+                    order.append(("find", choose(_FIND, draw).format(o=o), 0))
+                order.append(("place", choose(_PLACE, draw).format(o=o, t=t), 1))
+            if placed <= 1:
+                if placed == 0 or phase == "find":
+                    order.append(("find", choose(_FIND_AGAIN, draw).format(o=o), 1))
+                order.append(("place", choose(_PLACE_AGAIN, draw).format(o=o, t=t), 2))
+            return order
+        if phase == "find":
+            order.append(("find", choose(_FIND, draw).format(o=o), 0))
+        if goal.kind in _APPLIANCE and phase in ("find", "process"):
+            order.append(("process", choose(_PROCESS_WORDS[goal.kind], draw).format(o=o), 0))
+        if goal.kind == "look":
+            order.append(("light", choose(_LIGHT, draw).format(o=o, t=t), 0))
+        else:
+            order.append(("place", choose(_PLACE, draw).format(o=o, t=t), 1))
+        return order
+
+    def _root(self) -> PlanAnswer:
+        r = self.reading
+        if r.kind != "init" and r.since_observation >= STUCK_AFTER:
+            think = "I keep re-planning without acting; the next step is a plain action."
+            return PlanAnswer(think, (self._unstuck(),))
+        if self.phase() == "done":
+            return PlanAnswer(f"The task is done: {r.goal}.", ())
+        if self.phase() == "tidy":
+            items = [self._leaf_text(a) for a in self.plan()]
+            think = "The object is in place, but the task is not finished: I close what I opened."
+            return PlanAnswer(think, tuple(items))
+        if r.kind != "init" and self.dice.slip("false_finish", len(self.plan())):
+            return PlanAnswer(f"I think I have finished: {r.goal}.", ())
+        items = [text for _, text, _ in self._phrases()]
+        if len(items) == 1:
+            items = [self._leaf_text(a) for a in self.plan()]
+        think = (
+            f"The task is to {r.goal}. I will {items[0]}"
+            + (f", then {items[1]}" if len(items) > 1 else "")
+            + (" and finish the rest after that." if len(items) > 2 else ".")
+        )
+        return PlanAnswer(think, tuple(items))
+
+    def _node_phase(self, task: str) -> tuple[Phase, int] | None:
+        """The phase a mid-level subtask stands for, and the puts that complete it."""
+        verb = verb_of(task)
+        lowered = task.lower()
+        again = any(w in lowered for w in ("another", "second", "other"))
+        if verb == "find":
+            return ("find", 1 if again else 0)
+        if verb in _APPLIANCE:
+            return ("process", 0)
+        if verb == "use":
+            return ("light", 0)
+        if verb == "put":
+            return ("place", 2 if again else 1)
+        return None
+
+    def _phase_done(self, phase: Phase, puts: int) -> bool:
+        goal = self.goal
+        assert goal is not None
+        current = self.phase()
+        placed = self._placed_count()
+        if current == "done":
+            return True
+        if phase == "find":
+            return placed > puts or (current != "find" and placed >= puts)
+        if phase == "process":
+            return current in ("place", "done") or (self.room.holding is None and placed >= 1)
+        if phase == "place":
+            return placed >= puts
+        if phase == "light":
+            return bool(self.room.lamp_on)
+        return False
+
+    def _down(self, task: str, *, max_depth: bool) -> PlanAnswer:
+        if task in self.valid:
+            return self._ground(task, task)
+        if self.reading.since_observation >= STUCK_AFTER:
+            return self._ground(task, self._unstuck())
+        action = self._leaf_action(task)
+        if action is not None:
+            return self._ground(task, action)
+        node = self._node_phase(task)
+        actions = [] if node is not None and self._phase_done(*node) else self.plan()
+        if not actions:
+            return PlanAnswer(f"Nothing is left to do for {task}.", ())
+        if max_depth or len(actions) == 1 or self._leaf_text(actions[0]) == task:
+            return self._ground(task, actions[0])
+        items = [self._leaf_text(a) for a in actions]
+        if self.dice.slip("detour", len(actions)):
+            others = [a for a in self.valid if a.startswith("go to ") and a != actions[0]]
+            if others:
+                items.insert(0, self._leaf_text(choose(others, self.dice.draw("detour"))))
+        think = f"To {task}, I will {items[0]} first."
+        return PlanAnswer(think, tuple(items))
+
+    def _unstuck(self) -> str:
+        actions = [a for a in self.plan() if a in self.valid]
+        if actions:
+            return actions[0]
+        moves = [a for a in self.valid if a.startswith("go to ")] or list(self.valid) or ["look"]
+        return choose(moves, self.dice.draw("unstuck"))
+
+    def _refine(self, task: str) -> PlanAnswer:
+        r = self.reading
+        if r.since_observation >= STUCK_AFTER:
+            think = "I keep re-planning without acting; the next step is a plain action."
+            return PlanAnswer(think, (self._unstuck(),))
+        node = self._node_phase(task)
+        done = r.done or r.failed or "the last subtask"
+        if node is not None and self._phase_done(*node):
+            return PlanAnswer(f"{task[:1].upper()}{task[1:]} is complete.", ())
+        actions = self.plan()
+        if not actions:
+            return PlanAnswer(f"Nothing more can be done for {task}.", ())
+        if r.kind != "fail" and self.dice.slip("early_done", len(actions)):
+            return PlanAnswer(f"After {done}, {task} should be complete.", ())
+        items = [
+            self._leaf_text(a, exact=r.kind == "fail" and i == 0) for i, a in enumerate(actions)
+        ]
+        seen = self._seen_note()
+        think = f"{done[:1].upper()}{done[1:]} is done.{seen} Next: {items[0]}."
+        return PlanAnswer(think, tuple(items))
+
+    def _ground(self, task: str, action: str) -> PlanAnswer:
+        if action in self.valid and self.dice.slip("ground_wrong", 1):
+            others = [a for a in self.valid if a.startswith("go to ") and a != action]
+            if others:
+                action = choose(others, self.dice.draw("wrong"))
+        elif self.dice.slip("ground_inexact", 1):
+            action = self._inexact(task, action)
+        return PlanAnswer(f"The valid action for {task} is {action}.", (action,))
+
+    def _inexact(self, task: str, action: str) -> str:
+        forms = [action.replace(" in/on ", " in "), action.replace(" from ", " in "), task]
+        forms = [f for f in forms if f != action] or [action + "."]
+        return choose(forms, self.dice.draw("inexact"))
+
+    def _leaf_action(self, task: str) -> str | None:
+        """The valid action a leaf-like subtask names (same verb, its ids), if exactly one."""
+        verb = verb_of(task)
+        if verb in (None, "find") or (verb == "put" and not _ids(task)):
+            return None
+        names = set(_ids(task))
+        if not names:
+            return None
+        prefix = {"go": "go to ", "use": "use ", "examine": "examine "}.get(verb, f"{verb} ")
+        if verb == "put":
+            prefix = "move " if self.room.dialect == "move" else "put "
+        found = [a for a in self.valid if a.startswith(prefix) and names <= set(_ids(a))]
+        return found[0] if len(found) == 1 else None
+
+    def _leaf_text(self, action: str, *, exact: bool = False) -> str:
+        key = (action, sum(1 for e in self.reading.executed if e.action == action))
+        if exact or self.dice.chance(self.dice.rates.exact_leaf, "exact", *key):
+            return action
+        verb = verb_of(action)
+        ids = _ids(action)
+        words = _LEAF_WORDS.get(verb or "", ())
+        if not words or not ids:
+            return action
+        if verb in ("go", "open", "close"):
+            values = {"r": ids[0], "o": ids[0]}
+        else:
+            values = {"o": ids[0], "r": ids[-1]}
+        return choose(words, self.dice.stable("leaf", *key)).format(**values)
+
+    def _seen_note(self) -> str:
+        if self.goal is None or self.room.at is None:
+            return ""
+        here = self.room.contents.get(self.room.at)
+        if here is None:
+            return ""
+        wanted = [o for o in here if self._wanted(o)]
+        if wanted:
+            return f" I see {wanted[0]} here."
+        return f" No {self.goal.obj} on {self.room.at}."
+
+    # -- flat baselines --------------------------------------------------------------------
+
+    def step(self) -> StepAnswer:
+        """A flat baseline's step."""
+        r = self.reading
+        actions = self.plan()
+        if self.goal is None or not actions:
+            return StepAnswer(f"The task is to {r.goal}. I look around.", "look")
+        remaining = len(actions) + {"find": 6, "process": 4, "light": 2, "place": 2}.get(
+            self.phase(), 0
+        )
+        scope = int(remaining * 1.5) if r.protocol == "cot" else remaining
+        reasoning = (
+            f"The task is to {r.goal}.{self._seen_note()} Next I {self._leaf_text(actions[0])}."
+        )
+        action = actions[0]
+        if self.dice.slip("flat_drift", scope):
+            others = [a for a in self.valid if a.startswith("go to ") and a != action]
+            if others:
+                action = choose(others, self.dice.draw("drift"))
+        elif self.dice.slip("ground_inexact", scope):
+            action = self._inexact(self._leaf_text(action), action)
+        return StepAnswer(reasoning, action)

@@ -1,0 +1,161 @@
+"""``SimConfig``: the simulated LLM's settings, its error profiles and the per-episode skill.
+
+The error model is a handful of probabilities, one per kind of mistake a model makes in these
+protocols. A profile names a set of them; ``rates`` overrides single ones. Every probability is
+scaled per episode by a *skill* drawn from the seed and the episode's first prompt, and per
+decision by the *scope* of the decision: how many env steps the reply has to keep in view (one
+for a leaf, the whole remaining task for a flat baseline's step). See ``docs/sim.md``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from harecap.llm.config import TokenizerName
+
+ProfileName = Literal["perfect", "careful", "default", "sloppy"]
+"""The named error profiles, from no mistakes to many."""
+
+PROFILE_NAMES: tuple[ProfileName, ...] = ("perfect", "careful", "default", "sloppy")
+
+
+class SimRates(BaseModel):
+    """The probabilities of the error model and the style knobs (all per decision).
+
+    >>> SimRates().json_error
+    0.0
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    json_error: float = Field(default=0.0, ge=0.0, le=1.0)
+    """A reply that is not valid JSON (ReCAP) or has no ``Action:`` line (flat): exercises the
+    agent's retry path."""
+    ground_inexact: float = Field(default=0.0, ge=0.0, le=1.0)
+    """A leaf grounding reply that is close to, but not exactly, a valid action (lower case,
+    without ``using robot1``, the subtask text itself): exercises the FAIL path."""
+    ground_wrong: float = Field(default=0.0, ge=0.0, le=1.0)
+    """A leaf grounding reply that is a valid but wrong action: costs an env step."""
+    detour: float = Field(default=0.0, ge=0.0, le=1.0)
+    """A decomposition that starts with a needless subtask (a wrong station, the wrong item):
+    costs env steps and a repair."""
+    early_done: float = Field(default=0.0, ge=0.0, le=1.0)
+    """A subtask declared complete before it is: costs calls (the parent re-plans)."""
+    false_finish: float = Field(default=0.0, ge=0.0, le=1.0)
+    """At a root judgement, the goal declared reached while work is left: the episode fails."""
+    flat_drift: float = Field(default=0.0, ge=0.0, le=1.0)
+    """A flat baseline's step that takes a plausible but useless action (ReAct, CoT)."""
+    skill_spread: float = Field(default=0.0, ge=0.0, le=1.0)
+    """How much the per-episode skill moves every error rate: rates are multiplied by a factor
+    in ``[1 - spread, 1 + spread]`` (0: every episode alike)."""
+    horizon: int = Field(default=12, ge=1)
+    """Scope scaling: a decision that keeps ``n`` env steps in view has its error rates
+    multiplied by ``1 + n / horizon``."""
+    exact_leaf: float = Field(default=0.45, ge=0.0, le=1.0)
+    """Style: share of leaf subtasks written as the exact action string (Robotouille's exact
+    shortcut then executes them without a call)."""
+    idfree_leaf: float = Field(default=0.1, ge=0.0, le=1.0)
+    """Style: share of the other leaves written without object ids ("move to the stove"), which
+    a rule library cannot ground."""
+
+
+PROFILES: dict[ProfileName, SimRates] = {
+    "perfect": SimRates(),
+    "careful": SimRates(
+        json_error=0.01,
+        ground_inexact=0.03,
+        ground_wrong=0.005,
+        detour=0.02,
+        early_done=0.01,
+        false_finish=0.008,
+        flat_drift=0.03,
+        skill_spread=0.6,
+    ),
+    "default": SimRates(
+        json_error=0.02,
+        ground_inexact=0.05,
+        ground_wrong=0.01,
+        detour=0.04,
+        early_done=0.02,
+        false_finish=0.02,
+        flat_drift=0.06,
+        skill_spread=0.8,
+    ),
+    "sloppy": SimRates(
+        json_error=0.06,
+        ground_inexact=0.12,
+        ground_wrong=0.03,
+        detour=0.10,
+        early_done=0.05,
+        false_finish=0.06,
+        flat_drift=0.12,
+        skill_spread=0.9,
+    ),
+}
+"""The error rates of each profile. ``default`` is tuned so that ReCAP solves roughly 70-95 % of
+the episodes of each benchmark; ``perfect`` makes no mistakes (every episode the planner can
+solve is solved)."""
+
+
+class RateOverrides(BaseModel):
+    """Single rates that replace the profile's (``None`` keeps the profile's value)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    json_error: float | None = Field(default=None, ge=0.0, le=1.0)
+    ground_inexact: float | None = Field(default=None, ge=0.0, le=1.0)
+    ground_wrong: float | None = Field(default=None, ge=0.0, le=1.0)
+    detour: float | None = Field(default=None, ge=0.0, le=1.0)
+    early_done: float | None = Field(default=None, ge=0.0, le=1.0)
+    false_finish: float | None = Field(default=None, ge=0.0, le=1.0)
+    flat_drift: float | None = Field(default=None, ge=0.0, le=1.0)
+    skill_spread: float | None = Field(default=None, ge=0.0, le=1.0)
+    horizon: int | None = Field(default=None, ge=1)
+    exact_leaf: float | None = Field(default=None, ge=0.0, le=1.0)
+    idfree_leaf: float | None = Field(default=None, ge=0.0, le=1.0)
+
+
+class SimConfig(BaseModel):
+    """The simulated LLM: a deterministic stand-in for tests, demos and harness benchmarks.
+
+    Its numbers are never a model's results; every completion names the model ``sim:<profile>``
+    and runs record ``simulated_model: true``.
+
+    >>> SimConfig().model_name
+    'sim:default'
+    >>> SimConfig(profile="sloppy", rates={"json_error": 0.0}).effective_rates().json_error
+    0.0
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    kind: Literal["sim"] = "sim"
+    """Discriminator among model configs."""
+    seed: int = 0
+    """Seed of every random choice; the same seed and the same prompts give the same replies."""
+    profile: ProfileName = "default"
+    """The error profile (see :data:`PROFILES`)."""
+    rates: RateOverrides = RateOverrides()
+    """Rates that replace the profile's."""
+    latency_s: float = Field(default=0.0, ge=0.0)
+    """Simulated latency per call, slept before answering (0: answer at once)."""
+    tokenizer: TokenizerName = "qwen3.5"
+    """Which Qwen tokenizer counts the usage, as a server would (``none``: report no usage)."""
+    enable_thinking: bool | None = None
+    """The generation prompt the count renders (``None``: the template's default)."""
+    robotouille_dir: Path | None = None
+    """The Robotouille data folder the sim reads its knowledge from (domain and task goals);
+    ``None``: ``$HARECAP_DATA_DIR`` or the user cache, as the env finds it."""
+
+    @property
+    def model_name(self) -> str:
+        """The model name every completion reports."""
+        return f"sim:{self.profile}"
+
+    def effective_rates(self) -> SimRates:
+        """The profile's rates with the overrides applied."""
+        changed = {k: v for k, v in self.rates.model_dump().items() if v is not None}
+        return PROFILES[self.profile].model_copy(update=changed)

@@ -1,0 +1,174 @@
+"""``SimModel``: the simulated LLM as a :class:`~harecap.core.ChatModel`, and as an HTTP responder.
+
+Each reply is a pure function of the request's messages and the seed: the model reads the
+conversation (:mod:`harecap.sim.reading`), asks the environment's knowledge what to do
+(:mod:`harecap.sim.robotouille`, :mod:`harecap.sim.alfworld`), words the answer and applies the
+error model. It keeps no state about conversations; its memo tables only make it faster.
+
+Usage is reported as a server would: prompt tokens of the rendered chat template and completion
+tokens of the reply, counted with the real Qwen tokenizer, ``usage_source="server"``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from harecap.core import CallContext, Completion, Message, Usage
+from harecap.llm.chat_template import Family, render_prompt
+from harecap.llm.tokens import TokenCounter, get_counter
+from harecap.sim.alfworld import Household
+from harecap.sim.config import SimConfig
+from harecap.sim.errors import Dice, make_dice
+from harecap.sim.memo import Memo, digest
+from harecap.sim.reading import Reading, read
+from harecap.sim.replies import (
+    PlanAnswer,
+    StepAnswer,
+    malformed_plan,
+    malformed_step,
+    render_plan,
+    render_step,
+)
+from harecap.sim.robotouille import RobotouilleKnowledge
+from harecap.sim.robotouille_policy import Kitchen
+
+NOT_AN_AGENT = (
+    "This is harecap's simulated LLM (a stand-in for tests and demos, not a model). It answers "
+    "the prompts of harecap's ReCAP, ReAct and CoT agents only."
+)
+_SPECIAL = ("<think>", "</think>", "<tool_response>", "<|im_start|>", "<|im_end|>")
+
+
+class SimModel:
+    """harecap's simulated LLM: deterministic, offline, clearly labelled.
+
+    >>> model = SimModel(SimConfig(tokenizer="none"))
+    >>> model.name, model.is_simulated
+    ('sim:default', True)
+    >>> model.complete([Message("user", "hello")]).text.startswith("This is harecap's simulated")
+    True
+    """
+
+    is_simulated = True
+    """Runs record ``simulated_model: true`` for any model with this attribute set."""
+
+    def __init__(self, config: SimConfig | None = None) -> None:
+        self.config = config or SimConfig()
+        self.rates = self.config.effective_rates()
+        self.counter: TokenCounter | None = (
+            None if self.config.tokenizer == "none" else get_counter(self.config.tokenizer)
+        )
+        self.kitchen = RobotouilleKnowledge(self.config.robotouille_dir)
+        self._counts: Memo[tuple[str, str], int] = Memo(50_000)
+
+    @property
+    def name(self) -> str:
+        return self.config.model_name
+
+    def complete(
+        self, messages: Sequence[Message], *, context: CallContext | None = None
+    ) -> Completion:
+        """Answer one request (``context`` is not read: replies depend on the messages only)."""
+        return self.answer(messages, enable_thinking=self.config.enable_thinking)
+
+    def answer(self, messages: Sequence[Message], *, enable_thinking: bool | None) -> Completion:
+        """The completion for ``messages``, counting the prompt with ``enable_thinking``."""
+        started = time.perf_counter()
+        text = self.reply(messages)
+        usage = Usage()
+        prompt = completion = None
+        if self.counter is not None:
+            prompt = self.count_prompt(messages, enable_thinking=enable_thinking)
+            completion = self.counter.count_text(text)
+            usage = Usage(prompt_tokens=prompt, completion_tokens=completion)
+        if self.config.latency_s > 0:
+            time.sleep(self.config.latency_s)
+        return Completion(
+            text=text,
+            usage=usage,
+            model=self.name,
+            usage_source="server" if self.counter is not None else "none",
+            local_prompt_tokens=prompt,
+            local_completion_tokens=completion,
+            token_counter=None if self.counter is None else self.counter.name,
+            latency_s=time.perf_counter() - started,
+            finish_reason="stop",
+        )
+
+    def responder(self, messages: list[Message], body: dict[str, Any]) -> Completion:
+        """The test server's hook: answer an HTTP request (its ``enable_thinking`` is honoured)."""
+        kwargs = body.get("chat_template_kwargs")
+        thinking = kwargs.get("enable_thinking") if isinstance(kwargs, dict) else None
+        if not isinstance(thinking, bool):
+            thinking = self.config.enable_thinking
+        return self.answer(messages, enable_thinking=thinking)
+
+    # -- replies -----------------------------------------------------------------------
+
+    def reply(self, messages: Sequence[Message]) -> str:
+        """The reply text: a pure function of the messages and the seed."""
+        reading = read(messages)
+        if reading.protocol == "unknown" or reading.env is None:
+            return NOT_AN_AGENT
+        request = digest(self.config.seed, *(f"{m.role}\0{m.content}" for m in messages))
+        dice = make_dice(self.rates, self.config.seed, reading.init_message, request)
+        if reading.protocol == "recap":
+            answer = self._plan(reading, dice)
+            if dice.slip("json_error", 1):
+                return malformed_plan(answer, dice.draw("malformed"))
+            return render_plan(answer)
+        step = self._step(reading, dice)
+        if dice.slip("json_error", 1):
+            return malformed_step(step, dice.draw("malformed"))
+        return render_step(step)
+
+    def _plan(self, reading: Reading, dice: Dice) -> PlanAnswer:
+        if reading.env == "robotouille":
+            view = self.kitchen.view(reading)
+            if view is None:
+                return PlanAnswer("I see no observation of the kitchen yet.", ())
+            return Kitchen(reading, view, dice).recap()
+        return Household(reading, dice).recap()
+
+    def _step(self, reading: Reading, dice: Dice) -> StepAnswer:
+        if reading.env == "robotouille":
+            view = self.kitchen.view(reading)
+            if view is None:
+                return StepAnswer("I see no observation of the kitchen yet.", "Do nothing")
+            return Kitchen(reading, view, dice).step()
+        return Household(reading, dice).step()
+
+    # -- usage -------------------------------------------------------------------------
+
+    def count_prompt(self, messages: Sequence[Message], *, enable_thinking: bool | None) -> int:
+        """Prompt tokens of the rendered chat template, summed per message (exact for ChatML).
+
+        Every turn is wrapped in special tokens, which the tokenizer never merges across, so the
+        count of the whole prompt is the sum of the turns' counts plus the generation prompt's.
+        Conversations whose turns hold thinking or special-token text are counted whole.
+        """
+        counter = self.counter
+        if counter is None:
+            return 0
+        family: Family = self.config.tokenizer  # type: ignore[assignment]
+        if family == "qwen2.5" or any(s in m.content for m in messages for s in _SPECIAL):
+            return counter.count_prompt(messages, enable_thinking=enable_thinking)
+        total = counter.count_text(
+            render_prompt([], family=family, enable_thinking=enable_thinking)
+        )
+        for message in messages:
+            key = (message.role, message.content)
+            count = self._counts.get(key)
+            if count is None:
+                turn = render_prompt([message], family=family, add_generation_prompt=False)
+                count = counter.count_text(turn)
+                self._counts.put(key, count)
+            total += count
+        return total
+
+
+def make_sim(config: SimConfig | None = None) -> SimModel:
+    """The simulated LLM ``config`` describes (default: profile ``default``, seed 0)."""
+    return SimModel(config)

@@ -1,0 +1,483 @@
+"""Robotouille knowledge: the kitchen's state as the conversation shows it, and the expert's plan.
+
+The state is read from the observations the conversation holds. The observation text shows no
+timer progress (frying, filling, boiling), so where the conversation still shows the episode from
+its first observation, the executed actions are replayed on the engine from there, which gives
+the exact state with its timers; where messages were trimmed, the latest observation is used as
+it stands (timers unknown, like a model that forgot).
+
+What to do comes from the engine's expert (:func:`harecap.envs.robotouille.search_plan`). Plans
+are *anchored*: the plan searched at the episode's start is followed while the executed actions
+follow it, and a new plan is searched from the first state that left it. So the plan at each
+call is a pure function of the conversation, and one search serves many calls.
+
+A plan is cut into *units* (the steps that end with an item placed, stacked, added, cooked or cut)
+and *segments* (consecutive units about the same item); ``phrasing`` words them.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from harecap.envs.robotouille import (
+    Domain,
+    Goal,
+    Grounding,
+    State,
+    apply,
+    compile_goal,
+    groundings,
+    is_goal,
+    load_domain,
+    load_problem,
+    parse_observation,
+    resolve_robotouille_dir,
+    search_plan,
+)
+from harecap.envs.robotouille.datafiles import EXAMPLES_DIR, domain_path
+from harecap.envs.robotouille.effects import split_name
+from harecap.envs.robotouille.problem import Problem
+from harecap.envs.robotouille.state import apply_grounding, make_state
+from harecap.envs.robotouille.suites import instruction
+from harecap.errors import HarecapError
+from harecap.sim.memo import Memo, digest
+from harecap.sim.reading import VALID_ACTIONS, Reading, SeenObservation
+
+ID = re.compile(r"\b([a-z][a-z_]*?)(\d+)\b")
+"""Object ids in Robotouille text (``bread12``)."""
+
+ROBOT = "robot1"
+
+END_NAMES = frozenset(
+    {
+        "place-item",
+        "place-container",
+        "stack",
+        "add-to",
+        "fill-bowl",
+        "cook",
+        "fry",
+        "fill-pot",
+        "boil-water",
+    }
+)
+"""Actions that end a unit (the others run on: moves, pick-ups, unstacking, cutting, waiting)."""
+
+PROCESS_NAMES = ("cut", "cook", "fry")
+
+
+@dataclass(frozen=True, slots=True)
+class Step:
+    """One action of a plan, with what the engine knows about it."""
+
+    text: str
+    name: str
+    """The domain's action name (``move``, ``pick-up-item``, ``stack``, ``wait``...)."""
+    args: Mapping[str, str]
+    """Parameter -> object (``{"p1": "robot1", "i1": "bread1", "s1": "table2"}``)."""
+    types: Mapping[str, str]
+    """Parameter -> object type."""
+
+    @property
+    def subject(self) -> str | None:
+        """The item the action is about (else its container); ``None`` for moves and waits."""
+        for wanted in ("item", "container"):
+            for param, type_ in self.types.items():
+                if type_ == wanted:
+                    return self.args[param]
+        return None
+
+    @property
+    def ids(self) -> tuple[str, ...]:
+        """The objects it names, without the robot."""
+        return tuple(v for v in self.args.values() if v != ROBOT)
+
+    def arg(self, param: str) -> str:
+        """The object bound to ``param`` (``""`` when the action has no such parameter)."""
+        return self.args.get(param, "")
+
+
+@dataclass(frozen=True, slots=True)
+class Unit:
+    """Consecutive steps ending with one effect on one item, e.g. fetch and cut ``lettuce1``."""
+
+    subject: str | None
+    verb: str
+    """The action name of the unit's last step (``wait`` for a run of waits)."""
+    steps: tuple[Step, ...]
+
+    @property
+    def last(self) -> Step:
+        """The final step."""
+        return self.steps[-1]
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """Consecutive units about the same item: what a person calls one part of the recipe."""
+
+    subject: str | None
+    units: tuple[Unit, ...]
+
+    @property
+    def steps(self) -> tuple[Step, ...]:
+        """All steps of the segment."""
+        return tuple(s for u in self.units for s in u.steps)
+
+
+@dataclass(frozen=True, slots=True)
+class View:
+    """What the sim knows in one Robotouille call: the state, its plan, its valid actions."""
+
+    state: State
+    plan: tuple[Step, ...] | None
+    """The expert's steps from this state; ``None`` when no plan could be found."""
+    valid: tuple[Step, ...]
+    """The valid actions of the state, as steps."""
+    exact_timers: bool
+    """True when the state was replayed from the episode's start (timers are known)."""
+
+    @property
+    def done(self) -> bool:
+        """Whether the goal holds."""
+        return is_goal(self.state)
+
+    def base(self, name: str) -> str:
+        """The type name of an object id (``bread`` for ``bread12``)."""
+        return split_name(name)[0]
+
+
+# -- plans into units and segments ---------------------------------------------------------
+
+
+def units_of(steps: Sequence[Step]) -> list[Unit]:
+    """Cut steps into units: each ends with an ending action, a run of cuts or a run of waits."""
+    out: list[Unit] = []
+    current: list[Step] = []
+    previous_subject: str | None = None
+    for i, step in enumerate(steps):
+        current.append(step)
+        following = steps[i + 1] if i + 1 < len(steps) else None
+        run_ends = step.name in ("cut", "wait") and (
+            following is None or following.name != step.name
+        )
+        if step.name in END_NAMES or run_ends or following is None:
+            subject = step.subject if step.name != "wait" else previous_subject
+            if subject is None:
+                subject = next((s.subject for s in current if s.subject), previous_subject)
+            out.append(Unit(subject, step.name, tuple(current)))
+            previous_subject = subject or previous_subject
+            current = []
+    return out
+
+
+def segments_of(units: Sequence[Unit]) -> list[Segment]:
+    """Group consecutive units with the same subject."""
+    out: list[Segment] = []
+    for u in units:
+        if out and out[-1].subject == u.subject:
+            out[-1] = Segment(u.subject, (*out[-1].units, u))
+        else:
+            out.append(Segment(u.subject, (u,)))
+    return out
+
+
+# -- the knowledge base --------------------------------------------------------------------
+
+
+class RobotouilleKnowledge:
+    """Domain, goals and the expert, with memo tables; shared by all calls of one sim model.
+
+    Args:
+        data_dir: The Robotouille data folder (``None``: found as the env finds it).
+    """
+
+    def __init__(self, data_dir: Path | None = None) -> None:
+        self.data_dir = data_dir
+        self._root: Path | None = None
+        self._domain: Domain | None = None
+        self._problems: dict[str, Problem] | None = None
+        self._parsed: Memo[str, State] = Memo(4096)
+        self._goals: Memo[tuple[str, tuple[str, ...]], Goal] = Memo(512)
+        self._plans: Memo[tuple[str, State], tuple[str, ...]] = Memo(4096)
+        self._replays: Memo[str, _Replayed] = Memo(8192)
+
+    @property
+    def domain(self) -> Domain:
+        """The domain, loaded on first use."""
+        if self._domain is None:
+            self._domain = load_domain(domain_path(self._data_root()))
+        return self._domain
+
+    def _data_root(self) -> Path:
+        if self._root is None:
+            self._root = resolve_robotouille_dir(self.data_dir)
+        return self._root
+
+    def problem_for(self, goal_text: str) -> Problem | None:
+        """The task file whose goal sentence the prompt states (ReCAP drops its period)."""
+        if self._problems is None:
+            problems: dict[str, Problem] = {}
+            examples = self._data_root() / EXAMPLES_DIR
+            for path in sorted(examples.glob("*/*.json")):
+                name = f"{path.parent.name}/{path.stem}"
+                problem = load_problem(path, name=name)
+                problems.setdefault(instruction(problem.goal_description), problem)
+            self._problems = problems
+        return self._problems.get(instruction(goal_text))
+
+    def goal(self, goal_text: str, state: State) -> Goal | None:
+        """The compiled goal of the task the prompt names, over the state's objects."""
+        problem = self.problem_for(goal_text)
+        if problem is None:
+            return None
+        key = (goal_text, tuple(o.name for o in state.objects))
+        return self._goals.get_or(
+            key,
+            lambda: compile_goal(
+                problem.goal, state.objects, self.domain, problem.goal_description
+            ),
+        )
+
+    def parse(self, seen: SeenObservation, goal: Goal | None) -> State:
+        """The state an observation shows (no timers), with ``goal`` attached."""
+        text = seen.text + "\n\n" + VALID_ACTIONS + "\n".join(seen.valid_actions)
+        placeholder = goal or _NO_GOAL
+        parsed = self._parsed.get_or(text, lambda: self._parse(text))
+        return make_state(self.domain, placeholder, parsed.objects, parsed.atoms)
+
+    def _parse(self, text: str) -> State:
+        obs = parse_observation(text, self.domain)
+        return make_state(self.domain, _NO_GOAL, obs.objects, obs.atoms)
+
+    def view(self, reading: Reading) -> View | None:
+        """The state, plan and valid actions of a request; ``None`` if it shows no observation.
+
+        Raises:
+            HarecapError: the goal sentence is not one of the data folder's tasks.
+        """
+        latest = reading.observation
+        if latest is None:
+            return None
+        first = reading.initial or latest
+        bare = self.parse(first, None)
+        goal = self.goal(reading.goal, bare)
+        if goal is None:
+            raise HarecapError(
+                f"the simulated LLM knows no Robotouille task with the goal {reading.goal!r} "
+                f"(it reads the goals of the task files in {self._data_root() / EXAMPLES_DIR})"
+            )
+        replayed = self._replay(reading, goal)
+        state = replayed.state
+        shown = self.parse(latest, goal)
+        exact = replayed.exact
+        if state.atoms != shown.atoms or state.objects != shown.objects:
+            state, exact = shown, False
+            plan = self.plan(state)
+        elif replayed.anchor_plan is not None and replayed.offset is not None:
+            plan = replayed.anchor_plan[replayed.offset :]
+        else:
+            plan = self.plan(state)
+        return View(
+            state=state,
+            plan=None if plan is None else self.steps(state, plan),
+            valid=tuple(self._step(g) for g in groundings(state)),
+            exact_timers=exact,
+        )
+
+    def plan(self, state: State) -> tuple[str, ...] | None:
+        """The expert's plan from ``state`` (memoized); ``None`` if none can be found."""
+        key = (state.goal.description, state)
+        found = self._plans.get(key)
+        if found is not None:
+            return found or None
+        actions = plan_state(state)
+        self._plans.put(key, actions or ())
+        return actions
+
+    def steps(self, state: State, actions: Sequence[str]) -> tuple[Step, ...]:
+        """The plan's actions as steps (walking the engine along it)."""
+        out: list[Step] = []
+        current = state
+        for text in actions:
+            match = next((g for g in groundings(current) if g.text == text), None)
+            if match is None:
+                break
+            out.append(self._step(match))
+            current = apply_grounding(current, match)
+        return tuple(out)
+
+    @staticmethod
+    def _step(g: Grounding) -> Step:
+        action = g.action
+        args = dict(zip(action.params, g.args, strict=True))
+        types = dict(zip(action.params, action.param_types, strict=True))
+        return Step(text=g.text, name=action.name, args=args, types=types)
+
+    def _replay(self, reading: Reading, goal: Goal) -> _Replayed:
+        """Replay the executed actions from the first observation, keeping the plan anchor."""
+        first = reading.initial
+        if first is None:
+            latest = reading.observation
+            assert latest is not None
+            return _Replayed(self.parse(latest, goal), False, None, None)
+        key = digest("start", goal.description, first.text, first.valid_actions)
+        result = self._replays.get(key)
+        if result is None:
+            start = self.parse(first, goal)
+            plan = self.plan(start)
+            result = _Replayed(start, True, plan, 0 if plan is not None else None)
+            self._replays.put(key, result)
+        for executed in reading.executed:
+            key = digest(key, executed.action, executed.after.text, executed.after.valid_actions)
+            found = self._replays.get(key)
+            if found is None:
+                found = self._advance(result, executed.action, executed.after, goal)
+                self._replays.put(key, found)
+            result = found
+        return result
+
+    def _advance(
+        self, previous: _Replayed, action: str, after: SeenObservation, goal: Goal
+    ) -> _Replayed:
+        state = previous.state
+        match = next((g for g in groundings(state) if g.text == action), None)
+        shown = self.parse(after, goal)
+        if match is None:
+            return self._anchor(shown, exact=False)
+        new = apply_grounding(state, match)
+        if new.atoms != shown.atoms or new.objects != shown.objects:
+            return self._anchor(shown, exact=False)
+        plan, offset = previous.anchor_plan, previous.offset
+        if (
+            plan is not None
+            and offset is not None
+            and offset < len(plan)
+            and plan[offset] == action
+        ):
+            return _Replayed(new, previous.exact, plan, offset + 1)
+        return self._anchor(new, exact=previous.exact)
+
+    def _anchor(self, state: State, *, exact: bool) -> _Replayed:
+        plan = self.plan(state)
+        return _Replayed(state, exact, plan, 0 if plan is not None else None)
+
+
+# -- planning -------------------------------------------------------------------------------
+
+FULL_NODES = 250
+"""Expansions for a search towards the whole goal before the goal is split."""
+PART_NODES = 600
+"""Expansions for each search towards a part of the goal."""
+_STAGE = {"iscut": 0, "iscooked": 0, "isfried": 0, "isboiling": 1, "addedto": 2}
+"""Goal predicates that must come before the dish is assembled, in order."""
+
+
+def plan_state(state: State) -> tuple[str, ...] | None:
+    """A plan from ``state`` to its goal with the engine's expert, splitting the goal if needed.
+
+    The expert's search is tried on the whole goal with a small budget first. If it gives up,
+    the goal is split into its dishes (the connected parts of its literals) and they are planned
+    one after the other, each keeping the ones before; a dish the search cannot plan at once is
+    planned literal by literal (processing first: cutting, cooking, boiling, adding). The result
+    is a valid plan, not always a shortest one; ``None`` when no split finds one. Deterministic.
+    """
+    if is_goal(state):
+        return ()
+    whole = tuple(range(len(state.goal.literals)))
+    found = _search(state, whole, FULL_NODES)
+    if found is not None:
+        return found
+    steps: list[str] = []
+    current: State = state
+    kept: tuple[int, ...] = ()
+    for part in _dishes(state.goal):
+        planned = _search(current, (*kept, *part), PART_NODES)
+        if planned is None:
+            planned = _by_literal(current, kept, part)
+        if planned is None:
+            return None
+        steps += planned
+        current = _run(current, planned)
+        kept = (*kept, *part)
+    return tuple(steps)
+
+
+def _by_literal(
+    state: State, kept: tuple[int, ...], part: tuple[int, ...]
+) -> tuple[str, ...] | None:
+    literals = state.goal.literals
+    order = sorted(part, key=lambda i: (_STAGE.get(literals[i].predicate, 3), i))
+    steps: list[str] = []
+    current, chosen = state, kept
+    for i in order:
+        chosen = (*chosen, i)
+        planned = _search(current, chosen, PART_NODES)
+        if planned is None:
+            return None
+        steps += planned
+        current = _run(current, planned)
+    return tuple(steps)
+
+
+def _dishes(goal: Goal) -> list[tuple[int, ...]]:
+    """The goal's literals grouped into connected parts (literals sharing a variable)."""
+    parent = list(range(len(goal.domains)))
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for lit in goal.literals:
+        for a, b in zip(lit.variables, lit.variables[1:], strict=False):
+            parent[find(a)] = find(b)
+    parts: dict[int, list[int]] = {}
+    for i, lit in enumerate(goal.literals):
+        root = find(lit.variables[0]) if lit.variables else -1 - i
+        parts.setdefault(root, []).append(i)
+    return [tuple(p) for p in parts.values()]
+
+
+def _search(state: State, literals: tuple[int, ...], nodes: int) -> tuple[str, ...] | None:
+    goal = state.goal
+    sub = replace(goal, literals=tuple(goal.literals[i] for i in literals))
+    start = make_state(state.domain, sub, state.objects, state.atoms, state.effects)
+    try:
+        return tuple(search_plan(start, max_nodes=nodes, fallback_weights=(2.0,)).actions)
+    except HarecapError:
+        return None
+
+
+def _run(state: State, actions: Sequence[str]) -> State:
+    for text in actions:
+        state = apply(state, text)
+    return state
+
+
+@dataclass(frozen=True, slots=True)
+class _Replayed:
+    state: State
+    exact: bool
+    anchor_plan: tuple[str, ...] | None
+    offset: int | None
+
+
+def _no_goal() -> Goal:
+    return Goal(
+        description="",
+        literals=(),
+        domains=(),
+        groups=(),
+        group_names=(),
+        labels=(),
+        feasible=True,
+        n_conjunctions=1,
+    )
+
+
+_NO_GOAL = _no_goal()
