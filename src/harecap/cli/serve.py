@@ -1,9 +1,10 @@
-"""`harecap serve`: run the local OpenAI-compatible test server (scripted replies).
+"""`harecap serve`: run the local OpenAI-compatible test server (scripted or simulated replies).
 
-To add another source of replies (e.g. ``--sim``), build a
-:data:`~harecap.llm.testserver.Responder` and hand
-``OpenAICompatServer(responder=..., host=host, port=port)`` to :func:`run_server`; the
-printing and shutdown behaviour stays the same.
+``--script`` answers from a script of replies; ``--sim`` answers with harecap's simulated LLM
+(through the server's responder hook), so runs can go through the real HTTP client code path.
+Other sources of replies build a :data:`~harecap.llm.testserver.Responder` and hand
+``OpenAICompatServer(responder=..., host=host, port=port)`` to :func:`run_server`; the printing
+and shutdown behaviour stays the same.
 """
 
 from __future__ import annotations
@@ -15,7 +16,9 @@ from typing import Annotated
 import typer
 
 from harecap.cli.common import err_console
+from harecap.errors import ConfigError
 from harecap.llm.testserver import OpenAICompatServer, load_script
+from harecap.sim import PROFILE_NAMES, SimConfig, make_sim
 
 
 def register(app: typer.Typer) -> None:
@@ -25,21 +28,61 @@ def register(app: typer.Typer) -> None:
 
 def serve(
     script: Annotated[
-        Path,
+        Path | None,
         typer.Option(
             "--script", help="JSON or YAML file: a list of steps, or {steps, model, repeat_last}."
         ),
-    ],
+    ] = None,
+    sim: Annotated[
+        bool, typer.Option("--sim", help="Answer with harecap's simulated LLM instead.")
+    ] = False,
+    sim_seed: Annotated[int, typer.Option("--sim-seed", help="Seed of the simulated LLM.")] = 0,
+    sim_profile: Annotated[
+        str,
+        typer.Option(
+            "--sim-profile", help=f"Error profile of the simulated LLM: {', '.join(PROFILE_NAMES)}."
+        ),
+    ] = "default",
+    sim_latency: Annotated[
+        float, typer.Option("--sim-latency", help="Seconds the simulated LLM waits per call.")
+    ] = 0.0,
+    robotouille_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--robotouille-dir", help="Robotouille data folder the simulated LLM reads (--sim)."
+        ),
+    ] = None,
     port: Annotated[int, typer.Option(help="TCP port; 0 picks a free one.")] = 0,
     host: Annotated[str, typer.Option(help="Interface to bind.")] = "127.0.0.1",
 ) -> None:
-    """Serve scripted chat replies over the OpenAI API until interrupted.
+    """Serve scripted or simulated chat replies over the OpenAI API until interrupted.
 
-    The first line on stdout is the base URL to give clients (model.base_url).
+    The first line on stdout is the base URL to give clients (model.base_url). With --sim, the
+    model name is the simulated LLM's (sim:<profile>); its replies are a stand-in, never a
+    model's results.
 
     Example:
         harecap serve --script replies.yaml --port 8765
+        harecap serve --sim --sim-seed 1 --sim-profile default --port 8765
     """
+    if sim == (script is not None):
+        raise typer.BadParameter("give exactly one of --script FILE or --sim")
+    if script is None:
+        try:
+            config = SimConfig(
+                seed=sim_seed,
+                profile=sim_profile,
+                latency_s=sim_latency,
+                robotouille_dir=robotouille_dir,
+            )
+        except ValueError as e:
+            raise ConfigError(f"--sim options: {e}") from None
+        model = make_sim(config)
+        server = OpenAICompatServer(
+            responder=model.responder, host=host, port=port, model=model.name
+        )
+        run_server(server, what=f"the simulated LLM {model.name} (seed {sim_seed})")
+        return
     spec = load_script(script)
     server = OpenAICompatServer(
         spec.steps, host=host, port=port, model=spec.model, repeat_last=spec.repeat_last
