@@ -1,16 +1,18 @@
 """Expert plans for every Robotouille evaluation instance, next to the configured budgets.
 
 Run: ``.venv/bin/python benchmarks/robotouille_expert.py [--data-dir DIR] [--max-nodes N]
-[--split synchronous|asynchronous] [--seeds 42,84] [--json OUT]``
+[--split synchronous] [--seeds 42,84] [--tasks 7_,8_] [--json OUT]``
 
-For each instance: the plan length, whether A* proved it shortest (else the fallback's weight
-and the proven lower bound), expansions and seconds, and the upstream ``optimal_steps``. Every
-plan is replayed on ``RobotouilleEnv`` with exact action strings and must end in success.
+For each instance: the plan length, how it was found (``optimal``: A* proved it shortest;
+``staged``: the goal's parts one after another; ``w=1.5``: weighted A*), the lower bound A*
+proved, expansions and seconds, and the upstream ``optimal_steps``. Every plan is replayed on
+``RobotouilleEnv`` with exact action strings and must end in success.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -18,6 +20,20 @@ from pathlib import Path
 
 from harecap.core import Task
 from harecap.envs.robotouille import RobotouilleEnv, load_instance, load_suite, search_plan
+from harecap.envs.robotouille.expert import NoPlanError
+
+
+@dataclasses.dataclass
+class Row:
+    task: str
+    seed: int
+    plan: int | None
+    how: str
+    lower_bound: int | None
+    optimal_steps: int
+    expanded: int
+    seconds: float
+    replay_ok: bool
 
 
 def replay(env: RobotouilleEnv, task: Task, actions: tuple[str, ...]) -> bool:
@@ -31,62 +47,73 @@ def replay(env: RobotouilleEnv, task: Task, actions: tuple[str, ...]) -> bool:
     return done
 
 
+def solve(env: RobotouilleEnv, task: Task, data_dir: Path | None, max_nodes: int) -> Row:
+    name = str(task.meta["task_name"])
+    optimal_steps = int(task.meta["optimal_steps"])
+    state = load_instance(name, task.seed, data_dir).state
+    start = time.perf_counter()
+    try:
+        result = search_plan(state, max_nodes=max_nodes)
+    except NoPlanError:
+        seconds = time.perf_counter() - start
+        return Row(name, task.seed, None, "none", None, optimal_steps, 0, seconds, False)
+    seconds = time.perf_counter() - start
+    if result.optimal:
+        how = "optimal"
+    elif result.weight == 0.0:
+        how = "staged"
+    else:
+        how = f"w={result.weight}"
+    return Row(
+        name,
+        task.seed,
+        len(result.actions),
+        how,
+        result.lower_bound,
+        optimal_steps,
+        result.expanded,
+        round(seconds, 2),
+        replay(env, task, result.actions),
+    )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data-dir", type=Path, default=None)
     parser.add_argument("--max-nodes", type=int, default=20_000)
     parser.add_argument("--split", choices=["synchronous", "asynchronous"], action="append")
-    parser.add_argument("--seeds", default="")
+    parser.add_argument("--seeds", default="", help="comma-separated seeds (default: all)")
     parser.add_argument("--tasks", default="", help="comma-separated task-name prefixes")
-    parser.add_argument("--json", type=Path, default=None, help="write the rows as JSON")
+    parser.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
     args = parser.parse_args()
     seeds = {int(s) for s in args.seeds.split(",") if s}
     prefixes = [p for p in args.tasks.split(",") if p]
     env = RobotouilleEnv(args.data_dir)
-    rows = []
-    print("| task | seed | plan | proven optimal | lower bound | optimal_steps | expanded | s |")
+    rows: list[Row] = []
+    print("| task | seed | plan | how | lower bound | optimal_steps | expanded | s |")
     print("|---|---|---|---|---|---|---|---|")
     for split in args.split or ["synchronous", "asynchronous"]:
         for task in load_suite(f"robotouille/{split}", args.data_dir):
-            name = str(task.meta["task_name"])
+            short = str(task.meta["task_name"]).split("/")[1]
             if seeds and task.seed not in seeds:
                 continue
-            if prefixes and not any(name.split("/")[1].startswith(p) for p in prefixes):
+            if prefixes and not any(short.startswith(p) for p in prefixes):
                 continue
-            state = load_instance(name, task.seed, args.data_dir).state
-            start = time.perf_counter()
-            result = search_plan(state, max_nodes=args.max_nodes)
-            seconds = time.perf_counter() - start
-            ok = replay(env, task, result.actions)
-            row = {
-                "task": name,
-                "seed": task.seed,
-                "plan": len(result.actions),
-                "optimal": result.optimal,
-                "weight": result.weight,
-                "lower_bound": result.lower_bound,
-                "optimal_steps": task.meta["optimal_steps"],
-                "expanded": result.expanded,
-                "seconds": round(seconds, 2),
-                "replay_ok": ok,
-            }
+            row = solve(env, task, args.data_dir, args.max_nodes)
             rows.append(row)
-            proven = "yes" if result.optimal else f"no (w={result.weight})"
+            flag = "" if row.replay_ok else " FAILED"
             print(
-                f"| {name} | {task.seed} | {len(result.actions)} | {proven} | "
-                f"{result.lower_bound} | {task.meta['optimal_steps']} | {result.expanded} | "
-                f"{seconds:.1f} |" + ("" if ok else " REPLAY FAILED"),
+                f"| {row.task} | {row.seed} | {row.plan} | {row.how} | {row.lower_bound} | "
+                f"{row.optimal_steps} | {row.expanded} | {row.seconds:.1f} |{flag}",
                 flush=True,
             )
     if args.json:
-        args.json.write_text(json.dumps(rows, indent=1) + "\n", encoding="utf-8")
-    n_opt = sum(r["optimal"] for r in rows)
-    print(
-        f"\n{len(rows)} instances, {n_opt} proven optimal, "
-        f"{sum(not r['replay_ok'] for r in rows)} replay failures",
-        file=sys.stderr,
-    )
-    return 0 if all(r["replay_ok"] for r in rows) else 1
+        payload = [dataclasses.asdict(r) for r in rows]
+        args.json.write_text(json.dumps(payload, indent=1) + "\n", encoding="utf-8")
+    optimal = sum(r.how == "optimal" for r in rows)
+    failed = sum(not r.replay_ok for r in rows)
+    print(f"\n{len(rows)} instances: {optimal} proven optimal, {failed} without a valid plan")
+    return 0 if failed == 0 else 1
 
 
 if __name__ == "__main__":

@@ -214,58 +214,71 @@ def _astar(
     h0 = heuristic(start)
     if h0 is None:
         raise NoPlanError("the goal is unreachable from this state")
-    counter = itertools.count()
-    best_g: dict[State, int] = {start: 0}
-    parent: dict[State, tuple[State, tuple[str, ...]]] = {}
-    known_h: dict[State, float] = {start: h0}
-    # (key, -g, tie, state, inherited h or -1 when the state's own h is known)
-    heap: list[tuple[float, int, int, State, float]] = [(weight * h0, 0, next(counter), start, -1)]
-    closed: set[State] = set()
+    search = _Search(successors, weight)
+    search.push(start, 0, float(h0), known=True)
     expanded = 0
     lower = h0
-    while heap:
-        key, neg_g, _, node, inherited = heapq.heappop(heap)
+    while search.heap:
+        key, neg_g, _, node, inherited = heapq.heappop(search.heap)
         g = -neg_g
-        if node in closed or best_g.get(node, g) < g:
+        if node in search.closed or search.best_g.get(node, g) < g:
             continue
-        h = known_h.get(node)
+        h = search.known_h.get(node)
         if h is None:
             value = heuristic(node)
             if value is None:
-                closed.add(node)
+                search.closed.add(node)
                 continue
-            h = max(float(value), inherited)
-            known_h[node] = h
-        f = g + weight * h
-        if f > key:
-            heapq.heappush(heap, (f, neg_g, next(counter), node, -1))
+            h = search.known_h[node] = max(float(value), inherited)
+        if g + weight * h > key:
+            search.push(node, g, h, known=True)
             continue
         if weight == 1.0:
-            lower = max(lower, int(f))
+            lower = max(lower, int(key))
         if accept(node):
-            return _Outcome(_path(parent, node), lower, expanded)
-        closed.add(node)
+            return _Outcome(_path(search.parent, node), lower, expanded)
+        search.closed.add(node)
         expanded += 1
         if expanded > max_nodes:
             return _Outcome(None, lower, expanded)
-        for cost, actions, child in successors(node):
-            g2 = g + cost
-            if g2 >= best_g.get(child, 1 << 30):
-                continue
-            best_g[child] = g2
-            parent[child] = (node, actions)
-            closed.discard(child)
-            child_h = known_h.get(child)
-            inherited_h = max(h - cost, 0.0)
-            if child_h is not None:
-                heapq.heappush(
-                    heap, (g2 + weight * max(child_h, inherited_h), -g2, next(counter), child, -1)
-                )
-            else:
-                heapq.heappush(
-                    heap, (g2 + weight * inherited_h, -g2, next(counter), child, inherited_h)
-                )
+        search.expand(node, g, h)
     return _Outcome(None, lower, expanded)
+
+
+class _Search:
+    """The open list and bookkeeping of one A* run."""
+
+    def __init__(self, successors: Successors, weight: float) -> None:
+        self.successors = successors
+        self.weight = weight
+        self.counter = itertools.count()
+        self.best_g: dict[State, int] = {}
+        self.parent: dict[State, tuple[State, tuple[str, ...]]] = {}
+        self.known_h: dict[State, float] = {}
+        self.closed: set[State] = set()
+        self.heap: list[tuple[float, int, int, State, float]] = []
+        """(key, -g, tie, state, inherited h; -1 once the state's own h is known)."""
+
+    def push(self, node: State, g: int, h: float, *, known: bool) -> None:
+        self.best_g[node] = g
+        if known:
+            self.known_h.setdefault(node, h)
+        entry = (g + self.weight * h, -g, next(self.counter), node, -1.0 if known else h)
+        heapq.heappush(self.heap, entry)
+
+    def expand(self, node: State, g: int, h: float) -> None:
+        for cost, actions, child in self.successors(node):
+            g2 = g + cost
+            if g2 >= self.best_g.get(child, 1 << 30):
+                continue
+            self.parent[child] = (node, actions)
+            self.closed.discard(child)
+            inherited = max(h - cost, 0.0)
+            child_h = self.known_h.get(child)
+            if child_h is not None:
+                self.push(child, g2, max(child_h, inherited), known=True)
+            else:
+                self.push(child, g2, inherited, known=False)
 
 
 def _tidy_goal(state: State) -> bool:

@@ -1,8 +1,9 @@
 """An admissible lower bound on the steps from a state to the goal (for the expert's A*).
 
 It reads the goal literals of the upstream domain (``item_on``, ``item_at``, ``atop``,
-``addedto``, ``iscut``, ``iscooked``, ``isfried``, ``container_at``, ``in``, ``isboiling``;
-others are ignored, which only weakens it) and counts work that every plan must still do:
+``clear``, ``addedto``, ``iscut``, ``iscooked``, ``isfried``, ``container_at``, ``in``,
+``isboiling``; others are ignored, which only weakens it) and counts work that every plan must
+still do:
 
 * **Actions on each goal object.** One robot holds one thing, so moving an object from one
   station to another is a *leg*: pick up, at least one move while holding it, put down (3
@@ -10,22 +11,29 @@ others are ignored, which only weakens it) and counts work that every plan must 
   Cut actions; cooking a stove, frying a fryer (each 1 action, 0 if its timer already runs);
   a soup needs a pot filled at a sink, boiled on a stove and poured into the bowl.
 * **Moves between objects.** After the robot finishes with one object, the next object is on
-  another station (a station holds one thing), so each further object costs one more move;
-  the exception, adding an item into the pot and then handling the pot, is not counted.
-  If the robot holds nothing and its station is empty, it must move before anything else.
+  another station (a station holds one thing or one stack), so each further object costs one
+  more move; the exception, adding an item into the pot and then handling the pot, is not
+  counted. If the robot holds nothing and its station is empty, it must move first.
+* **Stacks.** A dish is one column on its table: its bottom item directly on the table, its
+  top item (the one that must be clear) last. Of what stands at a table now, only a bottom
+  part can stay; items above it must be lifted and put back (2 steps), and if even the bottom
+  must go, everything there leaves and comes back (6 steps).
+* **Blockers.** Something no goal variable wants that the robot holds must be put down; if
+  every board (stove, fryer, sink) that work needs holds such things, one must be cleared.
 * **Timers.** Cooking, frying, filling and boiling finish 3 steps after the action step; the
   steps before a timer can start, the wait and the steps after it bound the plan from below.
 
-The bound is the larger of the action count (summed over objects, with the goal's variables
-chosen to minimise it; each variable is minimised on its own, which can only lower the sum)
-and the longest timer chain. ``None`` means the goal is unreachable (e.g. an item that must be
-cut was already added to the soup).
+The goal's variables are chosen to minimise the count, in two relaxations whose larger value
+is used: per dish (tables distinct, objects distinct within a dish) and per argument name
+(objects distinct across the goal, each variable on a table its dish could use). The bound is
+the larger of that count and the longest timer chain. ``None`` means the goal is unreachable
+(e.g. an item that must be cut was already added to the soup).
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 from harecap.envs.robotouille.effects import Effect, split_name
@@ -93,42 +101,48 @@ class _Structure:
     meals: dict[int, _MealNeed] = field(default_factory=dict)
     bowls: dict[int, _BowlNeed] = field(default_factory=dict)
 
+    def item(self, v: int) -> _ItemNeed:
+        return self.items.setdefault(v, _ItemNeed(v))
+
+    def meal(self, v: int) -> _MealNeed:
+        return self.meals.setdefault(v, _MealNeed(v))
+
+    def final(self, v: int, how: str, **links: int) -> None:
+        need = self.item(v)
+        if _STRENGTH[how] >= _STRENGTH[need.final]:
+            need.final = how
+            for k, value in links.items():
+                setattr(need, k, value)
+
 
 _STRENGTH = {"none": 0, "at": 1, "atop": 2, "on": 3, "added": 4}
+_FLAG = {"iscut": "cut", "iscooked": "cook", "isfried": "fry", "clear": "clear"}
+
+
+def _read_literal(st: _Structure, predicate: str, vs: tuple[int, ...], kind: str) -> None:
+    if kind == "item":
+        if predicate in ("item_on", "item_at"):
+            st.final(vs[0], "on" if predicate == "item_on" else "at", table=vs[1])
+        elif predicate == "atop":
+            st.final(vs[0], "atop", below=vs[1])
+        elif predicate == "addedto":
+            st.final(vs[0], "added", meal=vs[1])
+        elif predicate in _FLAG:
+            setattr(st.item(vs[0]), _FLAG[predicate], True)
+    elif kind == "container" and predicate == "container_at":
+        st.bowls.setdefault(vs[0], _BowlNeed(vs[0])).table = vs[1]
+    elif kind == "meal" and predicate == "in":
+        st.meal(vs[0]).bowl = vs[1]
+    elif kind == "meal" and predicate == "isboiling":
+        st.meal(vs[0]).boiling = True
 
 
 def _structure(goal: Goal) -> _Structure:
     kind = [TYPE_OF_BASE.get(goal.group_names[g], "") for g in goal.groups]
     st = _Structure()
-
-    def item(v: int) -> _ItemNeed:
-        return st.items.setdefault(v, _ItemNeed(v))
-
-    def final(v: int, how: str, **kw: int) -> None:
-        need = item(v)
-        if _STRENGTH[how] >= _STRENGTH[need.final]:
-            need.final = how
-            for k, value in kw.items():
-                setattr(need, k, value)
-
     for lit in goal.literals:
-        p, vs = lit.predicate, lit.variables
-        if p in ("item_on", "item_at") and kind[vs[0]] == "item":
-            final(vs[0], "on" if p == "item_on" else "at", table=vs[1])
-        elif p == "atop" and kind[vs[0]] == "item":
-            final(vs[0], "atop", below=vs[1])
-        elif p == "addedto" and kind[vs[0]] == "item":
-            final(vs[0], "added", meal=vs[1])
-        elif p in ("iscut", "iscooked", "isfried") and kind[vs[0]] == "item":
-            setattr(item(vs[0]), {"iscut": "cut", "iscooked": "cook", "isfried": "fry"}[p], True)
-        elif p == "container_at" and kind[vs[0]] == "container":
-            st.bowls.setdefault(vs[0], _BowlNeed(vs[0])).table = vs[1]
-        elif p == "in" and kind[vs[0]] == "meal":
-            st.meals.setdefault(vs[0], _MealNeed(vs[0])).bowl = vs[1]
-        elif p == "isboiling" and kind[vs[0]] == "meal":
-            st.meals.setdefault(vs[0], _MealNeed(vs[0])).boiling = True
-        elif p == "clear" and kind[vs[0]] == "item":
-            item(vs[0]).clear = True
+        if lit.variables:
+            _read_literal(st, lit.predicate, lit.variables, kind[lit.variables[0]])
     for need in st.items.values():
         if need.final == "atop":
             need.table = _table_of(st, need.below, set())
@@ -169,33 +183,13 @@ class _View:
         self.added: dict[str, str] = {}
         self.container_of_meal: dict[str, str] = {}
         self.flags: set[tuple[str, str]] = set()
-        self.occupied: set[str] = set()
         self.bottom: dict[str, str] = {}
         """Station -> the item directly on it, or the container on it."""
         for atom in state.atoms:
-            p = atom[0]
-            if p == "loc":
-                self.robot_at = atom[2]
-            elif p in ("has_item", "has_container"):
-                self.held = atom[2]
-            elif p in ("item_at", "container_at"):
-                self.station_of[atom[1]] = atom[2]
-                self.occupied.add(atom[2])
-                if p == "container_at":
-                    self.bottom[atom[2]] = atom[1]
-            elif p == "item_on":
-                self.direct.add(atom[1])
-                self.bottom[atom[2]] = atom[1]
-            elif p == "atop":
-                self.below[atom[1]] = atom[2]
-            elif p == "addedto":
-                self.added[atom[1]] = atom[2]
-            elif p == "in":
-                self.container_of_meal[atom[1]] = atom[2]
-            elif len(atom) == 2:
-                self.flags.add((p, atom[1]))
+            self._read_atom(atom)
+        self.occupied = set(self.station_of.values())
         self.exists = set(state.table.position)
-        self.stations = [o for o in state.objects if o.type == "station"]
+        self.stations = [o.name for o in state.objects if o.type == "station"]
         self.on_station: dict[str, list[str]] = {}
         for o, station in self.station_of.items():
             self.on_station.setdefault(station, []).append(o)
@@ -212,6 +206,29 @@ class _View:
         self.timers: dict[tuple[str, str], _Timer] = {}
         for e in state.effects:
             self._read_effect(e, state)
+
+    def _read_atom(self, atom: tuple[str, ...]) -> None:
+        p = atom[0]
+        if p == "loc":
+            self.robot_at = atom[2]
+        elif p in ("has_item", "has_container"):
+            self.held = atom[2]
+        elif p == "item_at":
+            self.station_of[atom[1]] = atom[2]
+        elif p == "container_at":
+            self.station_of[atom[1]] = atom[2]
+            self.bottom[atom[2]] = atom[1]
+        elif p == "item_on":
+            self.direct.add(atom[1])
+            self.bottom[atom[2]] = atom[1]
+        elif p == "atop":
+            self.below[atom[1]] = atom[2]
+        elif p == "addedto":
+            self.added[atom[1]] = atom[2]
+        elif p == "in":
+            self.container_of_meal[atom[1]] = atom[2]
+        elif len(atom) == 2:
+            self.flags.add((p, atom[1]))
 
     def _read_effect(self, e: Effect, state: State) -> None:
         if e.completed:
@@ -240,8 +257,26 @@ class _View:
     def kind(self, station: str) -> str:
         return split_name(station)[0]
 
+    def on_kind(self, o: str, kind: str) -> bool:
+        """Whether ``o`` stands directly on a station of ``kind``."""
+        at = self.station_of.get(o)
+        return at is not None and o in self.direct and self.kind(at) == kind
+
+    def accepts(self, kind: str) -> Callable[[str], bool]:
+        return lambda s: self.kind(s) == kind
+
+    def stations_holding(self, kind: str) -> set[str]:
+        """Stations where an object of base name ``kind`` (``pot``, ``bowl``) stands."""
+        return {s for o, s in self.station_of.items() if split_name(o)[0] == kind}
+
+    def pots(self) -> list[str]:
+        return sorted(o for o in self.exists if _is_pot(o))
+
 
 # --------------------------------------------------------------------------- the bound
+
+ItemCost = Callable[..., int]
+"""``(variable, object, table, placement="auto") -> steps`` (+1 per object that needs any)."""
 
 
 class GoalBound:
@@ -249,38 +284,53 @@ class GoalBound:
 
     def __init__(self, goal: Goal) -> None:
         self.goal = goal
-        self.structure = _structure(goal)
-        st = self.structure
+        self.structure = st = _structure(goal)
         tables = {n.table for n in st.items.values()} | {b.table for b in st.bowls.values()}
         self.dishes = sorted(t for t in tables if t is not None)
-        self.members: dict[int | None, list[list[int]]] = {}
+        self.members = {
+            key: _by_group(goal, (n.var for n in st.items.values() if n.table == key))
+            for key in [*self.dishes, None]
+        }
         """Per dish (``None``: no table), the item variables grouped by argument name."""
-        for key in [*self.dishes, None]:
-            groups: dict[int, list[int]] = {}
-            for need in st.items.values():
-                if need.table == key:
-                    groups.setdefault(goal.groups[need.var], []).append(need.var)
-            self.members[key] = list(groups.values())
-        groups_all: dict[int, list[int]] = {}
-        for need in st.items.values():
-            groups_all.setdefault(goal.groups[need.var], []).append(need.var)
-        self.groups = list(groups_all.values())
+        self.groups = _by_group(goal, st.items)
         """Item variables grouped by argument name, over the whole goal."""
-        self.keepers: dict[int, frozenset[str]] = {}
+        self.keepers = {d: self._keepers(d) for d in self.dishes}
         """Per dish, the objects that may stay at the bottom of its table."""
-        for d in self.dishes:
-            ons = [n.var for n in st.items.values() if n.table == d and n.final == "on"]
-            bowls = [b.var for b in st.bowls.values() if b.table == d]
-            self.keepers[d] = frozenset(o for v in [*ons, *bowls] for o in goal.domains[v])
         self.has_on = {
             d: any(n.table == d and n.final == "on" for n in st.items.values()) for d in self.dishes
         }
         self.goal_objects = frozenset(o for v in [*st.items, *st.bowls] for o in goal.domains[v])
+        self.tops = {
+            d: [v for vs in self.members[d] for v in vs if st.items[v].clear] for d in self.dishes
+        }
+
+    def _keepers(self, dish: int) -> frozenset[str]:
+        st = self.structure
+        ons = [n.var for n in st.items.values() if n.table == dish and n.final == "on"]
+        bowls = [b.var for b in st.bowls.values() if b.table == dish]
+        return frozenset(o for v in [*ons, *bowls] for o in self.goal.domains[v])
 
     def __call__(self, state: State) -> int | None:
         view = _View(state)
-        goal = self.goal
-        st = self.structure
+        longest = self._longest_timer_chain(view)
+        shared = self._shared(view)
+        if longest is None or shared is None:
+            return None
+        item_cost = self._item_cost_function(view)
+        by_dish = self._by_dish(view, item_cost)
+        if by_dish is None:
+            return None
+        total = shared + max(by_dish, self._by_argument(view, item_cost))
+        if total >= INF:
+            return None
+        if total:
+            total -= 1  # N objects need N - 1 moves between them
+            if not view.held and view.robot_at not in view.occupied:
+                total += 1  # the robot must move before it can touch anything
+        return max(total, longest)
+
+    def _item_cost_function(self, view: _View) -> ItemCost:
+        items = self.structure.items
         memo: dict[tuple[int, str, str | None, str], int] = {}
 
         def item_cost(v: int, o: str, table: str | None, placement: str = "auto") -> int:
@@ -292,25 +342,43 @@ class GoalBound:
             key = (v, o, table, placement)
             found = memo.get(key)
             if found is None:
-                need = st.items[v]
-                below = goal.domains[need.below] if need.below is not None else ()
-                meals = goal.domains[need.meal] if need.meal is not None else ()
-                cost = _item_bounds(view, o, need, table, below, meals, placement)[0]
+                need = items[v]
+                cost = _item_bounds(view, o, need, table, *self._links(need), placement)[0]
                 found = cost + (1 if cost and need.final != "added" else 0)
                 memo[key] = found
             return found
 
+        return item_cost
+
+    def _links(self, need: _ItemNeed) -> tuple[Sequence[str], Sequence[str]]:
+        """Candidates of the item the need sits on (``atop``) and of its meal (``addedto``)."""
+        below = self.goal.domains[need.below] if need.below is not None else ()
+        meals = self.goal.domains[need.meal] if need.meal is not None else ()
+        return below, meals
+
+    def _longest_timer_chain(self, view: _View) -> int | None:
         longest = 0
-        for need in st.items.values():
-            below = goal.domains[need.below] if need.below is not None else ()
-            meals = goal.domains[need.meal] if need.meal is not None else ()
+        for need in self.structure.items.values():
+            below, meals = self._links(need)
             path = min(
-                _item_bounds(view, o, need, None, below, meals)[1] for o in goal.domains[need.var]
+                _item_bounds(view, o, need, None, below, meals)[1]
+                for o in self.goal.domains[need.var]
             )
             if path >= INF:
                 return None
             longest = max(longest, path)
-        shared = 0  # bowls without a table, and soups
+        for meal in self.structure.meals.values():
+            soup = _soup(view, self.goal.domains[meal.var], meal)
+            if soup is None:
+                return None
+            longest = max(longest, soup[1])
+        return longest
+
+    def _shared(self, view: _View) -> int | None:
+        """Work outside dishes: bowls without a table, soups, blockers."""
+        goal = self.goal
+        st = self.structure
+        shared = 0
         for bowl in st.bowls.values():
             if bowl.table is None:
                 shared += min(_charged(_bowl_cost(view, b, None)) for b in goal.domains[bowl.var])
@@ -318,80 +386,60 @@ class GoalBound:
             soup = _soup(view, goal.domains[meal.var], meal)
             if soup is None:
                 return None
-            actions, path = soup
-            shared += _charged(actions)
-            longest = max(longest, path)
+            shared += _charged(soup[0])
         shared += self._station_clearing(view)
-        if (
-            view.held
-            and view.held not in self.goal_objects
-            and not (st.meals and split_name(view.held)[0] == "pot")
-        ):
+        held = view.held
+        if held and held not in self.goal_objects and not (st.meals and _is_pot(held)):
             shared += 2  # put down what no goal wants (1), then move on to the next object (1)
-        by_dish = self._by_dish(view, item_cost)
-        if by_dish is None:
-            return None
-        by_group = self._by_group(view, item_cost)
-        total = shared + max(by_dish, by_group)
-        if total >= INF:
-            return None
-        if total:
-            total -= 1  # N objects need N - 1 moves between them
-            if not view.held and view.robot_at not in view.occupied:
-                total += 1  # the robot must move before it can touch anything
-        return max(total, longest)
+        return shared
 
     def _station_clearing(self, view: _View) -> int:
         """Steps to free a station of each kind that work needs but that is all occupied.
 
-        A kind is needed when some variable needs it whatever object it takes (cutting
-        needs a board, cooking or boiling a stove, frying a fryer, filling a sink) and the
-        object is not on such a station already. If every station of the kind holds
-        something no goal variable wants, one of those must be carried away: a leg (3)
-        and one more object to visit (1).
+        A kind is needed when some variable needs it whatever object it takes (cutting needs
+        a board, cooking or boiling a stove, frying a fryer, filling a sink) and the object is
+        not on such a station already. If every station of the kind holds something no goal
+        variable wants, one of those must be carried away: a leg (3) and one more object to
+        visit (1).
         """
         goal = self.goal
-        st = self.structure
         needed: set[str] = set()
-        for need in st.items.values():
+        for need in self.structure.items.values():
             for kind in ("board", "stove", "fryer"):
                 if all(_needs_station(view, o, need, kind) for o in goal.domains[need.var]):
                     needed.add(kind)
-        for meal in st.meals.values():
+        for meal in self.structure.meals.values():
             needed |= _soup_stations(view, goal.domains[meal.var], meal)
         extra = 0
         for kind in needed:
-            stations = [o.name for o in view.stations if view.kind(o.name) == kind]
+            stations = [s for s in view.stations if view.kind(s) == kind]
             if not stations or any(t not in view.occupied for t in stations):
                 continue
-            if any(
-                o in self.goal_objects or split_name(o)[0] == "pot"
+            if not any(
+                o in self.goal_objects or _is_pot(o)
                 for t in stations
                 for o in view.on_station.get(t, ())
             ):
-                continue
-            extra += 4
+                extra += 4
         return extra
 
-    def _by_dish(self, view: _View, item_cost: Callable[..., int]) -> int | None:
+    def _by_dish(self, view: _View, item_cost: ItemCost) -> int | None:
         """Item and bowl work with each dish's table chosen jointly.
 
         Objects are distinct within a dish, tables distinct between dishes.
         """
         goal = self.goal
         total = sum(
-            _match_min(vars_, goal.domains[vars_[0]], lambda v, o: item_cost(v, o, None))
-            for vars_ in self.members[None]
+            _match_min(vs, goal.domains[vs[0]], lambda v, o: item_cost(v, o, None))
+            for vs in self.members[None]
         )
-        if self.dishes:
-            options = [self._dish_options(view, d, item_cost) for d in self.dishes]
-            best = _assign(goal, self.dishes, options)
-            if best is None:
-                return None
-            total += best
-        return total
+        if not self.dishes:
+            return total
+        options = [self._dish_options(view, d, item_cost) for d in self.dishes]
+        best = _assign(goal, self.dishes, options)
+        return None if best is None else total + best
 
-    def _by_group(self, view: _View, item_cost: Callable[..., int]) -> int:
+    def _by_argument(self, view: _View, item_cost: ItemCost) -> int:
         """Item and bowl work with objects distinct across the whole goal.
 
         Each variable picks its own table among those its dish could use (a table whose
@@ -406,23 +454,19 @@ class GoalBound:
 
         def cost(v: int, o: str) -> int:
             need = st.items[v]
-            if need.table is None:
-                return item_cost(v, o, None)
-            spot = view.station_of.get(o)
             best = item_cost(v, o, None)
-            for table in (spot, view.robot_at):
-                if table in anchors[need.table] and table in goal.domains[need.table]:
-                    placement = "auto"
-                    if (
-                        need.final != "on"
-                        and self.has_on[need.table]
-                        and view.bottom.get(table) == o
-                    ):
-                        placement = "displaced"  # it holds the place the bottom item needs
-                    best = min(best, item_cost(v, o, table, placement))
+            if need.table is None:
+                return best
+            for table in (view.station_of.get(o), view.robot_at):
+                if table not in anchors[need.table] or table not in goal.domains[need.table]:
+                    continue
+                # An item that holds the bottom place of a table cannot be the dish's top.
+                bottom = need.final != "on" and self.has_on[need.table]
+                placement = "displaced" if bottom and view.bottom.get(table) == o else "auto"
+                best = min(best, item_cost(v, o, table, placement))
             return best
 
-        total = sum(_match_min(vars_, goal.domains[vars_[0]], cost) for vars_ in self.groups)
+        total = sum(_match_min(vs, goal.domains[vs[0]], cost) for vs in self.groups)
         for bowl in st.bowls.values():
             if bowl.table is not None:
                 total += min(
@@ -434,13 +478,13 @@ class GoalBound:
         return total
 
     def _dish_options(
-        self, view: _View, dish: int, item_cost: Callable[..., int]
+        self, view: _View, dish: int, item_cost: ItemCost
     ) -> list[tuple[int, str | None]]:
         """(cost, table) per table the dish can use (lower bounds).
 
         Only a table whose bottom can stay, or where the robot stands holding something, can
-        be cheaper than an empty table; any other table costs at least as much as an empty one
-        (what stands there must go), so the empty-table cost bounds it from below.
+        be cheaper than an empty table; any other table costs at least as much as an empty
+        one (what stands there must go), so the empty-table cost bounds it from below.
         """
         goal = self.goal
         bowls = [b for b in self.structure.bowls.values() if b.table == dish]
@@ -448,14 +492,14 @@ class GoalBound:
         if view.held:
             spots.add(view.robot_at)
         out: list[tuple[int, str | None]] = []
-        generic: int | None = None
+        empty: int | None = None
         for table in goal.domains[dish]:
             if table in spots:
                 cost = self._dish_at(view, dish, table, item_cost)
             else:
-                if generic is None:
-                    generic = self._dish_at(view, dish, None, item_cost)
-                cost = generic
+                if empty is None:
+                    empty = self._dish_at(view, dish, None, item_cost)
+                cost = empty
             cost += sum(
                 min(_charged(_bowl_cost(view, o, table)) for o in goal.domains[b.var])
                 for b in bowls
@@ -463,9 +507,7 @@ class GoalBound:
             out.append((cost, table))
         return out
 
-    def _dish_at(
-        self, view: _View, dish: int, table: str | None, item_cost: Callable[..., int]
-    ) -> int:
+    def _dish_at(self, view: _View, dish: int, table: str | None, item_cost: ItemCost) -> int:
         """The dish's item work if it is built at ``table`` (``None``: an empty table).
 
         The items standing at the table form a column. Some bottom part of it may stay (its
@@ -474,67 +516,69 @@ class GoalBound:
         of the dish (the item that must be clear) can stay only as the last item of a
         complete dish.
         """
-        goal = self.goal
-        groups = self.members[dish]
         column = view.columns.get(table, []) if table is not None else []
         best = INF
         for keep in range(len(column) + 1):
-            if keep and self.has_on[dish] and column[0] not in self.keepers[dish]:
+            if keep and (not self.has_on[dish] or column[0] not in self.keepers[dish]):
                 break
-            if keep and not self.has_on[dish]:
-                break
-            kept = set(column[:keep])
-            lifted = set(column[keep:])
-            placement = "displaced" if keep == 0 else "lifted"
-            base = column[0] if keep else None
-
-            def cost(
-                v: int,
-                o: str,
-                t: str | None = table,
-                kept: set[str] = kept,
-                lifted: set[str] = lifted,
-                placement: str = placement,
-                base: str | None = base,
-            ) -> int:
-                need = self.structure.items[v]
-                if base is not None and need.final == "on":
-                    # The item directly on the table stays: it is the dish's bottom.
-                    return 0 if o == base and item_cost(v, o, t) == 0 else INF
-                if o in kept:
-                    if need.clear or o == base:
-                        return INF
-                    return 0 if item_cost(v, o, t) == 0 else INF
-                if o in lifted:
-                    return item_cost(v, o, t, placement)
-                return item_cost(v, o, t)
-
-            total = sum(_match_min(vs, goal.domains[vs[0]], cost) for vs in groups)
-            # Lifted objects no goal variable wants: put aside (2), or taken away when even
-            # the bottom goes (a leg and one more object to visit: 4).
-            total += sum(4 if keep == 0 else 2 for o in lifted if o not in self.goal_objects)
-            best = min(best, total)
+            best = min(best, self._dish_keeping(dish, table, column, keep, item_cost))
             if keep:
                 best = min(best, self._complete(dish, column[:keep], table, item_cost))
-        if table is not None and not column and table in view.bottom:
-            best += self._clearing(view, dish, table)
+        if table is not None and not column and self._blocked(view, dish, table):
+            occupant = view.bottom[table]
+            if occupant not in self.goal_objects and not _is_pot(occupant):
+                best += 4  # a container no goal wants must be carried away
         return best
 
+    def _dish_keeping(
+        self,
+        dish: int,
+        table: str | None,
+        column: Sequence[str],
+        keep: int,
+        item_cost: ItemCost,
+    ) -> int:
+        """The dish's item work at ``table`` if the bottom ``keep`` items of its column stay."""
+        kept = set(column[:keep])
+        lifted = set(column[keep:])
+        placement = "displaced" if keep == 0 else "lifted"
+        base = column[0] if keep else None
+        items = self.structure.items
+
+        def cost(v: int, o: str) -> int:
+            need = items[v]
+            if base is not None and need.final == "on":
+                # The item directly on the table stays: it is the dish's bottom.
+                return 0 if o == base and item_cost(v, o, table) == 0 else INF
+            if o in kept:
+                if need.clear or o == base:
+                    return INF
+                return 0 if item_cost(v, o, table) == 0 else INF
+            if o in lifted:
+                return item_cost(v, o, table, placement)
+            return item_cost(v, o, table)
+
+        total = sum(_match_min(vs, self.goal.domains[vs[0]], cost) for vs in self.members[dish])
+        # Lifted objects no goal variable wants: put aside (2), or taken away when even the
+        # bottom goes (a leg and one more object to visit: 4).
+        return total + sum(4 if keep == 0 else 2 for o in lifted if o not in self.goal_objects)
+
     def _complete(
-        self, dish: int, kept: Sequence[str], table: str | None, item_cost: Callable[..., int]
+        self, dish: int, kept: Sequence[str], table: str | None, item_cost: ItemCost
     ) -> int:
         """0 if the kept column already is the whole dish with its top last, else INF."""
         goal = self.goal
         top = kept[-1]
-        tops = [v for vs in self.members[dish] for v in vs if self.structure.items[v].clear]
+        tops = self.tops[dish]
         if len(tops) != 1 or top not in goal.domains[tops[0]] or item_cost(tops[0], top, table):
             return INF
         rest = set(kept[:-1])
+        items = self.structure.items
 
         def cost(v: int, o: str) -> int:
             if v == tops[0]:
                 return 0 if o == top else INF
-            if self.structure.items[v].final == "on":
+            if items[v].final == "on":
                 return 0 if o == kept[0] and item_cost(v, o, table) == 0 else INF
             return 0 if o in rest and item_cost(v, o, table) == 0 else INF
 
@@ -546,18 +590,18 @@ class GoalBound:
         occupant = view.bottom.get(table)
         if occupant is None:
             return False
-        return occupant not in self.keepers[dish] and (
-            self.has_on[dish] or split_name(occupant)[0] != "pot"
-        )
+        return occupant not in self.keepers[dish] and (self.has_on[dish] or not _is_pot(occupant))
 
-    def _clearing(self, view: _View, dish: int, table: str) -> int:
-        """Steps to clear ``table`` of a blocking container no goal variable can use."""
-        if not self._blocked(view, dish, table):
-            return 0
-        occupant = view.bottom[table]
-        if occupant in self.goal_objects or split_name(occupant)[0] == "pot":
-            return 0
-        return 4
+
+def _is_pot(name: str) -> bool:
+    return split_name(name)[0] == "pot"
+
+
+def _by_group(goal: Goal, variables: Iterable[int]) -> list[list[int]]:
+    groups: dict[int, list[int]] = {}
+    for v in variables:
+        groups.setdefault(goal.groups[v], []).append(v)
+    return list(groups.values())
 
 
 def _charged(cost: int) -> int:
@@ -574,35 +618,24 @@ def _match_min(vars_: Sequence[int], cands: Sequence[str], cost: Callable[[int, 
         v, w = vars_
         first = [(cost(v, o), o) for o in cands]
         second = [(cost(w, o), o) for o in cands]
-        return min(
-            [a + b for a, o in first if a < INF for b, p in second if p != o],
-            default=INF,
-        )
-    best = INF
-    used: list[str] = []
-
-    def rec(i: int, acc: int) -> None:
-        nonlocal best
-        if acc >= best:
-            return
-        if i == len(vars_):
-            best = acc
-            return
-        for o in cands:
-            if o in used:
-                continue
-            used.append(o)
-            rec(i + 1, acc + cost(vars_[i], o))
-            used.pop()
-
-    rec(0, 0)
-    return best
+        return min([a + b for a, o in first if a < INF for b, p in second if p != o], default=INF)
+    costs = {(v, o): cost(v, o) for v in vars_ for o in cands}
+    return min(
+        (
+            sum(costs[v, o] for v, o in zip(vars_, chosen, strict=True))
+            for chosen in itertools.permutations(cands, len(vars_))
+        ),
+        default=INF,
+    )
 
 
 def _assign(
     goal: Goal, dishes: Sequence[int], options: Sequence[list[tuple[int, str | None]]]
 ) -> int | None:
-    """Minimum over table choices (distinct within a group) of the dishes' summed costs."""
+    """Minimum over table choices (distinct within a group) of the dishes' summed costs.
+
+    Only each dish's ``k`` cheapest tables can matter for ``k`` dishes.
+    """
     k = len(dishes)
     pruned = [sorted(opts, key=lambda ct: ct[0])[:k] for opts in options]
     best: int | None = None
@@ -649,6 +682,25 @@ def _remaining_ticks(timer: _Timer | None, resumed: bool) -> int:
     return TICKS_AFTER_START + 1 - timer.progress
 
 
+def _stages(view: _View, o: str, need: _ItemNeed) -> tuple[bool, list[str]] | None:
+    """Whether ``o`` still needs cutting, and its timed processes; None if it never can."""
+    cut = need.cut and not view.flag("iscut", o)
+    timed: list[str] = []
+    for process in ("cook", "fry"):
+        if not getattr(need, process) or view.flag(_PRODUCT[process], o):
+            continue
+        if process == "cook" and not view.flag("iscookable", o):
+            return None
+        if process == "fry" and not view.flag("isfryable", o):
+            if not view.flag("isfryableifcut", o) or view.flag("iscut", o):
+                return None
+            cut = True
+        timed.append(process)
+    if cut and not view.flag("iscuttable", o):
+        return None
+    return cut, timed
+
+
 def _item_bounds(
     view: _View,
     o: str,
@@ -665,20 +717,10 @@ def _item_bounds(
     ``lifted`` (it must be lifted and put back: 2 steps), ``displaced`` (it must leave the
     table and come back: 6 steps).
     """
-    cut = need.cut and not view.flag("iscut", o)
-    timed: list[str] = []
-    for process in ("cook", "fry"):
-        if not getattr(need, process) or view.flag(_PRODUCT[process], o):
-            continue
-        if process == "cook" and not view.flag("iscookable", o):
-            return INF, INF
-        if process == "fry" and not view.flag("isfryable", o):
-            if not view.flag("isfryableifcut", o) or view.flag("iscut", o):
-                return INF, INF
-            cut = True
-        timed.append(process)
-    if cut and not view.flag("iscuttable", o):
+    stages = _stages(view, o, need)
+    if stages is None:
         return INF, INF
+    cut, timed = stages
     if o in view.added:
         done = need.final == "added" and view.added[o] in meals
         return (0, 0) if done and not cut and not timed else (INF, INF)
@@ -687,18 +729,17 @@ def _item_bounds(
     moved = False  # has the item left its current spot in this plan?
     first_acts = view.held != o and view.station_of.get(o) != view.robot_at
     if cut:
-        actions += _move_to(view, o, _kind_is(view, "board"), _on_kind(view, o, "board"))
+        actions += _move_to(view, o, view.accepts("board"), view.on_kind(o, "board"))
         actions += CUTS - view.cuts.get(o, 0)
         moved = True
     for process in timed:
         kind = _PROCESS_STATION[process]
         timer = view.timers.get((o, _PRODUCT[process]))
         if not moved and timer is not None and timer.running:
-            if not path and not actions:
-                first_acts = False
-            path = actions + _remaining_ticks(timer, resumed=False)
+            first_acts = False  # nothing to do on it until the timer ends
+            path = _remaining_ticks(timer, resumed=False)
         else:
-            step = 3 if moved else _move_to(view, o, _kind_is(view, kind), _on_kind(view, o, kind))
+            step = 3 if moved else _move_to(view, o, view.accepts(kind), view.on_kind(o, kind))
             start = 0 if timer is not None else 1
             actions += step + start
             path = actions + _remaining_ticks(timer, resumed=timer is not None and start == 0)
@@ -707,33 +748,34 @@ def _item_bounds(
         path += 1
     if need.final == "none":
         return actions, path
-    if need.final == "added":
-        if moved:
-            last = 3
-        elif view.held == o:
-            last = 1 + (0 if view.robot_at in _pot_stations(view) else 1)
-        else:
-            last = 3
-    elif moved:
-        last = 3
-    elif table is None:
-        last = 2 if view.held == o else 3
-    elif placement == "displaced" and view.station_of.get(o) == table:
-        last = 6
-    elif placement == "lifted" and view.station_of.get(o) == table:
-        last = 2
-    else:
-        last = _move_to(view, o, lambda s: s == table, _final_ok(view, o, need, table, below))
+    last = _last_leg(view, o, need, table, below, placement, moved)
     return actions + last, (path + 3 if timed else 0)
 
 
-def _kind_is(view: _View, kind: str) -> Callable[[str], bool]:
-    return lambda s: view.kind(s) == kind
-
-
-def _on_kind(view: _View, o: str, kind: str) -> bool:
-    at = view.station_of.get(o)
-    return at is not None and o in view.direct and view.kind(at) == kind
+def _last_leg(
+    view: _View,
+    o: str,
+    need: _ItemNeed,
+    table: str | None,
+    below: Sequence[str],
+    placement: str,
+    moved: bool,
+) -> int:
+    """Steps to bring ``o`` to its final place (a table, or into the soup)."""
+    if moved:
+        return 3
+    if need.final == "added":
+        if view.held == o:
+            return 1 + (0 if view.robot_at in view.stations_holding("pot") else 1)
+        return 3
+    if table is None:
+        return 2 if view.held == o else 3
+    at_table = view.station_of.get(o) == table
+    if placement == "displaced" and at_table:
+        return 6
+    if placement == "lifted" and at_table:
+        return 2
+    return _move_to(view, o, lambda s: s == table, _final_ok(view, o, need, table, below))
 
 
 def _final_ok(view: _View, o: str, need: _ItemNeed, table: str, below: Sequence[str]) -> bool:
@@ -744,10 +786,6 @@ def _final_ok(view: _View, o: str, need: _ItemNeed, table: str, below: Sequence[
     if need.final == "atop":
         return view.below.get(o) in below
     return True
-
-
-def _pot_stations(view: _View) -> set[str]:
-    return {s for o, s in view.station_of.items() if split_name(o)[0] == "pot"}
 
 
 def _bowl_cost(view: _View, b: str, table: str | None) -> int:
@@ -776,7 +814,7 @@ def _soup_stations(view: _View, meals: Sequence[str], need: _MealNeed) -> set[st
     if not meals:
         return set()
     kinds: set[str] = set()
-    pots = [o for o in view.exists if split_name(o)[0] == "pot"]
+    pots = view.pots()
     if all(m not in view.exists for m in meals) and not any(
         (p, "create") in view.timers for p in pots
     ):
@@ -808,60 +846,59 @@ def _soup_for(view: _View, m: str, need: _MealNeed) -> tuple[int, int] | None:
     exists = m in view.exists
     if exists and not need_bowl and not need_boil:
         return 0, 0
-    boil_timer = view.timers.get((m, "isboiling"))
-    if need_boil and in_bowl and boil_timer is None:
+    if need_boil and in_bowl and (m, "isboiling") not in view.timers:
         return None  # water in a bowl can only boil through a timer already started
-    options: list[tuple[int, int]] = []
-    for pot in sorted(o for o in view.exists if split_name(o)[0] == "pot"):
-        if exists and container != pot and not in_bowl:
-            continue  # the water is in another pot
-        actions = 0
-        path = 0
-        moved = False
-        first_acts = view.held != pot and view.station_of.get(pot) != view.robot_at
-        if not exists:
-            timer = view.timers.get((pot, "create"))
-            if timer is not None and timer.running:
-                first_acts = False
-                path = _remaining_ticks(timer, resumed=False)
-            else:
-                step = _move_to(view, pot, _kind_is(view, "sink"), _pot_on(view, pot, "sink"))
-                start = 0 if timer is not None else 1
-                actions += step + start
-                path = actions + _remaining_ticks(timer, resumed=timer is not None)
-            moved = True
-        if need_boil:
-            if not moved and boil_timer is not None and boil_timer.running:
-                if not path and not actions:
-                    first_acts = False
-                path += _remaining_ticks(boil_timer, resumed=False)
-            else:
-                step = (
-                    3
-                    if moved
-                    else _move_to(view, pot, _kind_is(view, "stove"), _pot_on(view, pot, "stove"))
-                )
-                start = 0 if boil_timer is not None else 1
-                actions += step + start
-                path += step + start + _remaining_ticks(boil_timer, resumed=start == 0)
-            moved = True
-        if need_bowl:
-            if not moved and view.held == pot:
-                fill = 1 + (0 if view.robot_at in _bowl_stations(view) else 1)
-            else:
-                fill = 3
-            actions += fill
-            path += fill
-        if first_acts and (actions or path):
-            path += 1
-        options.append((actions, path))
+    options = [
+        _soup_in_pot(view, m, pot, need_boil, need_bowl)
+        for pot in view.pots()
+        if not exists or container == pot or in_bowl
+    ]
     return min(options) if options else None
+
+
+def _soup_in_pot(
+    view: _View, m: str, pot: str, need_boil: bool, need_bowl: bool
+) -> tuple[int, int]:
+    """(actions, timer chain) to make, boil and serve meal ``m`` with ``pot``."""
+    actions = 0
+    path = 0
+    moved = False  # has the pot left its current spot in this plan?
+    first_acts = view.held != pot and view.station_of.get(pot) != view.robot_at
+    if m not in view.exists:
+        timer = view.timers.get((pot, "create"))
+        if timer is not None and timer.running:
+            first_acts = False
+            path = _remaining_ticks(timer, resumed=False)
+        else:
+            step = _move_to(view, pot, view.accepts("sink"), _pot_on(view, pot, "sink"))
+            start = 0 if timer is not None else 1
+            actions += step + start
+            path = actions + _remaining_ticks(timer, resumed=timer is not None)
+        moved = True
+    if need_boil:
+        timer = view.timers.get((m, "isboiling"))
+        if not moved and timer is not None and timer.running:
+            first_acts = first_acts and bool(path or actions)
+            path += _remaining_ticks(timer, resumed=False)
+        else:
+            on_stove = _pot_on(view, pot, "stove")
+            step = 3 if moved else _move_to(view, pot, view.accepts("stove"), on_stove)
+            start = 0 if timer is not None else 1
+            actions += step + start
+            path += step + start + _remaining_ticks(timer, resumed=start == 0)
+        moved = True
+    if need_bowl:
+        if not moved and view.held == pot:
+            fill = 1 + (0 if view.robot_at in view.stations_holding("bowl") else 1)
+        else:
+            fill = 3
+        actions += fill
+        path += fill
+    if first_acts and (actions or path):
+        path += 1
+    return actions, path
 
 
 def _pot_on(view: _View, pot: str, kind: str) -> bool:
     at = view.station_of.get(pot)
     return at is not None and view.kind(at) == kind
-
-
-def _bowl_stations(view: _View) -> set[str]:
-    return {s for o, s in view.station_of.items() if split_name(o)[0] == "bowl"}

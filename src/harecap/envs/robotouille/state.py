@@ -186,66 +186,86 @@ def match_action(
 ) -> list[tuple[str, ...]]:
     """All argument tuples (in ``action.params`` order) meeting the preconditions in ``atoms``.
 
-    ``index`` is ``atoms`` grouped by predicate (see :func:`~goal.index_atoms`).
-
-    Arguments are distinct objects of the parameters' types, as upstream's groundings are.
+    ``index`` is ``atoms`` grouped by predicate (see :func:`~goal.index_atoms`). Arguments are
+    distinct objects of the parameters' types, as upstream's groundings are.
     """
-    plan = action.plan
-    steps = plan.steps
-    for step in steps:
-        if step.predicate not in index:
-            return []
-    type_of = table.type_of
-    by_type = table.by_type
-    types = action.param_types
-    vals: list[str] = [""] * len(action.params)
-    out: list[tuple[str, ...]] = []
-    n_steps = len(steps)
+    if any(step.predicate not in index for step in action.plan.steps):
+        return []
+    matcher = _Matcher(action, atoms, index, table)
+    matcher.join(0)
+    return matcher.found
 
-    def finish(k: int) -> None:
+
+class _Matcher:
+    """Backtracking over an action's join plan (see :class:`~domain.JoinPlan`)."""
+
+    def __init__(
+        self,
+        action: ActionDef,
+        atoms: AbstractSet[Atom],
+        index: Mapping[str, list[tuple[str, ...]]],
+        table: ObjectTable,
+    ) -> None:
+        self.plan = action.plan
+        self.types = action.param_types
+        self.atoms = atoms
+        self.index = index
+        self.table = table
+        self.vals: list[str] = [""] * len(action.params)
+        self.found: list[tuple[str, ...]] = []
+
+    def join(self, k: int) -> None:
+        if k == len(self.plan.steps):
+            self.finish(0)
+            return
+        step = self.plan.steps[k]
+        vals = self.vals
+        if step.check:
+            if (step.predicate, *[vals[pi] for _, pi, _ in step.slots]) in self.atoms:
+                self.join(k + 1)
+            return
+        for args in self.index[step.predicate]:
+            bound = self.bind(step.slots, args)
+            if bound is not None:
+                self.join(k + 1)
+                for pi in bound:
+                    vals[pi] = ""
+
+    def bind(
+        self, slots: tuple[tuple[int, int, bool], ...], args: tuple[str, ...]
+    ) -> list[int] | None:
+        """Bind the slots to ``args``; the newly bound parameters, or None (nothing bound)."""
+        vals = self.vals
+        bound: list[int] = []
+        for pos, pi, binds in slots:
+            value = args[pos]
+            if not binds:
+                if vals[pi] == value:
+                    continue
+            elif self.table.type_of.get(value) == self.types[pi] and value not in vals:
+                vals[pi] = value
+                bound.append(pi)
+                continue
+            for b in bound:
+                vals[b] = ""
+            return None
+        return bound
+
+    def finish(self, k: int) -> None:
+        plan = self.plan
+        vals = self.vals
         if k < len(plan.free):
             pi = plan.free[k]
-            for value in by_type.get(types[pi], ()):
+            for value in self.table.by_type.get(self.types[pi], ()):
                 if value not in vals:
                     vals[pi] = value
-                    finish(k + 1)
+                    self.finish(k + 1)
             vals[pi] = ""
             return
         for predicate, pis in plan.negatives:
-            if (predicate, *[vals[i] for i in pis]) in atoms:
+            if (predicate, *[vals[i] for i in pis]) in self.atoms:
                 return
-        out.append(tuple(vals))
-
-    def join(k: int) -> None:
-        if k == n_steps:
-            finish(0)
-            return
-        step = steps[k]
-        if step.check:
-            if (step.predicate, *[vals[pi] for _, pi, _ in step.slots]) in atoms:
-                join(k + 1)
-            return
-        for args in index[step.predicate]:
-            bound: list[int] = []
-            ok = True
-            for pos, pi, binds in step.slots:
-                value = args[pos]
-                if binds:
-                    if type_of.get(value) != types[pi] or value in vals:
-                        ok = False
-                        break
-                    vals[pi] = value
-                    bound.append(pi)
-                elif vals[pi] != value:
-                    ok = False
-                    break
-            if ok:
-                join(k + 1)
-            for pi in bound:
-                vals[pi] = ""
-
-    join(0)
-    return out
+        self.found.append(tuple(vals))
 
 
 # --------------------------------------------------------------------------- transitions

@@ -1,0 +1,83 @@
+"""Task suites: tasks, seeds, goal strings and both budget conventions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from harecap.envs.robotouille import EVAL_SEEDS, load_suite
+from harecap.envs.robotouille.suites import step_budget
+from harecap.errors import ConfigError
+
+
+def test_evaluation_suites_have_ten_tasks_by_ten_seeds(robotouille_data: Path) -> None:
+    for split in ("synchronous", "asynchronous"):
+        tasks = load_suite(f"robotouille/{split}", robotouille_data)
+        assert len(tasks) == 100
+        assert len({t.id for t in tasks}) == 100
+        assert [t.seed for t in tasks[:10]] == list(EVAL_SEEDS)
+        assert all(t.env == "robotouille" and t.suite == f"robotouille/{split}" for t in tasks)
+        assert all(t.id == f"{t.meta['task_name']}/{t.seed}" for t in tasks)
+    assert EVAL_SEEDS == (42, 84, 126, 168, 210, 252, 294, 336, 378, 420)
+
+
+def test_recap_budget_is_x4_and_x3_for_synchronous_2_4_6(robotouille_data: Path) -> None:
+    tasks = {
+        t.meta["task_name"]: t for t in load_suite("robotouille/synchronous", robotouille_data)
+    }
+    assert tasks["synchronous/0_cheese_sandwich"].max_steps == 40
+    assert tasks["synchronous/2_lettuce_tomato_sandwich"].max_steps == 72
+    assert tasks["synchronous/4_cheeseburger"].meta["step_multiplier"] == 3.0
+    assert tasks["synchronous/6_lettuce_tomato_cheeseburger"].max_steps == 108
+    assert (
+        tasks["synchronous/9_onion_cheese_burger_and_lettuce_tomato_chicken_sandwich"].max_steps
+        == 228
+    )
+    asynchronous = load_suite("robotouille/asynchronous", robotouille_data)
+    assert [t.max_steps for t in asynchronous[::10]] == [
+        84,
+        108,
+        148,
+        168,
+        184,
+        76,
+        168,
+        184,
+        272,
+        328,
+    ]
+
+
+def test_robotouille_budget_rounds_x15_up(robotouille_data: Path) -> None:
+    tasks = load_suite("robotouille/synchronous", robotouille_data, budget="robotouille")
+    budgets = [t.max_steps for t in tasks[::10]]
+    assert budgets == [15, 21, 36, 15, 23, 35, 54, 66, 95, 86]
+    assert step_budget(23, 1.5) == 35
+
+
+def test_goal_strings_drop_the_trailing_period(robotouille_data: Path) -> None:
+    tasks = load_suite("robotouille/asynchronous", robotouille_data)
+    soup = next(t for t in tasks if t.meta["task_name"] == "asynchronous/5_potato_soup")
+    assert soup.meta["goal_description"] == (
+        "Make potato soup with a whole potato and serve into a bowl on a table."
+    )
+    assert soup.goal == "Make potato soup with a whole potato and serve into a bowl on a table"
+    assert not any(t.goal.endswith(".") for t in tasks)
+
+
+def test_train_suites_are_the_in_context_instances(robotouille_data: Path) -> None:
+    (sync,) = load_suite("robotouille/synchronous_train", robotouille_data)
+    (asyn,) = load_suite("robotouille/asynchronous_train", robotouille_data)
+    assert sync.id == "synchronous_train/0_cheese_onion_sandwich/26"
+    assert asyn.id == "asynchronous_train/0_chicken_onion_sandwich/26"
+    assert sync.goal == "Prepare a onion cheese sandwich on a table"
+    assert sync.meta["split"] == "synchronous_train"
+    assert sync.seed == 26
+
+
+def test_unknown_suite_or_budget(robotouille_data: Path) -> None:
+    with pytest.raises(ConfigError, match="unknown suite 'robotouille/sync'"):
+        load_suite("robotouille/sync", robotouille_data)
+    with pytest.raises(ConfigError, match="unknown budget"):
+        load_suite("robotouille/synchronous", robotouille_data, budget="x2")  # type: ignore[arg-type]
