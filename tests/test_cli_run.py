@@ -11,8 +11,11 @@ import pytest
 from typer.testing import CliRunner
 
 from harecap.cli import app, main
-from harecap.config import load_config
+from harecap.config import config_from_data, load_config
 from harecap.llm.testserver import OpenAICompatServer, Step
+from harecap.report.build import Report, build_report
+from harecap.report.tables import Cell
+from harecap.runs.experiment import DEMO_CONFIGS
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "configs"
@@ -37,8 +40,39 @@ def content_lines(path: Path) -> list[str]:
 def test_every_preset_loads(path: Path) -> None:
     cfg = load_config(path)
     method = path.name.split("-")[0]
-    assert cfg.method == method
+    assert cfg.method == ("recap" if method == "demo" else method)
     assert cfg.suite.name.startswith(cfg.env.kind + "/")
+
+
+@pytest.mark.parametrize("name", sorted(DEMO_CONFIGS))
+def test_demo_presets_are_the_demo_baselines(name: str) -> None:
+    assert load_config(CONFIGS / f"demo-{name}.yaml") == config_from_data(DEMO_CONFIGS[name])
+    assert load_config(CONFIGS / f"demo-{name}.yaml").model.kind == "sim"
+
+
+def both_success(report: Report) -> dict[object, tuple[Cell, ...]]:
+    return {row[3]: row for row in report.table("cost_both_success").rows}
+
+
+@pytest.mark.slow
+def test_demo_on_alfworld_shows_rules_firing_and_savings(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["demo", "--only", "alfworld", "-o", str(tmp_path), "-q"])
+    assert result.exit_code == 0, result.output
+    assert "**SIMULATED MODEL:" in result.stdout
+    report = build_report(sorted(p for p in tmp_path.glob("alfworld/*") if p.name != "rules"))
+    composition = {row[2]: row for row in report.table("call_composition").rows}
+    assert composition["recap"][8] == 0.0
+    fires, token_cut, call_cut = (
+        composition["harecap s=1"][8],
+        *(both_success(report)["harecap s=1"][i] for i in (6, 9)),
+    )
+    assert isinstance(fires, float)
+    assert fires > 0  # rule fires per episode
+    assert isinstance(token_cut, float)
+    assert token_cut > 0  # fewer tokens on tasks both solve
+    assert isinstance(call_cut, float)
+    assert call_cut > 0  # fewer calls
+    assert (tmp_path / "report" / "report.md").exists()
 
 
 @pytest.mark.parametrize("twin", ["robotouille-sync", "robotouille-async", "alfworld"])

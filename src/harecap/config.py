@@ -21,16 +21,26 @@ import json
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from harecap.agents.config import AgentConfig
 from harecap.envs import AlfworldEnvConfig, Budget, EnvConfig, RobotouilleEnvConfig
 from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig
 from harecap.rules.factory import GrounderConfig
+from harecap.sim.config import SimConfig
 
 __all__ = [
     "AlfworldEnvConfig",
@@ -40,11 +50,26 @@ __all__ = [
     "ModelConfig",
     "RobotouilleEnvConfig",
     "RunConfig",
+    "RunModelConfig",
+    "SimConfig",
     "SuiteConfig",
     "config_from_data",
     "config_hash",
     "load_config",
 ]
+
+
+def _model_tag(value: Any) -> str:
+    kind = value.get("kind") if isinstance(value, Mapping) else getattr(value, "kind", None)
+    return "sim" if kind == "sim" else "server"
+
+
+RunModelConfig = Annotated[
+    Annotated[ModelConfig, Tag("server")] | Annotated[SimConfig, Tag("sim")],
+    Discriminator(_model_tag),
+]
+"""The model of a run: ``kind: sim`` is harecap's simulated LLM (:class:`SimConfig`), any other
+kind a real or scripted model (:class:`~harecap.llm.ModelConfig`)."""
 
 Method = Literal["recap", "harecap", "react", "cot"]
 """The method a run evaluates; reports group and pair runs by it."""
@@ -119,7 +144,7 @@ class RunConfig(_Config):
     """Name of the run in reports; empty: the method, plus ``s=<min_support>`` for HaReCAP."""
     env: EnvConfig
     suite: SuiteConfig
-    model: ModelConfig
+    model: RunModelConfig
     agent: AgentConfig
     grounder: GrounderConfig = GrounderConfig()
     limits: LimitsConfig = LimitsConfig()
@@ -311,6 +336,7 @@ _NOT_IDENTITY: Mapping[str, tuple[str, ...]] = {
         "timeout_s",
         "connect_timeout_s",
         "max_retries",
+        "latency_s",
     ),
 }
 """Settings that choose which episodes run, or how, but not what an episode does: changing them

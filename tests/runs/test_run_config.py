@@ -6,7 +6,14 @@ from pathlib import Path
 
 import pytest
 
-from harecap.config import RunConfig, config_hash, identity, load_config
+from harecap.config import (
+    ModelConfig,
+    RunConfig,
+    SimConfig,
+    config_hash,
+    identity,
+    load_config,
+)
 from harecap.errors import ConfigError
 
 YAML = """\
@@ -31,6 +38,7 @@ def test_load_config_reads_yaml_into_frozen_config(tmp_path: Path) -> None:
     assert (cfg.method, cfg.env.kind, cfg.agent.kind, cfg.grounder.kind) == (
         "recap", "robotouille", "recap", "exact"
     )  # fmt: skip
+    assert isinstance(cfg.model, ModelConfig)
     assert cfg.model.base_url == "http://127.0.0.1:8000/v1"
     assert cfg.display_label == "recap"
     with pytest.raises(ValueError, match="frozen"):
@@ -50,6 +58,7 @@ def test_overrides_parse_json_and_fall_back_to_text(tmp_path: Path) -> None:
     )
     assert cfg.agent.kind == "recap"
     assert cfg.agent.ctx_len == 16
+    assert isinstance(cfg.model, ModelConfig)
     assert cfg.model.model == "Qwen/Qwen3.5-9B"
     assert cfg.suite.tasks == ("synchronous/0_*",)
     assert cfg.model.extra_body == {"chat_template_kwargs": {"enable_thinking": False}}
@@ -136,3 +145,17 @@ def test_config_hash_ignores_selection_workers_caps_and_transport(tmp_path: Path
         assert config_hash(load_config(write(tmp_path), [change])) != base, change
     assert "workers" not in identity(same)
     assert len(base) == 16
+
+
+def test_model_kind_sim_is_the_simulated_llm(tmp_path: Path) -> None:
+    text = YAML.replace(
+        'model: {kind: openai, base_url: "http://127.0.0.1:8000/v1", model: Qwen/Qwen3.5-27B}',
+        "model: {kind: sim, profile: careful, seed: 3}",
+    )
+    sim = load_config(write(tmp_path, text))
+    assert isinstance(sim.model, SimConfig)
+    assert (sim.model.profile, sim.model.seed) == ("careful", 3)
+    assert sim.model.model_name == "sim:careful"
+    assert isinstance(load_config(write(tmp_path), ["model.kind=scripted"]).model, ModelConfig)
+    with pytest.raises(ConfigError, match=r"model\.base_url: Extra inputs"):
+        load_config(write(tmp_path), ["model.kind=sim"])  # base_url is not a sim setting

@@ -9,15 +9,19 @@ import typer
 
 from harecap.cli.common import err_console
 from harecap.cli.run import DEFAULT_ROOT, RichProgress, flag_updates
-from harecap.config import config_hash, load_config
+from harecap.config import config_from_data, config_hash, load_config
+from harecap.errors import ConfigError, DataNotFoundError
 from harecap.report.build import build_report, write_report
-from harecap.runs.experiment import run_experiment
+from harecap.runs.experiment import DEMO_CONFIGS, run_experiment
 from harecap.runs.progress import Progress
+
+DEMO_OUT = Path("harecap-out/demo")
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the main app."""
     app.command("experiment")(experiment)
+    app.command("demo")(demo)
 
 
 def experiment(
@@ -98,6 +102,64 @@ def experiment(
     typer.echo(report.to_markdown(), nl=False)
     err_console.print(
         f"report: {folder / 'report' / 'report.md'} ({len(files)} files)",
+        highlight=False,
+        soft_wrap=True,
+    )
+
+
+def demo(
+    out: Annotated[
+        Path, typer.Option("-o", "--out", help="Folder of the demo's runs and report.")
+    ] = DEMO_OUT,
+    robotouille_data: Annotated[
+        Path | None,
+        typer.Option("--robotouille-data", help="Robotouille data folder (default: found)."),
+    ] = None,
+    only: Annotated[
+        list[str] | None,
+        typer.Option("--only", help="robotouille or alfworld (repeatable; default both)."),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")] = False,
+) -> None:
+    """The offline demo: the whole experiment with the SIMULATED LLM on both benchmarks.
+
+    ReCAP, rules learned from its successes, HaReCAP at m = 1, 2, 4 and the
+    held-out variant, on a few short Robotouille tasks and on tiny ALFWorld
+    games; then the report. No network, no GPU; a few minutes on 2 cores.
+    The simulated model's numbers are not a language model's results.
+
+    Example:
+        harecap demo -o harecap-out/demo
+    """
+    unknown = sorted(set(only or ()) - set(DEMO_CONFIGS))
+    if unknown:
+        raise ConfigError(f"--only {unknown[0]}: choose from {', '.join(DEMO_CONFIGS)}")
+    folders: list[Path] = []
+    for name, data in DEMO_CONFIGS.items():
+        if only and name not in only:
+            continue
+        settings = dict(data)
+        if name == "robotouille" and robotouille_data is not None:
+            settings["env"] = {**settings["env"], "data_dir": str(robotouille_data)}
+        cfg = config_from_data(settings, where=f"the {name} demo")
+
+        def progress(label: str, name: str = name) -> Progress | None:
+            err_console.print(f"[bold]{name}: {label}[/]", highlight=False)
+            return None if quiet else RichProgress(label=f"{name} {label}")
+
+        try:
+            done = run_experiment(cfg, out / name, progress=progress)
+        except DataNotFoundError as e:
+            err_console.print(f"[yellow]skipping the {name} demo[/]: {e}", soft_wrap=True)
+            continue
+        folders.extend(done.run_dirs)
+    if not folders:
+        raise DataNotFoundError("no demo could run; see the messages above")
+    report = build_report(folders)
+    files = write_report(report, out / "report")
+    typer.echo(report.to_markdown(), nl=False)
+    err_console.print(
+        f"report: {out / 'report' / 'report.md'} ({len(files)} files: CSV, LaTeX, PNG)",
         highlight=False,
         soft_wrap=True,
     )

@@ -31,6 +31,8 @@ from harecap.errors import ConfigError
 from harecap.llm.config import thinking_for_count
 from harecap.runs.runner import Components, RunHeader, episode_id
 from harecap.runs.tasks import suite_tasks
+from harecap.sim.config import SimConfig
+from harecap.sim.model import make_sim
 from harecap.trajectory import Recorder
 
 
@@ -63,7 +65,8 @@ def build_components(cfg: RunConfig) -> Components:
     header = RunHeader(
         method=cfg.method,
         model=model_name(cfg, model),
-        simulated_model=bool(getattr(model, "is_simulated", False)),
+        simulated_model=isinstance(cfg.model, SimConfig)
+        or bool(getattr(model, "is_simulated", False)),
         config_hash=config_hash(cfg),
         id_syntax=ids,
         settings=settings(cfg, grounder),
@@ -128,16 +131,18 @@ def demo_loader(cfg: RunConfig) -> Callable[[Task], list[Message]]:
 
 def make_run_model(cfg: RunConfig) -> ChatModel:
     """The one model object of a run (``sim``: harecap's simulated LLM)."""
-    if cfg.model.kind == "sim":
-        raise ConfigError(
-            "model.kind 'sim' needs harecap's simulated LLM, which this installation does not "
-            "provide yet; use model.kind 'openai' with --base-url, or 'scripted'"
-        )
+    if isinstance(cfg.model, SimConfig):
+        config = cfg.model
+        if config.robotouille_dir is None and isinstance(cfg.env, envs.RobotouilleEnvConfig):
+            config = config.model_copy(update={"robotouille_dir": cfg.env.data_dir})
+        return make_sim(config)
     return llm.make_model(cfg.model)
 
 
 def model_name(cfg: RunConfig, model: ChatModel) -> str:
     """The model name episodes record: the configured name, else what the model calls itself."""
+    if isinstance(cfg.model, SimConfig):
+        return cfg.model.model_name
     return cfg.model.model or model.name
 
 
@@ -146,7 +151,11 @@ def prompt_counter(cfg: RunConfig) -> TokenCounter | None:
     if cfg.model.tokenizer == "none":
         return None
     counter = llm.get_counter(cfg.model.tokenizer)
-    return partial(counter.count_prompt, enable_thinking=thinking_for_count(cfg.model))
+    if isinstance(cfg.model, SimConfig):
+        thinking = cfg.model.enable_thinking
+    else:
+        thinking = thinking_for_count(cfg.model)
+    return partial(counter.count_prompt, enable_thinking=thinking)
 
 
 def settings(cfg: RunConfig, grounder: Grounder) -> dict[str, Any]:
