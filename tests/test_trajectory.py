@@ -13,8 +13,10 @@ from harecap.trajectory import (
     JsonlRecorder,
     LLMCall,
     UsageRecord,
+    episode_files,
     read_episode,
     read_episodes,
+    totals,
 )
 
 
@@ -117,3 +119,45 @@ def test_read_episodes_expands_run_directories(tmp_path: Path) -> None:
     _write_episode(tmp_path / "run" / "episodes" / "a.jsonl")
     _write_episode(tmp_path / "run" / "episodes" / "b.jsonl")
     assert len(read_episodes([tmp_path / "run"])) == 2
+
+
+def test_second_episode_start_in_one_file_is_an_error(tmp_path: Path) -> None:
+    path = tmp_path / "ep.jsonl"
+    _write_episode(path)
+    _write_episode(path)  # appended: two episodes in one file
+    with pytest.raises(TrajectoryError, match="second 'episode_start'"):
+        read_episode(path)
+
+
+def test_episode_files_skip_results_and_moved_aside_files(tmp_path: Path) -> None:
+    run = tmp_path / "exp" / "recap"
+    _write_episode(run / "episodes" / "a.jsonl")
+    _write_episode(run / "interrupted" / "a.jsonl")
+    (run / "results.jsonl").write_text("{}\n")
+    _write_episode(tmp_path / "exp" / "harecap" / "episodes" / "b.jsonl")
+    names = [p.relative_to(tmp_path).as_posix() for p in episode_files([tmp_path / "exp"])]
+    assert names == ["exp/harecap/episodes/b.jsonl", "exp/recap/episodes/a.jsonl"]
+
+
+def test_totals_add_up_calls_usage_and_action_sources() -> None:
+    call = LLMCall(
+        call_id=1,
+        prompt_kind="down",
+        messages=[],
+        raw="",
+        grounding=True,
+        usage=UsageRecord(prompt_tokens=10, completion_tokens=2, cached_tokens=4),
+    )
+    plain = LLMCall(
+        call_id=2,
+        prompt_kind="leaf_up",
+        messages=[],
+        raw="",
+        usage=UsageRecord(prompt_tokens=5, completion_tokens=1),
+    )
+    rule = Action(t=1, action="a", source="rule", valid_actions=["a"], observation="")
+    out = totals([call, plain, rule])
+    assert (out.n_calls, out.n_grounding_calls, out.n_rule_fires) == (2, 1, 1)
+    assert out.usage.total_tokens == 18
+    assert out.usage.cached_tokens == 4
+    assert out.calls_reporting_cache == 1

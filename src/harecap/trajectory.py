@@ -287,6 +287,55 @@ Event = Annotated[
 EVENT: TypeAdapter[Event] = TypeAdapter(Event)
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Totals:
+    """What an episode's events add up to: the numbers ``episode_end`` and reports carry."""
+
+    n_calls: int
+    n_grounding_calls: int
+    n_rule_fires: int
+    n_shortcuts: int
+    usage: UsageRecord
+    """Summed server usage; cached/reasoning tokens are ``None`` if no call reported them."""
+    calls_reporting_cache: int
+    """How many calls reported ``cached_tokens``."""
+    local_prompt_tokens: int | None
+    llm_latency_s: float
+
+
+def totals(events: Iterable[Event]) -> Totals:
+    """Add up the calls and actions of one episode.
+
+    >>> totals([]).n_calls, totals([]).usage.cached_tokens
+    (0, None)
+    """
+    calls: list[LLMCall] = []
+    sources: list[str] = []
+    for event in events:
+        if isinstance(event, LLMCall):
+            calls.append(event)
+        elif isinstance(event, Action):
+            sources.append(event.source)
+    cached = [c.usage.cached_tokens for c in calls if c.usage.cached_tokens is not None]
+    reasoning = [c.usage.reasoning_tokens for c in calls if c.usage.reasoning_tokens is not None]
+    local = [c.local_prompt_tokens for c in calls if c.local_prompt_tokens is not None]
+    return Totals(
+        n_calls=len(calls),
+        n_grounding_calls=sum(c.grounding for c in calls),
+        n_rule_fires=sources.count("rule"),
+        n_shortcuts=sources.count("exact_shortcut"),
+        usage=UsageRecord(
+            prompt_tokens=sum(c.usage.prompt_tokens for c in calls),
+            completion_tokens=sum(c.usage.completion_tokens for c in calls),
+            cached_tokens=sum(cached) if cached else None,
+            reasoning_tokens=sum(reasoning) if reasoning else None,
+        ),
+        calls_reporting_cache=len(cached),
+        local_prompt_tokens=sum(local) if local else None,
+        llm_latency_s=sum(c.latency_s for c in calls),
+    )
+
+
 def message_hash(message: Message) -> str:
     """Content hash of a message (role and text), as used in ``llm_call.messages``.
 
@@ -428,18 +477,35 @@ def read_episode(path: Path) -> Episode:
     events = list(iter_events(path))
     if not events or not isinstance(events[0], EpisodeStart):
         raise TrajectoryError(f"{path}: the first event must be 'episode_start'")
+    starts = [i for i, e in enumerate(events) if isinstance(e, EpisodeStart)]
+    if len(starts) > 1:
+        raise TrajectoryError(
+            f"{path}: event {starts[1] + 1} is a second 'episode_start': two episodes were "
+            "written to one file; move the file aside and rerun the episode"
+        )
     end = events[-1] if isinstance(events[-1], EpisodeEnd) else None
     messages = {e.hash: e for e in events if isinstance(e, MessageRecord)}
     return Episode(path=path, start=events[0], events=events, end=end, messages=messages)
 
 
 def episode_files(paths: Iterable[Path]) -> list[Path]:
-    """Expand run directories and files into episode files, sorted, each once."""
+    """Expand run directories and files into episode files, sorted, each once.
+
+    A folder is searched for ``episodes/`` folders at any depth (a run directory, or a folder of
+    runs such as an experiment); their ``*.jsonl`` files are the episodes, while moved-aside
+    files (``interrupted/``, ``replaced/``) and ``results.jsonl`` are not. A folder without any
+    ``episodes/`` is read as a plain folder of trajectory files.
+    """
     found: set[Path] = set()
     for path in paths:
         if path.is_dir():
-            root = path / "episodes" if (path / "episodes").is_dir() else path
-            found.update(root.rglob("*.jsonl"))
+            folders = [path] if path.name == "episodes" else sorted(path.rglob("episodes"))
+            folders = [f for f in folders if f.is_dir()]
+            if folders:
+                for folder in folders:
+                    found.update(f for f in folder.glob("*.jsonl") if f.is_file())
+            else:
+                found.update(f for f in path.glob("*.jsonl") if f.name != "results.jsonl")
         elif path.is_file():
             found.add(path)
         else:

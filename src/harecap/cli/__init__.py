@@ -44,5 +44,5 @@ def main() -> None:
     except HarecapError as e:
         if STATE.debug:
             raise
-        err_console.print(f"[red]error:[/] {e}", markup=True, highlight=False)
+        err_console.print(f"[red]error:[/] {e}", markup=True, highlight=False, soft_wrap=True)
         sys.exit(2)

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from harecap.errors import TrajectoryError
-from harecap.trajectory import Action, Episode, LLMCall
+from harecap.trajectory import Episode, totals
 
 METHOD_ORDER: Mapping[str, int] = {"cot": 0, "react": 1, "recap": 2, "harecap": 3}
 """The paper's row order."""
@@ -112,9 +112,7 @@ def episode_row(episode: Episode) -> EpisodeRow:
     if episode.end is None:
         raise TrajectoryError(f"{episode.path}: the episode did not finish")
     start = episode.start
-    calls = episode.of_kind(LLMCall)
-    actions = episode.of_kind(Action)
-    cached = [c.usage.cached_tokens for c in calls if c.usage.cached_tokens is not None]
+    sums = totals(episode.events)
     support = _support(start.settings) if start.method == "harecap" else None
     return EpisodeRow(
         task_id=start.task_id,
@@ -128,14 +126,14 @@ def episode_row(episode: Episode) -> EpisodeRow:
         success=episode.end.success,
         termination=episode.end.termination,
         steps=episode.end.steps,
-        n_calls=len(calls),
-        n_grounding_calls=sum(c.grounding for c in calls),
-        n_rule_fires=sum(a.source == "rule" for a in actions),
-        n_shortcuts=sum(a.source == "exact_shortcut" for a in actions),
-        prompt_tokens=sum(c.usage.prompt_tokens for c in calls),
-        completion_tokens=sum(c.usage.completion_tokens for c in calls),
-        cached_tokens=sum(cached) if cached else None,
-        calls_reporting_cache=len(cached),
+        n_calls=sums.n_calls,
+        n_grounding_calls=sums.n_grounding_calls,
+        n_rule_fires=sums.n_rule_fires,
+        n_shortcuts=sums.n_shortcuts,
+        prompt_tokens=sums.usage.prompt_tokens,
+        completion_tokens=sums.usage.completion_tokens,
+        cached_tokens=sums.usage.cached_tokens,
+        calls_reporting_cache=sums.calls_reporting_cache,
         path=episode.path,
     )
 

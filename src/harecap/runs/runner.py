@@ -56,11 +56,10 @@ from harecap.trajectory import (
     EpisodeStart,
     Event,
     JsonlRecorder,
-    LLMCall,
     Recorder,
     Termination,
-    UsageRecord,
     read_episode,
+    totals,
 )
 
 _log = logging.getLogger(__name__)
@@ -226,38 +225,21 @@ def end_event(
     >>> end_event([], success=False, steps=0, termination="agent_done", wall_s=0.0).n_calls
     0
     """
-    calls = [e for e in events if isinstance(e, LLMCall)]
-    actions = [e for e in events if isinstance(e, Action)]
-    usage = UsageRecord()
-    for call in calls:
-        usage = _add_usage(usage, call.usage)
-    local = [c.local_prompt_tokens for c in calls if c.local_prompt_tokens is not None]
+    sums = totals(events)
     return EpisodeEnd(
         success=success,
         steps=steps,
         termination=termination,
-        n_calls=len(calls),
-        n_grounding_calls=sum(c.grounding for c in calls),
-        n_rule_fires=sum(a.source == "rule" for a in actions),
-        n_shortcuts=sum(a.source == "exact_shortcut" for a in actions),
-        usage=usage,
-        local_prompt_tokens=sum(local) if local else None,
-        llm_latency_s=sum(c.latency_s for c in calls),
+        n_calls=sums.n_calls,
+        n_grounding_calls=sums.n_grounding_calls,
+        n_rule_fires=sums.n_rule_fires,
+        n_shortcuts=sums.n_shortcuts,
+        usage=sums.usage,
+        local_prompt_tokens=sums.local_prompt_tokens,
+        llm_latency_s=sums.llm_latency_s,
         wall_s=wall_s,
         error=error,
         traceback=traceback_text,
-    )
-
-
-def _add_usage(a: UsageRecord, b: UsageRecord) -> UsageRecord:
-    def add(x: int | None, y: int | None) -> int | None:
-        return None if x is None and y is None else (x or 0) + (y or 0)
-
-    return UsageRecord(
-        prompt_tokens=a.prompt_tokens + b.prompt_tokens,
-        completion_tokens=a.completion_tokens + b.completion_tokens,
-        cached_tokens=add(a.cached_tokens, b.cached_tokens),
-        reasoning_tokens=add(a.reasoning_tokens, b.reasoning_tokens),
     )
 
 
