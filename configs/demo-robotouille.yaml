@@ -2,7 +2,7 @@
 # synchronous tasks. `harecap demo` runs the whole experiment on it (and on demo-alfworld.yaml);
 # `harecap experiment configs/demo-robotouille.yaml` does the same for this benchmark alone.
 # The simulated model's numbers exercise the pipeline; they are not a language model's results.
-env: {kind: robotouille}
+env: {kind: robotouille, goal_line: false}   # ReCAP's copy of the env has no goal line
 suite:
   name: robotouille/synchronous
   tasks: ["synchronous/0_*", "synchronous/1_*", "synchronous/2_*", "synchronous/3_*",

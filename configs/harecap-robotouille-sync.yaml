@@ -1,7 +1,7 @@
 # HaReCAP (support s=2) on robotouille/synchronous: ReCAP plus a rule library
 # (harecap rules learn). It differs from recap-robotouille-sync.yaml in the grounder line only.
 # harecap run configs/harecap-robotouille-sync.yaml [--base-url URL] [--model NAME] [--workers N]
-env: {kind: robotouille}
+env: {kind: robotouille, goal_line: false}   # ReCAP's copy of the env has no goal line
 suite: {name: robotouille/synchronous}
 model:
   kind: openai

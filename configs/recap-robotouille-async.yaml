@@ -1,7 +1,7 @@
 # ReCAP on robotouille/asynchronous.
 # Its twin harecap-robotouille-async.yaml differs in the grounder line only.
 # harecap run configs/recap-robotouille-async.yaml [--base-url URL] [--model NAME] [--workers N]
-env: {kind: robotouille}
+env: {kind: robotouille, goal_line: false}   # ReCAP's copy of the env has no goal line
 suite: {name: robotouille/asynchronous}
 model:
   kind: openai

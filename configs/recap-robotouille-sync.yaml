@@ -1,7 +1,7 @@
 # ReCAP on robotouille/synchronous.
 # Its twin harecap-robotouille-sync.yaml differs in the grounder line only.
 # harecap run configs/recap-robotouille-sync.yaml [--base-url URL] [--model NAME] [--workers N]
-env: {kind: robotouille}
+env: {kind: robotouille, goal_line: false}   # ReCAP's copy of the env has no goal line
 suite: {name: robotouille/synchronous}
 model:
   kind: openai
