@@ -38,7 +38,7 @@ from harecap.trajectory import read_episodes
 DEMO_CONFIGS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
     {
         "robotouille": {
-            "env": {"kind": "robotouille"},
+            "env": {"kind": "robotouille", "goal_line": False},
             "suite": {
                 "name": "robotouille/synchronous",
                 "tasks": [f"synchronous/{i}_*" for i in range(6)],
