@@ -21,7 +21,7 @@ from harecap.envs.robotouille import (
     plan_from,
     search_plan,
 )
-from harecap.envs.robotouille.expert import NoPlanError, goal_parts, moves_commute
+from harecap.envs.robotouille.expert import NoPlanError, goal_parts, moves_commute, staged_plan
 from harecap.envs.robotouille.heuristic import make_heuristic
 from harecap.envs.robotouille.state import apply_grounding
 
@@ -124,13 +124,17 @@ def test_a_small_node_budget_falls_back_to_a_staged_plan(robotouille_data: Path)
     # Two sandwiches: with 40 expansions A* cannot finish, but each sandwich alone can.
     state = load_instance("synchronous/7_two_lettuce_chicken_sandwich", 126, robotouille_data).state
     assert len(goal_parts(state.goal)) == 2
-    result = search_plan(state, max_nodes=40)
-    assert not result.optimal
-    assert result.weight == 0.0
-    assert 30 < result.lower_bound <= len(result.actions)
-    for action in result.actions:
-        state = apply(state, action)
-    assert is_goal(state)
+    staged = staged_plan(state, max_nodes=40)
+    assert staged is not None
+    best = search_plan(state, max_nodes=40)  # staged or weighted A*, whichever is shorter
+    assert not best.optimal
+    assert best.weight in (0.0, 1.25)
+    assert 30 < best.lower_bound <= len(best.actions) <= len(staged)
+    for actions in (staged, best.actions):
+        end = state
+        for action in actions:
+            end = apply(end, action)
+        assert is_goal(end)
 
 
 def test_no_plan_within_a_tiny_budget_raises_with_the_bound(robotouille_data: Path) -> None:

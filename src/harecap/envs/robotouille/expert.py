@@ -45,7 +45,7 @@ from harecap.envs.robotouille.state import (
 )
 from harecap.errors import HarecapError
 
-DEFAULT_MAX_NODES = 400_000
+DEFAULT_MAX_NODES = 100_000
 """Expansions before the optimal search gives way to the weighted fallback."""
 
 FALLBACK_WEIGHTS = (1.25, 1.5, 2.0)
@@ -95,7 +95,12 @@ def search_plan(
     max_nodes: int = DEFAULT_MAX_NODES,
     fallback_weights: Sequence[float] = FALLBACK_WEIGHTS,
 ) -> PlanResult:
-    """Search a plan from ``state``: optimal A* first, then weighted A* within ``max_nodes``.
+    """Search a plan from ``state``: optimal A* first, then the fallbacks.
+
+    Each search may expand ``max_nodes`` nodes. When A* runs out, a staged plan (the goal's
+    parts one after another) and a weighted A* plan (the first of ``fallback_weights`` that
+    finishes; only the first weight is tried when a staged plan exists) are searched and the
+    shorter one is returned, with the lower bound A* proved.
 
     Raises:
         NoPlanError: every search ran out of nodes, or the goal is unreachable.
@@ -109,17 +114,33 @@ def search_plan(
         return PlanResult(found.actions, True, 1.0, len(found.actions), found.expanded)
     bound = found.lower_bound
     expanded = found.expanded
+    plans: list[tuple[int, bool, float, tuple[str, ...]]] = []
     staged = _staged_plan(state, successors, max_nodes, fallback_weights)
     if staged is not None:
         actions, used = staged
-        return PlanResult(actions, False, 0.0, bound, expanded + used)
-    for weight in fallback_weights:
+        expanded += used
+        plans.append((len(actions), True, 0.0, actions))
+    for weight in fallback_weights[:1] if plans else fallback_weights:
         attempt = _astar(state, successors, heuristic, weight, max_nodes)
+        expanded += attempt.expanded
         if attempt.actions is not None:
-            return PlanResult(attempt.actions, False, weight, bound, attempt.expanded)
-    raise NoPlanError(
-        f"no plan found within {max_nodes} expansions (proved lower bound {bound} steps)"
-    )
+            plans.append((len(attempt.actions), False, weight, attempt.actions))
+            break
+    if not plans:
+        raise NoPlanError(
+            f"no plan found within {max_nodes} expansions (proved lower bound {bound} steps)"
+        )
+    # The shortest; on a tie the weighted plan, whose length comes with a bound.
+    _, _, weight, actions = min(plans, key=lambda p: (p[0], p[1]))
+    return PlanResult(actions, False, weight, bound, expanded)
+
+
+def staged_plan(
+    state: State, *, max_nodes: int = DEFAULT_MAX_NODES, weights: Sequence[float] = FALLBACK_WEIGHTS
+) -> tuple[str, ...] | None:
+    """A plan reaching the goal's parts one after another (no length guarantee), or None."""
+    found = _staged_plan(state, _successor_function(state.domain), max_nodes, weights)
+    return None if found is None else found[0]
 
 
 def goal_parts(goal: Goal) -> list[list[int]]:

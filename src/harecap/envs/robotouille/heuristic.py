@@ -275,6 +275,17 @@ class _View:
 
 # --------------------------------------------------------------------------- the bound
 
+
+@dataclass(slots=True)
+class _Blockers:
+    extra: int = 0
+    """Steps to clear needed stations, charged once."""
+    prepaid: dict[str, int] = field(default_factory=dict)
+    """Goal object -> steps already charged in ``extra`` and taken off its costs."""
+    stuck_tops: set[tuple[int, str]] = field(default_factory=set)
+    """(top variable, object) pairs that need a second leg."""
+
+
 ItemCost = Callable[..., int]
 """``(variable, object, table, placement="auto") -> steps`` (+1 per object that needs any)."""
 
@@ -300,6 +311,9 @@ class GoalBound:
             d: any(n.table == d and n.final == "on" for n in st.items.values()) for d in self.dishes
         }
         self.goal_objects = frozenset(o for v in [*st.items, *st.bowls] for o in goal.domains[v])
+        self.soup_items = frozenset(
+            o for n in st.items.values() if n.final == "added" for o in goal.domains[n.var]
+        )
         self.tops = {
             d: [v for vs in self.members[d] for v in vs if st.items[v].clear] for d in self.dishes
         }
@@ -313,10 +327,11 @@ class GoalBound:
     def __call__(self, state: State) -> int | None:
         view = _View(state)
         longest = self._longest_timer_chain(view)
-        shared = self._shared(view)
+        blockers = self._blockers(view)
+        shared = self._shared(view, blockers)
         if longest is None or shared is None:
             return None
-        item_cost = self._item_cost_function(view)
+        item_cost = self._item_cost_function(view, blockers)
         by_dish = self._by_dish(view, item_cost)
         if by_dish is None:
             return None
@@ -329,9 +344,10 @@ class GoalBound:
                 total += 1  # the robot must move before it can touch anything
         return max(total, longest)
 
-    def _item_cost_function(self, view: _View) -> ItemCost:
+    def _item_cost_function(self, view: _View, blockers: _Blockers) -> ItemCost:
         items = self.structure.items
         memo: dict[tuple[int, str, str | None, str], int] = {}
+        prepaid = blockers.prepaid
 
         def item_cost(v: int, o: str, table: str | None, placement: str = "auto") -> int:
             # Only a table the item stands at (or the robot holding it stands at) matters.
@@ -344,7 +360,11 @@ class GoalBound:
             if found is None:
                 need = items[v]
                 cost = _item_bounds(view, o, need, table, *self._links(need), placement)[0]
+                if cost and need.clear and (v, o) in blockers.stuck_tops:
+                    cost += 3  # a second leg: it must rest elsewhere until the dish is ready
                 found = cost + (1 if cost and need.final != "added" else 0)
+                if o in prepaid and found < INF:
+                    found = max(found - prepaid[o], 0)
                 memo[key] = found
             return found
 
@@ -374,7 +394,7 @@ class GoalBound:
             longest = max(longest, soup[1])
         return longest
 
-    def _shared(self, view: _View) -> int | None:
+    def _shared(self, view: _View, blockers: _Blockers) -> int | None:
         """Work outside dishes: bowls without a table, soups, blockers."""
         goal = self.goal
         st = self.structure
@@ -387,41 +407,77 @@ class GoalBound:
             if soup is None:
                 return None
             shared += _charged(soup[0])
-        shared += self._station_clearing(view)
+        shared += blockers.extra
         held = view.held
         if held and held not in self.goal_objects and not (st.meals and _is_pot(held)):
             shared += 2  # put down what no goal wants (1), then move on to the next object (1)
         return shared
 
-    def _station_clearing(self, view: _View) -> int:
-        """Steps to free a station of each kind that work needs but that is all occupied.
+    def _needed_kinds(self, view: _View) -> dict[str, set[int | None]]:
+        """Station kinds some variable needs whatever object it takes.
 
-        A kind is needed when some variable needs it whatever object it takes (cutting needs
-        a board, cooking or boiling a stove, frying a fryer, filling a sink) and the object is
-        not on such a station already. If every station of the kind holds something no goal
-        variable wants, one of those must be carried away: a leg (3) and one more object to
-        visit (1).
+        Each kind maps to the dishes (table variables; ``None`` for soups and loose items)
+        that need it.
         """
         goal = self.goal
-        needed: set[str] = set()
+        needed: dict[str, set[int | None]] = {}
         for need in self.structure.items.values():
             for kind in ("board", "stove", "fryer"):
                 if all(_needs_station(view, o, need, kind) for o in goal.domains[need.var]):
-                    needed.add(kind)
+                    needed.setdefault(kind, set()).add(need.table)
         for meal in self.structure.meals.values():
-            needed |= _soup_stations(view, goal.domains[meal.var], meal)
-        extra = 0
-        for kind in needed:
+            for kind in _soup_stations(view, goal.domains[meal.var], meal):
+                needed.setdefault(kind, set()).add(None)
+        return needed
+
+    def _blockers(self, view: _View) -> _Blockers:
+        """What stands in the way on stations that work needs.
+
+        A kind is needed when some variable needs it whatever object it takes (cutting needs
+        a board, cooking or boiling a stove, frying a fryer, filling a sink) and the object is
+        not on such a station already. If every station of the kind is occupied:
+
+        * with one such station, everything on it that does not itself need it must leave
+          first. For an object no goal variable wants that is a leg (3) and one more object
+          to visit (1); for a goal object the same steps are paid now and taken off its
+          costs, which include that leg. A dish's top item standing there cannot go to its
+          final place before the dish's processed item: it needs a second leg (3).
+        * with several, if none holds a goal object, one thing must be carried away (4).
+        """
+        found = _Blockers()
+        for kind, dishes in self._needed_kinds(view).items():
             stations = [s for s in view.stations if view.kind(s) == kind]
             if not stations or any(t not in view.occupied for t in stations):
                 continue
-            if not any(
-                o in self.goal_objects or _is_pot(o)
-                for t in stations
-                for o in view.on_station.get(t, ())
-            ):
-                extra += 4
-        return extra
+            if len(stations) > 1:
+                if not any(
+                    o in self.goal_objects or _is_pot(o)
+                    for t in stations
+                    for o in view.on_station.get(t, ())
+                ):
+                    found.extra += 4
+                continue
+            for o in view.on_station.get(stations[0], ()):
+                if _is_pot(o) or self._wants_station(view, o, kind):
+                    continue
+                if o not in self.goal_objects:
+                    found.extra += 4
+                    continue
+                # An item that goes into the soup may not cost a move to the next object.
+                leg = 3 if o in self.soup_items else 4
+                found.extra += leg
+                found.prepaid[o] = found.prepaid.get(o, 0) + leg
+                for d in dishes:
+                    if d is not None:
+                        found.stuck_tops.update((v, o) for v in self.tops[d])
+        return found
+
+    def _wants_station(self, view: _View, o: str, kind: str) -> bool:
+        """Whether goal object ``o`` itself may still need processing on ``kind``."""
+        return any(
+            o in self.goal.domains[need.var] and _needs_processing(view, o, need, kind)
+            for need in self.structure.items.values()
+        )
 
     def _by_dish(self, view: _View, item_cost: ItemCost) -> int | None:
         """Item and bowl work with each dish's table chosen jointly.
@@ -796,17 +852,24 @@ def _bowl_cost(view: _View, b: str, table: str | None) -> int:
 
 def _needs_station(view: _View, o: str, need: _ItemNeed, kind: str) -> bool:
     """Whether item ``o`` must still be processed on a station of ``kind`` it is not on."""
+    if not _needs_processing(view, o, need, kind):
+        return False
+    at = view.station_of.get(o)
+    return not (at is not None and view.kind(at) == kind)
+
+
+def _needs_processing(view: _View, o: str, need: _ItemNeed, kind: str) -> bool:
+    """Whether item ``o`` must still be processed on a station of ``kind`` for ``need``."""
     if kind == "board":
         wanted = need.cut or (need.fry and not view.flag("isfryable", o))
         done = view.flag("iscut", o)
     elif kind == "stove":
         wanted, done = need.cook, view.flag("iscooked", o) or (o, "iscooked") in view.timers
-    else:
+    elif kind == "fryer":
         wanted, done = need.fry, view.flag("isfried", o) or (o, "isfried") in view.timers
-    if not wanted or done:
+    else:
         return False
-    at = view.station_of.get(o)
-    return not (at is not None and view.kind(at) == kind)
+    return wanted and not done
 
 
 def _soup_stations(view: _View, meals: Sequence[str], need: _MealNeed) -> set[str]:
