@@ -80,8 +80,8 @@ def expert_plan(task: Task, data_dir: Path | None = None) -> list[str]:
 def plan_from(state: State) -> list[str]:
     """A shortest action sequence from ``state`` to the goal.
 
-    Falls back to a bounded-suboptimal plan when the optimal search exceeds its budget; use
-    :func:`search_plan` to learn which one you got.
+    When the optimal search exceeds its budget the plan may be longer (see
+    :func:`search_plan`, which says whether it is proven shortest).
 
     Raises:
         NoPlanError: the goal cannot be reached (or no plan was found at all).

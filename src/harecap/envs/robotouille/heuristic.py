@@ -174,7 +174,9 @@ class _Timer:
 class _View:
     """What the bound needs to know about a state, read once."""
 
-    def __init__(self, state: State) -> None:
+    def __init__(self, state: State, bases: dict[str, str]) -> None:
+        self.bases = bases
+        """Name -> base name (``table3`` -> ``table``), shared between states."""
         self.robot_at = ""
         self.held = ""
         self.station_of: dict[str, str] = {}
@@ -255,7 +257,10 @@ class _View:
         return (predicate, name) in self.flags
 
     def kind(self, station: str) -> str:
-        return split_name(station)[0]
+        base = self.bases.get(station)
+        if base is None:
+            base = self.bases[station] = split_name(station)[0]
+        return base
 
     def on_kind(self, o: str, kind: str) -> bool:
         """Whether ``o`` stands directly on a station of ``kind``."""
@@ -267,10 +272,10 @@ class _View:
 
     def stations_holding(self, kind: str) -> set[str]:
         """Stations where an object of base name ``kind`` (``pot``, ``bowl``) stands."""
-        return {s for o, s in self.station_of.items() if split_name(o)[0] == kind}
+        return {s for o, s in self.station_of.items() if self.kind(o) == kind}
 
     def pots(self) -> list[str]:
-        return sorted(o for o in self.exists if _is_pot(o))
+        return sorted(o for o in self.exists if self.kind(o) == "pot")
 
 
 # --------------------------------------------------------------------------- the bound
@@ -295,6 +300,7 @@ class GoalBound:
 
     def __init__(self, goal: Goal) -> None:
         self.goal = goal
+        self.bases: dict[str, str] = {}
         self.structure = st = _structure(goal)
         tables = {n.table for n in st.items.values()} | {b.table for b in st.bowls.values()}
         self.dishes = sorted(t for t in tables if t is not None)
@@ -325,7 +331,7 @@ class GoalBound:
         return frozenset(o for v in [*ons, *bowls] for o in self.goal.domains[v])
 
     def __call__(self, state: State) -> int | None:
-        view = _View(state)
+        view = _View(state, self.bases)
         longest = self._longest_timer_chain(view)
         blockers = self._blockers(view)
         shared = self._shared(view, blockers)
