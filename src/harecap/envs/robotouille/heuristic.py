@@ -22,6 +22,8 @@ still do:
   every board (stove, fryer, sink) that work needs holds such things, one must be cleared.
 * **Timers.** Cooking, frying, filling and boiling finish 3 steps after the action step; the
   steps before a timer can start, the wait and the steps after it bound the plan from below.
+  While an object waits on a timer it has yet to start, the robot either idles (3 steps) or
+  works elsewhere and must come back to it (one more move between objects): 1 step at least.
 
 The goal's variables are chosen to minimise the count, in two relaxations whose larger value
 is used: per dish (tables distinct, objects distinct within a dish) and per argument name
@@ -177,6 +179,8 @@ class _View:
     def __init__(self, state: State, bases: dict[str, str]) -> None:
         self.bases = bases
         """Name -> base name (``table3`` -> ``table``), shared between states."""
+        self.prepaid: dict[str, int] = {}
+        """Steps already charged for moving an object off a needed station."""
         self.robot_at = ""
         self.held = ""
         self.station_of: dict[str, str] = {}
@@ -334,6 +338,7 @@ class GoalBound:
         view = _View(state, self.bases)
         longest = self._longest_timer_chain(view)
         blockers = self._blockers(view)
+        view.prepaid = blockers.prepaid
         shared = self._shared(view, blockers)
         if longest is None or shared is None:
             return None
@@ -407,7 +412,7 @@ class GoalBound:
         shared = 0
         for bowl in st.bowls.values():
             if bowl.table is None:
-                shared += min(_charged(_bowl_cost(view, b, None)) for b in goal.domains[bowl.var])
+                shared += min(_bowl_charge(view, b, None) for b in goal.domains[bowl.var])
         for meal in st.meals.values():
             soup = _soup(view, goal.domains[meal.var], meal)
             if soup is None:
@@ -532,7 +537,7 @@ class GoalBound:
         for bowl in st.bowls.values():
             if bowl.table is not None:
                 total += min(
-                    _charged(_bowl_cost(view, b, t))
+                    _bowl_charge(view, b, t)
                     for b in goal.domains[bowl.var]
                     for t in (None, view.station_of.get(b))
                     if t is None or t in goal.domains[bowl.table]
@@ -563,8 +568,7 @@ class GoalBound:
                     empty = self._dish_at(view, dish, None, item_cost)
                 cost = empty
             cost += sum(
-                min(_charged(_bowl_cost(view, o, table)) for o in goal.domains[b.var])
-                for b in bowls
+                min(_bowl_charge(view, o, table) for o in goal.domains[b.var]) for b in bowls
             )
             out.append((cost, table))
         return out
@@ -794,7 +798,7 @@ def _item_bounds(
         actions += _move_to(view, o, view.accepts("board"), view.on_kind(o, "board"))
         actions += CUTS - view.cuts.get(o, 0)
         moved = True
-    for process in timed:
+    for i, process in enumerate(timed):
         kind = _PROCESS_STATION[process]
         timer = view.timers.get((o, _PRODUCT[process]))
         if not moved and timer is not None and timer.running:
@@ -805,6 +809,8 @@ def _item_bounds(
             start = 0 if timer is not None else 1
             actions += step + start
             path = actions + _remaining_ticks(timer, resumed=timer is not None and start == 0)
+            if need.final != "none" or i + 1 < len(timed):
+                actions += 1  # the wait: 3 idle steps, or the robot leaves and comes back
         moved = True
     if timed and first_acts:
         path += 1
@@ -848,6 +854,11 @@ def _final_ok(view: _View, o: str, need: _ItemNeed, table: str, below: Sequence[
     if need.final == "atop":
         return view.below.get(o) in below
     return True
+
+
+def _bowl_charge(view: _View, b: str, table: str | None) -> int:
+    """The bowl's steps plus its move between objects, less what was already paid for it."""
+    return max(_charged(_bowl_cost(view, b, table)) - view.prepaid.get(b, 0), 0)
 
 
 def _bowl_cost(view: _View, b: str, table: str | None) -> int:
@@ -943,6 +954,8 @@ def _soup_in_pot(
             start = 0 if timer is not None else 1
             actions += step + start
             path = actions + _remaining_ticks(timer, resumed=timer is not None)
+            if need_boil or need_bowl:
+                actions += 1  # the wait: 3 idle steps, or the robot leaves and comes back
         moved = True
     if need_boil:
         timer = view.timers.get((m, "isboiling"))
@@ -955,6 +968,8 @@ def _soup_in_pot(
             start = 0 if timer is not None else 1
             actions += step + start
             path += step + start + _remaining_ticks(timer, resumed=start == 0)
+            if need_bowl:
+                actions += 1  # the wait: 3 idle steps, or the robot leaves and comes back
         moved = True
     if need_bowl:
         if not moved and view.held == pot:
