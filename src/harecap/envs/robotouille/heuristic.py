@@ -539,7 +539,7 @@ class GoalBound:
                 total += min(
                     _bowl_charge(view, b, t)
                     for b in goal.domains[bowl.var]
-                    for t in (None, view.station_of.get(b))
+                    for t in (None, view.station_of.get(b), view.robot_at)
                     if t is None or t in goal.domains[bowl.table]
                 )
         return total
