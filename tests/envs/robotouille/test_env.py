@@ -63,6 +63,14 @@ def test_goal_reached_terminates_and_stepping_on_is_allowed(robotouille_data: Pa
     assert not after.truncated
 
 
+def test_env_is_a_context_manager(robotouille_data: Path) -> None:
+    with RobotouilleEnv(robotouille_data) as env:
+        env.reset(_task("synchronous/3_burger/42"))
+        assert env.instance.task_name == "synchronous/3_burger"
+    with pytest.raises(HarecapError, match="call reset"):
+        env.step("Do nothing")
+
+
 def test_task_ids_and_seeds() -> None:
     assert parse_task_id(_task("synchronous/0_cheese_sandwich/42")) == (
         "synchronous/0_cheese_sandwich",

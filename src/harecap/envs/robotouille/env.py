@@ -140,6 +140,12 @@ class RobotouilleEnv:
         self._instance = None
         self._groundings = []
 
+    def __enter__(self) -> RobotouilleEnv:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     def _set_state(self, state: State) -> None:
         self._state = state
         self._groundings = groundings(state)

@@ -206,8 +206,8 @@ def parse_problem(data: Any, *, source: str = "<environment>", name: str = "") -
     )
 
 
-def _entity(fld: str, i: int, row: BaseModel, source: str) -> Entity:
-    name = str(getattr(row, "name"))  # noqa: B009
+def _entity(fld: str, i: int, row: StationJson | ItemJson | PlayerJson, source: str) -> Entity:
+    name = row.name
     where = f"{source}: {fld}[{i}].name"
     if name in ("item", "station"):
         raise ConfigError(
@@ -223,7 +223,6 @@ def _entity(fld: str, i: int, row: BaseModel, source: str) -> Entity:
                       id=row.id)  # fmt: skip
     if isinstance(row, PlayerJson):
         return Entity(fld, name, row.x, row.y, direction=row.direction, id=row.id)
-    assert isinstance(row, StationJson)
     return Entity(fld, name, row.x, row.y, id=row.id)
 
 
