@@ -96,6 +96,12 @@ def play(
     return Outcome(task, recorder)
 
 
+@pytest.fixture(name="play")
+def play_fixture() -> Play:
+    """The episode driver :func:`play`."""
+    return play
+
+
 @pytest.fixture(scope="session")
 def sim_factory(robotouille_data: Path) -> Callable[..., SimModel]:
     """Build simulated LLMs that read the shared Robotouille data (one knowledge base each)."""

@@ -270,12 +270,12 @@ def _locate(room: Room, valid: Sequence[str]) -> None:
         room.at = here_named[0] if here_named else (here[0] if len(here) == 1 else room.at)
     held = None
     for action in valid:
-        for prefix in ("put ", "move ", "heat ", "cool ", "clean ", "slice "):
-            if action.startswith(prefix):
-                rest = action[len(prefix) :]
-                candidate = _ids(rest)
-                if candidate:
-                    held = candidate[0]
+        ids = _ids(action)
+        if action.startswith(("put ", "move ", "heat ", "cool ", "clean ")) and ids:
+            held = ids[0]
+            break
+        if action.startswith("slice ") and len(ids) == 2:
+            held = ids[1]
     if held is not None:
         room.holding = held
     elif room.holding is not None and not any(room.holding in a for a in valid):
@@ -535,7 +535,7 @@ class Household:
             items = [self._leaf_text(a) for a in self.plan()]
             think = "The object is in place, but the task is not finished: I close what I opened."
             return PlanAnswer(think, tuple(items))
-        if r.kind != "init" and self.dice.slip("false_finish", len(self.plan())):
+        if r.kind != "init" and self.dice.slip("false_finish", len(r.executed)):
             return PlanAnswer(f"I think I have finished: {r.goal}.", ())
         items = [text for _, text, _ in self._phrases()]
         if len(items) == 1:
@@ -685,6 +685,10 @@ class Household:
 
     # -- flat baselines --------------------------------------------------------------------
 
+    def _steps_done(self) -> int:
+        r = self.reading
+        return len(r.actions_so_far) if r.actions_so_far is not None else len(r.executed)
+
     def step(self) -> StepAnswer:
         """A flat baseline's step."""
         r = self.reading
@@ -699,6 +703,8 @@ class Household:
             f"The task is to {r.goal}.{self._seen_note()} Next I {self._leaf_text(actions[0])}."
         )
         action = actions[0]
+        if self.dice.slip("false_finish", self._steps_done()):
+            return StepAnswer(f"The task is to {r.goal}. It looks complete.", "Finish")
         if self.dice.slip("flat_drift", scope):
             others = [a for a in self.valid if a.startswith("go to ") and a != action]
             if others:

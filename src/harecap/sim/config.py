@@ -45,7 +45,9 @@ class SimRates(BaseModel):
     early_done: float = Field(default=0.0, ge=0.0, le=1.0)
     """A subtask declared complete before it is: costs calls (the parent re-plans)."""
     false_finish: float = Field(default=0.0, ge=0.0, le=1.0)
-    """At a root judgement, the goal declared reached while work is left: the episode fails."""
+    """At a root judgement (a flat step), the goal declared reached while work is left: the
+    episode fails. Its scope is the episode so far (the steps the context holds), so the longer
+    an episode runs, the likelier the model loses track."""
     flat_drift: float = Field(default=0.0, ge=0.0, le=1.0)
     """A flat baseline's step that takes a plausible but useless action (ReAct, CoT)."""
     skill_spread: float = Field(default=0.0, ge=0.0, le=1.0)

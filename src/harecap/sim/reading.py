@@ -120,7 +120,8 @@ class Reading:
     replies: tuple[str, ...] = field(default=(), repr=False)
     """The assistant messages after the first prompt, oldest first."""
     since_observation: int = 0
-    """Assistant messages since the latest observation was shown (calls without progress)."""
+    """Assistant messages since the latest executed action's observation (or the first prompt):
+    calls without progress."""
 
 
 def read(messages: Sequence[Message]) -> Reading:
@@ -174,7 +175,8 @@ def _read_recap(messages: Sequence[Message]) -> Reading:
     kind = _recap_kind(prompt, first=last == start)
     fields = _prompt_fields(prompt, kind)
     replies = tuple(m.content for m in messages[start + 1 :] if m.role == "assistant")
-    shown_at = observations[-1].message if observations else start
+    executed = _executed(messages, start, env)
+    shown_at = executed[-1].after.message if executed else start
     since = sum(1 for m in messages[shown_at:] if m.role == "assistant")
     return Reading(
         protocol="recap",
@@ -185,7 +187,7 @@ def _read_recap(messages: Sequence[Message]) -> Reading:
         observation=observations[-1] if observations else None,
         initial=observations[0] if observations and observations[0].message == start else None,
         observations=observations,
-        executed=_executed(messages, start, env),
+        executed=executed,
         prompt=prompt,
         init_message=init_text,
         replies=replies,

@@ -39,6 +39,8 @@ from harecap.envs.robotouille import (
 )
 from harecap.envs.robotouille.datafiles import EXAMPLES_DIR, domain_path
 from harecap.envs.robotouille.effects import split_name
+from harecap.envs.robotouille.expert import goal_parts
+from harecap.envs.robotouille.goal import restrict_goal
 from harecap.envs.robotouille.problem import Problem
 from harecap.envs.robotouille.state import apply_grounding, make_state
 from harecap.envs.robotouille.suites import instruction
@@ -368,42 +370,41 @@ class RobotouilleKnowledge:
 
 # -- planning -------------------------------------------------------------------------------
 
-FULL_NODES = 250
-"""Expansions for a search towards the whole goal before the goal is split."""
-PART_NODES = 600
-"""Expansions for each search towards a part of the goal."""
+PLAN_NODES = 600
+"""Expansions per search: the expert's A*, its staged search by dish and its weighted search
+each get this many before the sim splits the goal further."""
 _STAGE = {"iscut": 0, "iscooked": 0, "isfried": 0, "isboiling": 1, "addedto": 2}
 """Goal predicates that must come before the dish is assembled, in order."""
 
 
 def plan_state(state: State) -> tuple[str, ...] | None:
-    """A plan from ``state`` to its goal with the engine's expert, splitting the goal if needed.
+    """A plan from ``state`` to its goal with the engine's expert, on a budget.
 
-    The expert's search is tried on the whole goal with a small budget first. If it gives up,
-    the goal is split into its dishes (the connected parts of its literals) and they are planned
-    one after the other, each keeping the ones before; a dish the search cannot plan at once is
-    planned literal by literal (processing first: cutting, cooking, boiling, adding). The result
-    is a valid plan, not always a shortest one; ``None`` when no split finds one. Deterministic.
+    The expert's search (optimal A*, then its dish-by-dish and weighted searches) gets
+    :data:`PLAN_NODES` expansions each. If it gives up, the dishes (the goal's independent
+    parts) are planned one after another, each keeping the ones before, and a dish the search
+    cannot reach at once is reached one literal at a time (processing first: cutting, cooking,
+    boiling, adding; then the assembly). The result is a valid plan, not always a shortest one;
+    ``None`` when even that fails.
     """
     if is_goal(state):
         return ()
-    whole = tuple(range(len(state.goal.literals)))
-    found = _search(state, whole, FULL_NODES)
+    found = _search(state, tuple(range(len(state.goal.literals))), PLAN_NODES)
     if found is not None:
         return found
     steps: list[str] = []
     current: State = state
     kept: tuple[int, ...] = ()
-    for part in _dishes(state.goal):
-        planned = _search(current, (*kept, *part), PART_NODES)
+    for part in goal_parts(state.goal):
+        planned = _search(current, (*kept, *part), PLAN_NODES)
         if planned is None:
-            planned = _by_literal(current, kept, part)
+            planned = _by_literal(current, kept, tuple(part))
         if planned is None:
             return None
         steps += planned
         current = _run(current, planned)
         kept = (*kept, *part)
-    return tuple(steps)
+    return tuple(steps) if is_goal(current) else None
 
 
 def _by_literal(
@@ -415,7 +416,7 @@ def _by_literal(
     current, chosen = state, kept
     for i in order:
         chosen = (*chosen, i)
-        planned = _search(current, chosen, PART_NODES)
+        planned = _search(current, chosen, PLAN_NODES)
         if planned is None:
             return None
         steps += planned
@@ -423,30 +424,8 @@ def _by_literal(
     return tuple(steps)
 
 
-def _dishes(goal: Goal) -> list[tuple[int, ...]]:
-    """The goal's literals grouped into connected parts (literals sharing a variable)."""
-    parent = list(range(len(goal.domains)))
-
-    def find(x: int) -> int:
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    for lit in goal.literals:
-        for a, b in zip(lit.variables, lit.variables[1:], strict=False):
-            parent[find(a)] = find(b)
-    parts: dict[int, list[int]] = {}
-    for i, lit in enumerate(goal.literals):
-        root = find(lit.variables[0]) if lit.variables else -1 - i
-        parts.setdefault(root, []).append(i)
-    return [tuple(p) for p in parts.values()]
-
-
 def _search(state: State, literals: tuple[int, ...], nodes: int) -> tuple[str, ...] | None:
-    goal = state.goal
-    sub = replace(goal, literals=tuple(goal.literals[i] for i in literals))
-    start = make_state(state.domain, sub, state.objects, state.atoms, state.effects)
+    start = replace(state, goal=restrict_goal(state.goal, sorted(literals)))
     try:
         return tuple(search_plan(start, max_nodes=nodes, fallback_weights=(2.0,)).actions)
     except HarecapError:

@@ -88,7 +88,7 @@ class Kitchen:
             return PlanAnswer(f"The goal is reached: {goal}. Nothing is left to do.", ())
         if not self.plan:
             return PlanAnswer(f"I do not see how to {_lower(goal)} from here, so I stop.", ())
-        if kind != "init" and self.dice.slip("false_finish", len(self.plan)):
+        if kind != "init" and self.dice.slip("false_finish", len(self.reading.executed)):
             return PlanAnswer(f"Everything for {_lower(goal)} seems to be in place.", ())
         items = self._children(self.plan, exact_first=kind == "fail")
         think = (
@@ -335,7 +335,8 @@ class Kitchen:
             f"The goal is to {_lower(goal)}. {self._situation()}. "
             f"Next I should {self._leaf_text(first, 0)}."
         )
-        if self.dice.slip("false_finish", scope):
+        done = r.actions_so_far if r.actions_so_far is not None else r.executed
+        if self.dice.slip("false_finish", len(done)):
             return StepAnswer(f"The goal is to {_lower(goal)}. It looks complete.", "Finish")
         action = first.text
         if self.dice.slip("flat_drift", scope):

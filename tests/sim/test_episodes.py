@@ -1,0 +1,119 @@
+"""ReCAP and the baselines on the simulated LLM: real agents, envs and runner, end to end."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from harecap.envs.alfworld import AlfworldEnv
+from harecap.envs.alfworld import load_suite as alfworld_suite
+from harecap.envs.robotouille import RobotouilleEnv, load_suite
+from harecap.sim import SimModel
+
+Play = Callable[..., Any]
+
+SYNC = (0, 10, 30, 40, 50)
+"""Synchronous tasks 0, 1, 3, 4, 5 at seed 42 (the short ones; CI time is precious)."""
+ASYNC = (0, 10, 50)
+"""Asynchronous tasks 0, 1 and 5 at seed 42."""
+
+
+def _robotouille(
+    play: Play, model: SimModel, data: Path, split: str, indices: tuple[int, ...]
+) -> list[Any]:
+    tasks = load_suite(f"robotouille/{split}", data)
+    return [play(model, RobotouilleEnv(data), tasks[i]) for i in indices]
+
+
+@pytest.mark.slow
+def test_recap_solves_most_robotouille_episodes(
+    play: Play, sim: SimModel, robotouille_data: Path
+) -> None:
+    outcomes = _robotouille(play, sim, robotouille_data, "synchronous", SYNC)
+    outcomes += _robotouille(play, sim, robotouille_data, "asynchronous", ASYNC)
+    solved = [o for o in outcomes if o.end.success]
+    assert len(solved) >= len(outcomes) - 2
+    for o in solved:
+        assert o.depth >= 2, o.task.id
+        assert o.grounding >= 2, o.task.id
+        assert all(c.model == "sim:default" for c in o.calls)
+    share = sum(o.grounding for o in outcomes) / sum(len(o.calls) for o in outcomes)
+    assert 0.15 < share < 0.45  # strict leaf grounding calls (paper: 23.7 % and 29.6 %)
+    shortcuts = sum(o.end.n_shortcuts for o in outcomes)
+    assert shortcuts > 0  # some leaves are written as the exact action
+
+
+def test_recap_is_deterministic(
+    play: Play, sim_factory: Callable[..., SimModel], robotouille_data: Path
+) -> None:
+    task = load_suite("robotouille/synchronous", robotouille_data)[40]
+    first = play(sim_factory(seed=11), RobotouilleEnv(robotouille_data), task)
+    second = play(sim_factory(seed=11), RobotouilleEnv(robotouille_data), task)
+    assert first.signature() == second.signature()
+    other = play(sim_factory(seed=12), RobotouilleEnv(robotouille_data), task)
+    assert other.signature() != first.signature()
+
+
+def test_perfect_profile_makes_no_mistakes(
+    play: Play, sim_factory: Callable[..., SimModel], robotouille_data: Path
+) -> None:
+    perfect = sim_factory(profile="perfect")
+    tasks = load_suite("robotouille/synchronous", robotouille_data)
+    for i in (0, 30):
+        outcome = play(perfect, RobotouilleEnv(robotouille_data), tasks[i])
+        assert outcome.end.success
+        assert all(c.parse_error is None for c in outcome.calls)
+        assert not any(c.prompt_kind == "fail" for c in outcome.calls)
+
+
+def test_sloppy_profile_exercises_the_repair_paths(
+    play: Play, sim_factory: Callable[..., SimModel], robotouille_data: Path
+) -> None:
+    sloppy = sim_factory(profile="sloppy", rates={"json_error": 0.2, "ground_inexact": 0.3})
+    tasks = load_suite("robotouille/synchronous", robotouille_data)
+    outcomes = [play(sloppy, RobotouilleEnv(robotouille_data), tasks[i]) for i in (10, 40)]
+    kinds = [c.prompt_kind for o in outcomes for c in o.calls]
+    assert "retry" in kinds  # malformed JSON was asked again
+    assert "fail" in kinds  # an inexact action went through the FAIL path
+    assert any(c.parse_error for o in outcomes for c in o.calls)
+
+
+@pytest.mark.slow
+def test_recap_plays_the_tiny_alfworld_games(
+    play: Play, sim_factory: Callable[..., SimModel], household: AlfworldEnv
+) -> None:
+    games = alfworld_suite("alfworld/tiny")
+    outcomes = [play(sim_factory(seed=s), household, t) for s in (0, 1) for t in games]
+    assert sum(o.end.success for o in outcomes) >= 8  # of 12; some fail, as they should
+    for o in outcomes:
+        if o.end.success:
+            assert o.depth >= 2
+    share = sum(o.grounding for o in outcomes) / sum(len(o.calls) for o in outcomes)
+    assert 0.3 < share < 0.6  # no exact shortcut in ALFWorld (paper: 45.7 %)
+
+
+@pytest.mark.slow
+@pytest.mark.alfworld
+def test_recap_plays_real_alfworld_games(play: Play, sim: SimModel, alfworld_data: Path) -> None:
+    tasks = alfworld_suite("alfworld/eval_out_of_distribution", alfworld_data)
+    picked = [tasks[0], tasks[30], tasks[80]]  # examine, put, heat
+    with AlfworldEnv(alfworld_data) as env:
+        outcomes = [play(sim, env, t) for t in picked]
+    assert sum(o.end.success for o in outcomes) >= 2
+    searched = {a.action for o in outcomes for a in o.actions if a.action.startswith("go to ")}
+    assert len(searched) >= 4  # it looked in several places, not straight at the object
+
+
+@pytest.mark.parametrize("method", ["react", "cot"])
+def test_flat_baselines_answer_in_their_format(
+    play: Play, sim: SimModel, robotouille_data: Path, household: AlfworldEnv, method: str
+) -> None:
+    task = load_suite("robotouille/synchronous", robotouille_data)[0]
+    outcome = play(sim, RobotouilleEnv(robotouille_data), task, method=method)
+    assert outcome.actions
+    assert all("\nAction: " in c.raw or c.parse_error for c in outcome.calls)
+    tiny = play(sim, household, alfworld_suite("alfworld/tiny")[0], method=method)
+    assert tiny.actions
