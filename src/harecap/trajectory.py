@@ -77,6 +77,9 @@ class EpisodeStart(_Event):
     """The env's object-id regex (:class:`harecap.core.IdSyntax`), for rule learning."""
     id_type_group: int = 1
     meta: dict[str, str | int | float | bool] = Field(default_factory=dict)
+    env_info: dict[str, str | int | float | bool] = Field(default_factory=dict)
+    """Facts the env reported at reset, e.g. Robotouille's ``effective_seed`` or ALFWorld's
+    ``native_dialect`` and ``dialect`` (the command form the agent was shown)."""
     settings: dict[str, Any] = Field(default_factory=dict)
     """The agent, grounder and model settings that shaped this episode."""
     harecap_version: str = ""

@@ -23,6 +23,7 @@ from harecap.runs.runner import (
     episode_id,
     run_episode,
     run_suite,
+    start_event,
 )
 from harecap.trajectory import (
     Action,
@@ -329,3 +330,11 @@ def test_episode_model_counts_calls_and_forwards_the_name() -> None:
     model = EpisodeModel(WalkModel(name="m"), max_calls=1)
     model.complete([Message("user", "Valid actions: wait")])
     assert (model.name, model.calls) == ("m", 1)
+
+
+def test_env_reset_facts_are_recorded_in_episode_start() -> None:
+    task = Task(id="t", env="alfworld", suite="s", goal="g", max_steps=3)
+    header = RunHeader(method="recap", model="m")
+    info = {"native_dialect": "move", "dialect": "put", "game": {"not": "a scalar"}}
+    event = start_event(task, header, sample_index=0, goal="g", info=info)
+    assert event.env_info == {"native_dialect": "move", "dialect": "put"}

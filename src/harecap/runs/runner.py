@@ -123,7 +123,9 @@ def run_episode(
     """
     started = time.monotonic()
     reset = env.reset(task)
-    recorder.record(start_event(task, header, sample_index=sample_index, goal=reset.goal))
+    recorder.record(
+        start_event(task, header, sample_index=sample_index, goal=reset.goal, info=reset.info)
+    )
     observation, steps, success = reset.observation, 0, False
     termination: Termination = "max_steps"
     message: str | None = None
@@ -161,8 +163,18 @@ def run_episode(
     return _result(end, recorder)
 
 
-def start_event(task: Task, header: RunHeader, *, sample_index: int, goal: str) -> EpisodeStart:
-    """The ``episode_start`` of ``task`` in a run described by ``header``."""
+def start_event(
+    task: Task,
+    header: RunHeader,
+    *,
+    sample_index: int,
+    goal: str,
+    info: Mapping[str, Any] | None = None,
+) -> EpisodeStart:
+    """The ``episode_start`` of ``task`` in a run described by ``header``.
+
+    The scalar entries of the env's reset ``info`` are kept as ``env_info``.
+    """
     ids = header.id_syntax
     return EpisodeStart(
         episode_id=episode_id(task.id, sample_index),
@@ -181,6 +193,7 @@ def start_event(task: Task, header: RunHeader, *, sample_index: int, goal: str) 
         id_pattern=ids.pattern if ids else "",
         id_type_group=ids.type_group if ids else 1,
         meta=dict(task.meta),
+        env_info={k: v for k, v in (info or {}).items() if isinstance(v, str | int | float | bool)},
         settings=dict(header.settings),
         harecap_version=harecap.__version__,
     )
