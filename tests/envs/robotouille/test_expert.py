@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import random
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
@@ -167,3 +168,47 @@ def test_plan_from_a_goal_state_is_empty(kitchen: Kitchen) -> None:
     on_table = [{"predicate": "item_on", "args": ["bread", "table"], "ids": [1, 2]}]
     state = kitchen([("table", 0, 1)], [("bread", 0, 1, [])], goal=on_table)
     assert plan_from(state) == []
+
+
+SOUP_GOAL = [
+    {"predicate": "in", "args": ["water", "bowl"], "ids": [1, 2]},
+    {"predicate": "addedto", "args": ["potato", "water"], "ids": [3, 1]},
+    {"predicate": "isboiling", "args": ["water"], "ids": [1]},
+    {"predicate": "container_at", "args": ["bowl", "table"], "ids": [2, 4]},
+]
+BURGER_GOAL = [
+    {"predicate": "item_on", "args": ["bottombun", "table"], "ids": [1, 2]},
+    {"predicate": "iscooked", "args": ["patty"], "ids": [3]},
+    {"predicate": "item_at", "args": ["patty", "table"], "ids": [3, 2]},
+    {"predicate": "item_at", "args": ["topbun", "table"], "ids": [4, 2]},
+    {"predicate": "clear", "args": ["topbun"], "ids": [4]},
+]
+
+
+@pytest.mark.parametrize("which", ["soup", "burger"])
+def test_bound_never_exceeds_the_true_distance_from_random_states(
+    kitchen: Kitchen, which: str
+) -> None:
+    if which == "soup":
+        start = kitchen(
+            [("sink", 0, 1), ("stove", 1, 1), ("table", 2, 1), ("table", 3, 1)],
+            [("potato", 3, 1, ["iscuttable"])],
+            containers=[("pot", 2, 1), ("bowl", 1, 1)],
+            robot=(2, 0),
+            goal=SOUP_GOAL,
+        )
+    else:
+        start = kitchen(
+            [("table", 0, 1), ("stove", 1, 1), ("table", 2, 1), ("board", 3, 1)],
+            [("patty", 0, 1, ["iscookable"]), ("bottombun", 3, 1, []), ("topbun", 1, 1, [])],
+            goal=BURGER_GOAL,
+        )
+    heuristic = make_heuristic(start)
+    rng = random.Random(7)
+    for _ in range(10):
+        state = start
+        for _ in range(rng.randrange(0, 16)):
+            state = apply_grounding(state, rng.choice(groundings(state)))
+        bound = heuristic(state)
+        assert bound is not None
+        assert bound <= _bfs_length(state)
