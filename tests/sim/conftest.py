@@ -74,6 +74,7 @@ def play(
     *,
     method: str = "recap",
     max_calls: int = 250,
+    context_tokens: int = 30000,
 ) -> Outcome:
     """Play one episode with the real agent of ``method`` and its demo."""
     pack = _pack(task)
@@ -82,7 +83,12 @@ def play(
     config: RecapConfig | ReactConfig | CotConfig
     if method == "recap":
         root_fail = "finish" if task.env == "alfworld" else "target_root"
-        config = RecapConfig(prompt_pack=pack, max_calls=max_calls, root_fail=root_fail)
+        config = RecapConfig(
+            prompt_pack=pack,
+            max_calls=max_calls,
+            root_fail=root_fail,
+            max_context_tokens=context_tokens,
+        )
     elif method == "react":
         config = ReactConfig(prompt_pack=pack, max_calls=max_calls)
     else:

@@ -69,6 +69,19 @@ def test_perfect_profile_makes_no_mistakes(
         assert not any(c.prompt_kind == "fail" for c in outcome.calls)
 
 
+def test_one_search_serves_an_episode_in_a_trimmed_window(
+    play: Play, sim_factory: Callable[..., SimModel], robotouille_data: Path
+) -> None:
+    """Old messages drop out of a small context; the sim still finds its place on the plan."""
+    perfect = sim_factory(profile="perfect")
+    task = load_suite("robotouille/asynchronous", robotouille_data)[10]  # 27 steps, timers
+    outcome = play(perfect, RobotouilleEnv(robotouille_data), task, context_tokens=22000)
+    trims = [e for e in outcome.events.events if e.kind == "window_trim"]
+    assert trims  # the window did slide
+    assert outcome.end.success
+    assert len(perfect.kitchen._plans) == 1  # the plan of the first state, followed throughout
+
+
 def test_sloppy_profile_exercises_the_repair_paths(
     play: Play, sim_factory: Callable[..., SimModel], robotouille_data: Path
 ) -> None:

@@ -112,3 +112,51 @@ def test_alfworld_goals_and_rooms() -> None:
     assert room.holding == "apple 2"
     assert room.opened == {"fridge 1"}
     assert room.contents["fridge 1"] == []
+
+
+@pytest.mark.parametrize(
+    "task",
+    [
+        "synchronous/6_lettuce_tomato_cheeseburger",
+        "synchronous/9_onion_cheese_burger_and_lettuce_tomato_chicken_sandwich",
+        "asynchronous/6_onion_soup",
+    ],
+)
+def test_every_subtask_stands_for_a_part_of_the_plan(robotouille_data: Path, task: str) -> None:
+    """Each wording the sim lists covers a leading part of the plan, and descending shrinks it."""
+    from harecap.agents.prompts import Prompt, PromptPack
+    from harecap.core import Message
+    from harecap.envs.robotouille import RobotouilleEnv, load_suite
+    from harecap.sim import PROFILES
+    from harecap.sim.errors import make_dice
+    from harecap.sim.reading import read
+    from harecap.sim.robotouille_policy import Kitchen
+
+    suite = "robotouille/" + task.split("/")[0]
+    chosen = next(t for t in load_suite(suite, robotouille_data) if t.id == f"{task}/42")
+    first = RobotouilleEnv(robotouille_data).reset(chosen).observation
+    init = PromptPack("robotouille_sync").render(
+        Prompt(kind="init", task=chosen.goal, observation=first)
+    )
+    reading = read([Message("user", init)])
+    knowledge = RobotouilleKnowledge(robotouille_data)
+    view = knowledge.view(reading)
+    assert view is not None
+    assert view.plan
+    dice = make_dice(PROFILES["perfect"], 0, reading.init_message, "r")
+    kitchen = Kitchen(reading, view, dice)
+    items = kitchen._children(view.plan)
+    assert len(items) >= 2
+    for item in items:
+        assert kitchen._scope(item), item
+    scope = kitchen._scope(items[0])
+    assert len(scope) < len(view.plan)
+    for _ in range(6):  # descend into the first subtask until it is one action
+        if len(scope) == 1:
+            break
+        child = kitchen._children(scope, finer_than=len(scope))[0]
+        leaf = kitchen._leaf_action(child)  # a subtask one valid action does
+        inner = (leaf,) if leaf is not None else kitchen._scope(child)
+        assert len(inner) < len(scope), child
+        scope = inner
+    assert len(scope) == 1

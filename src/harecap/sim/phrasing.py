@@ -209,14 +209,26 @@ def clauses(text: str, type_of: Mapping[str, str]) -> tuple[Clause, ...]:
         ids = tuple(o for o in objects if not o.startswith("~") and type_of.get(o) != "player")
         things = [o for o in objects if _kind(o, type_of) in ("item", "container")]
         subject = things[0] if things else None
-        if subject is None and re.search(r"\b(it|them)\b", part) and previous is not None:
-            subject = previous
+        pronoun = re.search(r"\b(it|them)\b", part)
+        if pronoun is not None and previous is not None:
+            first = _first_position(part, things[0]) if things else len(part)
+            if pronoun.start() < first:
+                subject = previous
         others = tuple(o for o in objects if o != subject and type_of.get(o) != "player")
         if verb == "move" and subject is not None:
             verb = "put"
         out.append(Clause(verb, subject, others, ids))
         previous = subject or previous
     return tuple(out)
+
+
+def _first_position(part: str, name: str) -> int:
+    """Where ``name`` (an id or a ``~base`` noun) first appears in ``part``."""
+    if not name.startswith("~"):
+        return part.find(name)
+    words = [w for w, b in _NOUN_WORDS if b == name[1:]]
+    found = [m.start() for w in words for m in re.finditer(rf"\b{re.escape(w)}", part)]
+    return min(found, default=len(part))
 
 
 def _objects(part: str, type_of: Mapping[str, str]) -> list[str]:

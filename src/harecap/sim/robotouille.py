@@ -38,7 +38,7 @@ from harecap.envs.robotouille import (
     search_plan,
 )
 from harecap.envs.robotouille.datafiles import EXAMPLES_DIR, domain_path
-from harecap.envs.robotouille.effects import split_name
+from harecap.envs.robotouille.effects import Atom, Entity, split_name
 from harecap.envs.robotouille.expert import goal_parts
 from harecap.envs.robotouille.goal import restrict_goal
 from harecap.envs.robotouille.problem import Problem
@@ -206,6 +206,7 @@ class RobotouilleKnowledge:
         self._goals: Memo[tuple[str, tuple[str, ...]], Goal] = Memo(512)
         self._plans: Memo[tuple[str, State], tuple[str, ...]] = Memo(4096)
         self._replays: Memo[str, _Replayed] = Memo(8192)
+        self._courses: Memo[str, _Course] = Memo(256)
 
     @property
     def domain(self) -> Domain:
@@ -273,16 +274,11 @@ class RobotouilleKnowledge:
                 f"(it reads the goals of the task files in {self._data_root() / EXAMPLES_DIR})"
             )
         replayed = self._replay(reading, goal)
-        state = replayed.state
         shown = self.parse(latest, goal)
-        exact = replayed.exact
-        if state.atoms != shown.atoms or state.objects != shown.objects:
-            state, exact = shown, False
-            plan = self.plan(state)
-        elif replayed.anchor_plan is not None and replayed.offset is not None:
-            plan = replayed.anchor_plan[replayed.offset :]
-        else:
-            plan = self.plan(state)
+        if not _same(replayed.state, shown):
+            replayed = self._place(shown, self._course(reading, goal), exact=False)
+        state, exact = replayed.state, replayed.exact
+        plan = None if replayed.plan is None else replayed.plan[replayed.offset :]
         return View(
             state=state,
             plan=None if plan is None else self.steps(state, plan),
@@ -319,53 +315,147 @@ class RobotouilleKnowledge:
         types = dict(zip(action.params, action.param_types, strict=True))
         return Step(text=g.text, name=action.name, args=args, types=types)
 
-    def _replay(self, reading: Reading, goal: Goal) -> _Replayed:
-        """Replay the executed actions from the first observation, keeping the plan anchor."""
+    def _course(self, reading: Reading, goal: Goal) -> _Course | None:
+        """The plan of the episode's first state and the states along it (memoized)."""
         first = reading.initial
         if first is None:
+            return None
+        key = digest("course", goal.description, first.text, first.valid_actions)
+        course = self._courses.get(key)
+        if course is None:
+            course = _course_from(self.parse(first, goal), self.plan(self.parse(first, goal)))
+            self._courses.put(key, course)
+        return course
+
+    def _replay(self, reading: Reading, goal: Goal) -> _Replayed:
+        """Replay the executed actions the conversation shows, keeping the plan anchor.
+
+        The chain starts at the episode's first state (pinned in ReCAP's history). An action
+        that does not follow from the state before it (messages were trimmed) restarts the chain
+        at the observation shown after it, placed on the first state's course if it lies there.
+        """
+        course = self._course(reading, goal)
+        if course is None:
             latest = reading.observation
             assert latest is not None
-            return _Replayed(self.parse(latest, goal), False, None, None)
+            return self._place(self.parse(latest, goal), None, exact=False)
+        first = reading.initial
+        assert first is not None
         key = digest("start", goal.description, first.text, first.valid_actions)
-        result = self._replays.get(key)
-        if result is None:
-            start = self.parse(first, goal)
-            plan = self.plan(start)
-            result = _Replayed(start, True, plan, 0 if plan is not None else None)
-            self._replays.put(key, result)
+        result = _Replayed(course.states[0], True, course.plan, 0)
         for executed in reading.executed:
             key = digest(key, executed.action, executed.after.text, executed.after.valid_actions)
             found = self._replays.get(key)
             if found is None:
-                found = self._advance(result, executed.action, executed.after, goal)
+                found = self._advance(result, executed.action, executed.after, goal, course)
                 self._replays.put(key, found)
             result = found
         return result
 
     def _advance(
-        self, previous: _Replayed, action: str, after: SeenObservation, goal: Goal
+        self,
+        previous: _Replayed,
+        action: str,
+        after: SeenObservation,
+        goal: Goal,
+        course: _Course,
     ) -> _Replayed:
         state = previous.state
         match = next((g for g in groundings(state) if g.text == action), None)
         shown = self.parse(after, goal)
-        if match is None:
-            return self._anchor(shown, exact=False)
-        new = apply_grounding(state, match)
-        if new.atoms != shown.atoms or new.objects != shown.objects:
-            return self._anchor(shown, exact=False)
-        plan, offset = previous.anchor_plan, previous.offset
-        if (
-            plan is not None
-            and offset is not None
-            and offset < len(plan)
-            and plan[offset] == action
-        ):
+        new = None if match is None else apply_grounding(state, match)
+        if new is None or not _same(new, shown):
+            return self._place(shown, course, exact=False)
+        plan, offset = previous.plan, previous.offset
+        if plan is not None and offset < len(plan) and plan[offset] == action:
             return _Replayed(new, previous.exact, plan, offset + 1)
-        return self._anchor(new, exact=previous.exact)
+        return self._place(new, course, exact=previous.exact)
 
-    def _anchor(self, state: State, *, exact: bool) -> _Replayed:
+    def _place(self, state: State, course: _Course | None, *, exact: bool) -> _Replayed:
+        """Anchor a state: on the first state's course if it is there, else a new plan.
+
+        A state on the course takes the course's timers and the rest of its plan. A state that
+        differs from one on the course only by where the robot stands goes back there first (a
+        detour repaired). Any other state gets a plan of its own.
+        """
+        if course is not None:
+            at = course.index.get((state.atoms, state.objects))
+            if at is not None:
+                return _Replayed(course.states[at], exact, course.plan, at)
+            near = course.near.get((_without_robot(state.atoms), state.objects))
+            if near is not None:
+                timed = make_state(
+                    state.domain,
+                    state.goal,
+                    state.objects,
+                    state.atoms,
+                    course.states[near].effects,
+                )
+                repaired = self._repair(timed, course, near)
+                if repaired is not None:
+                    return _Replayed(timed, False, repaired, 0)
         plan = self.plan(state)
-        return _Replayed(state, exact, plan, 0 if plan is not None else None)
+        return _Replayed(state, exact, plan, 0)
+
+    def _repair(self, state: State, course: _Course, at: int) -> tuple[str, ...] | None:
+        """The course's plan from ``at``, first moving to where the course has the robot."""
+        assert course.plan is not None
+        tail = course.plan[at:]
+        target = _robot_at(course.states[at].atoms)
+        moves = {
+            g.args[g.action.params.index("s2")]: g.text
+            for g in groundings(state)
+            if g.action.name == "move"
+        }
+        if target is None or target not in moves:
+            return None
+        first = self.steps(course.states[at], tail[:1])
+        if first and first[0].name == "move":
+            destination = first[0].arg("s2")
+            if destination == _robot_at(state.atoms):
+                plan = tail[1:]
+            elif destination in moves:
+                plan = (moves[destination], *tail[1:])
+            else:
+                return None
+        else:
+            plan = (moves[target], *tail)
+        return plan if len(self.steps(state, plan)) == len(plan) else None
+
+
+@dataclass(frozen=True, slots=True)
+class _Course:
+    """A plan and the exact states along it, indexed by what an observation shows of them."""
+
+    plan: tuple[str, ...] | None
+    states: tuple[State, ...]
+    index: Mapping[tuple[frozenset[Atom], tuple[Entity, ...]], int]
+    near: Mapping[tuple[frozenset[Atom], tuple[Entity, ...]], int]
+
+
+def _course_from(start: State, plan: tuple[str, ...] | None) -> _Course:
+    states = [start]
+    for text in plan or ():
+        states.append(apply(states[-1], text))
+    index: dict[tuple[frozenset[Atom], tuple[Entity, ...]], int] = {}
+    near: dict[tuple[frozenset[Atom], tuple[Entity, ...]], int] = {}
+    for i, state in enumerate(states):
+        index.setdefault((state.atoms, state.objects), i)
+        near.setdefault((_without_robot(state.atoms), state.objects), i)
+    return _Course(plan, tuple(states), index, near)
+
+
+def _same(a: State, b: State) -> bool:
+    return a.atoms == b.atoms and a.objects == b.objects
+
+
+def _without_robot(atoms: frozenset[Atom]) -> frozenset[Atom]:
+    """The atoms without where the robot stands (``loc`` and ``vacant``)."""
+    return frozenset(a for a in atoms if a[0] not in ("loc", "vacant"))
+
+
+def _robot_at(atoms: frozenset[Atom]) -> str | None:
+    return next((a[2] for a in atoms if a[0] == "loc"), None)
 
 
 # -- planning -------------------------------------------------------------------------------
@@ -442,8 +532,11 @@ def _run(state: State, actions: Sequence[str]) -> State:
 class _Replayed:
     state: State
     exact: bool
-    anchor_plan: tuple[str, ...] | None
-    offset: int | None
+    """True when the state's timers are known (replayed from the first state)."""
+    plan: tuple[str, ...] | None
+    """The anchor plan (``None``: none could be found)."""
+    offset: int
+    """How far along the anchor plan the state is."""
 
 
 def _no_goal() -> Goal:
