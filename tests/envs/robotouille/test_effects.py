@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from harecap.envs.robotouille import State, apply, render, valid_actions
+from harecap.envs.robotouille import ROBOTOUILLE_IDS, State, apply, render, valid_actions
 from harecap.envs.robotouille.effects import Effect, Scratch, split_name, tick
 
 Kitchen = Callable[..., State]
@@ -195,6 +196,8 @@ def test_fill_pot_creates_water1_then_water2_appended_last(kitchen: Kitchen) -> 
         )
     )
     assert "Boil pot1's contents on" not in "\n".join(valid_actions(states[4]))
+    ids = {m.group(0) for m in re.finditer(ROBOTOUILLE_IDS.pattern, render(states[7]).lower())}
+    assert ids == {o.name for o in states[7].objects}
 
 
 def test_boil_water_three_steps_after_boil(kitchen: Kitchen) -> None:
