@@ -25,7 +25,7 @@ from typing import Literal
 
 from harecap.sim.errors import Dice
 from harecap.sim.memo import unit
-from harecap.sim.phrasing import choose
+from harecap.sim.phrasing import choose, favourite
 from harecap.sim.reading import Reading, SeenObservation
 from harecap.sim.replies import PlanAnswer, StepAnswer
 
@@ -670,7 +670,7 @@ class Household:
             values = {"r": ids[0], "o": ids[0]}
         else:
             values = {"o": ids[0], "r": ids[-1]}
-        return choose(words, self.dice.stable("leaf", *key)).format(**values)
+        return favourite(words, self.dice.stable("leaf", *key)).format(**values)
 
     def _seen_note(self) -> str:
         if self.goal is None or self.room.at is None:

@@ -58,7 +58,8 @@ class SimRates(BaseModel):
     multiplied by ``1 + n / horizon``."""
     exact_leaf: float = Field(default=0.45, ge=0.0, le=1.0)
     """Style: share of leaf subtasks written as the exact action string (Robotouille's exact
-    shortcut then executes them without a call)."""
+    shortcut then executes them without a call). Waiting is written ``Do nothing`` half as
+    often: people say "wait"."""
     idfree_leaf: float = Field(default=0.1, ge=0.0, le=1.0)
     """Style: share of the other leaves written without object ids ("move to the stove"), which
     a rule library cannot ground."""
@@ -72,7 +73,7 @@ PROFILES: dict[ProfileName, SimRates] = {
         ground_wrong=0.005,
         detour=0.02,
         early_done=0.01,
-        false_finish=0.008,
+        false_finish=0.004,
         flat_drift=0.03,
         skill_spread=0.6,
     ),
@@ -82,7 +83,7 @@ PROFILES: dict[ProfileName, SimRates] = {
         ground_wrong=0.01,
         detour=0.04,
         early_done=0.02,
-        false_finish=0.02,
+        false_finish=0.01,
         flat_drift=0.06,
         skill_spread=0.8,
     ),
@@ -92,7 +93,7 @@ PROFILES: dict[ProfileName, SimRates] = {
         ground_wrong=0.03,
         detour=0.10,
         early_done=0.05,
-        false_finish=0.06,
+        false_finish=0.04,
         flat_drift=0.12,
         skill_spread=0.9,
     ),

@@ -138,8 +138,23 @@ def fill(template: str, args: Mapping[str, str], base: Mapping[str, str]) -> str
 
 
 def choose(options: Sequence[str], draw: random.Random) -> str:
-    """One of the options."""
+    """One of the options, uniformly."""
     return options[draw.randrange(len(options))]
+
+
+FAVOURITE = 0.5
+"""How strongly wording prefers its first templates: template ``k`` has weight ``FAVOURITE**k``.
+A model has favourite phrasings, so the same rule keys come back often."""
+
+
+def favourite(options: Sequence[str], draw: random.Random) -> str:
+    """One of the options, the first ones most often (weights ``1, 1/2, 1/4, ...``).
+
+    >>> favourite(["a", "b", "c"], random.Random(0)) in ("a", "b", "c")
+    True
+    """
+    weights = [FAVOURITE**k for k in range(len(options))]
+    return draw.choices(list(options), weights=weights)[0]
 
 
 # -- reading subtasks back -----------------------------------------------------------------

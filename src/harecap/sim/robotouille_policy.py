@@ -28,6 +28,7 @@ from harecap.sim.phrasing import (
     Clause,
     choose,
     clauses,
+    favourite,
     fill,
     kind_of,
 )
@@ -218,7 +219,8 @@ class Kitchen:
         occurrence = self.executed_count.get(step.text, 0) + later
         key = (step.text, occurrence)
         rates = self.dice.rates
-        if exact or self.dice.chance(rates.exact_leaf, "exact", *key):
+        share = rates.exact_leaf / 2 if step.name == "wait" else rates.exact_leaf
+        if exact or self.dice.chance(share, "exact", *key):
             return step.text
         draw = self.dice.stable("leaf", *key)
         if step.name == "wait" or self.dice.chance(rates.idfree_leaf, "idfree", *key):
@@ -227,7 +229,7 @@ class Kitchen:
             templates = LEAF_TEMPLATES.get(step.name)
         if not templates:
             return step.text
-        return fill(choose(templates, draw), step.args, self.base)
+        return fill(favourite(templates, draw), step.args, self.base)
 
     def _unit_text(self, unit: Unit) -> str:
         if len(unit.steps) == 1:
