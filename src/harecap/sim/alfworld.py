@@ -30,7 +30,7 @@ from harecap.sim.reading import Reading, SeenObservation
 from harecap.sim.replies import PlanAnswer, StepAnswer
 
 STUCK_AFTER = 12
-"""Calls without a new observation after which the sim snaps out and names a valid action."""
+"""Calls without an executed action after which the sim snaps out and names a valid action."""
 
 TaskKind = Literal["put", "clean", "heat", "cool", "two", "look"]
 Phase = Literal["find", "process", "light", "place", "drop", "tidy", "done"]
@@ -539,7 +539,9 @@ class Household:
             return PlanAnswer(f"I think I have finished: {r.goal}.", ())
         items = [text for _, text, _ in self._phrases()]
         if len(items) == 1:
-            items = [self._leaf_text(a) for a in self.plan()]
+            actions = self.plan()
+            exact = r.kind == "init" and len(actions) == 1  # one item: a grounding attempt
+            items = [self._leaf_text(a, exact=exact) for a in actions] or items
         think = (
             f"The task is to {r.goal}. I will {items[0]}"
             + (f", then {items[1]}" if len(items) > 1 else "")

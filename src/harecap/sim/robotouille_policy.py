@@ -37,7 +37,7 @@ from harecap.sim.replies import PlanAnswer, StepAnswer
 from harecap.sim.robotouille import ROBOT, Segment, Step, Unit, View, segments_of, units_of
 
 STUCK_AFTER = 12
-"""Calls without a new observation after which the sim snaps out and names the next action."""
+"""Calls without an executed action after which the sim snaps out and names the next action."""
 MAX_TOP_LEVEL = 5
 """A root plan lists at most this many segments; longer plans are grouped in pairs."""
 UNIT_LEVEL_AFTER = 7
@@ -91,7 +91,10 @@ class Kitchen:
             return PlanAnswer(f"I do not see how to {_lower(goal)} from here, so I stop.", ())
         if kind != "init" and self.dice.slip("false_finish", len(self.reading.executed)):
             return PlanAnswer(f"Everything for {_lower(goal)} seems to be in place.", ())
-        items = self._children(self.plan, exact_first=kind == "fail")
+        if len(self.plan) == 1:  # one item is a grounding attempt: write the exact action
+            items = [self.plan[0].text]
+        else:
+            items = self._children(self.plan, exact_first=kind == "fail")
         think = (
             f"{_opener(self.dice, goal)} {self._situation()}. "
             f"My plan: {'; '.join(items[:3])}{' and so on' if len(items) > 3 else ''}."
