@@ -11,11 +11,14 @@ import pytest
 from typer.testing import CliRunner
 
 from harecap.cli import app, main
+from harecap.cli.run import flag_updates
 from harecap.config import config_from_data, load_config
+from harecap.errors import ConfigError
 from harecap.llm.testserver import OpenAICompatServer, Step
 from harecap.report.build import Report, build_report
 from harecap.report.tables import Cell
 from harecap.runs.experiment import DEMO_CONFIGS
+from harecap.sim import SimConfig
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "configs"
@@ -203,3 +206,32 @@ def test_experiment_runs_every_stage_and_prints_the_report(
                       "harecap-s2-heldout-2", "recap", "report", "rules"]  # fmt: skip
     assert "| test-model | harecap s=2 held-out |" in result.stdout
     assert (tmp_path / "exp" / "report" / "report.md").exists()
+
+
+def test_model_sim_replaces_the_server_model_of_a_preset(
+    tmp_path: Path, alfworld_data: Path
+) -> None:
+    out = tmp_path / "run"
+    args = ["run", str(CONFIGS / "recap-alfworld.yaml"), "--model", "sim", "--sim-seed", "5",
+            "--sim-profile", "careful", "--limit", "1", "-o", str(out), "-q",
+            "--set", f"env.data_dir={alfworld_data}"]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "SIMULATED MODEL" in result.stdout
+    model = json.loads((out / "manifest.json").read_text())["config"]["model"]
+    assert (model["kind"], model["seed"], model["profile"]) == ("sim", 5, "careful")
+    start = json.loads(next((out / "episodes").glob("*.jsonl")).read_text().splitlines()[0])
+    assert start["simulated_model"] is True
+
+
+def test_sim_flags_on_a_sim_config_and_their_errors(tmp_path: Path) -> None:
+    demo = CONFIGS / "demo-alfworld.yaml"
+    cfg = load_config(demo, updates=flag_updates(sim_seed=7, sim_profile="sloppy"))
+    assert isinstance(cfg.model, SimConfig)
+    assert (cfg.model.seed, cfg.model.profile) == (7, "sloppy")
+    with pytest.raises(ConfigError, match="add --model sim"):
+        flag_updates(model="Qwen/Qwen3.5-27B", sim_seed=1)
+    with pytest.raises(ConfigError, match="not a profile; choose one of perfect"):
+        flag_updates(model="sim", sim_profile="lucky")
+    with pytest.raises(ConfigError, match="--base-url and --no-cache are for a model server"):
+        flag_updates(model="sim", base_url="http://localhost:8000/v1")

@@ -19,9 +19,11 @@ from rich.progress import (
 
 from harecap.cli.common import console, err_console
 from harecap.config import RunConfig, config_hash, load_config
+from harecap.errors import ConfigError
 from harecap.runs.layout import EpisodeResult, RunDir
 from harecap.runs.progress import RunTotals
 from harecap.runs.runner import run_suite
+from harecap.sim import PROFILE_NAMES, SimConfig
 
 DEFAULT_ROOT = Path("runs")
 """Where run directories go when ``-o`` is not given (relative to the working directory)."""
@@ -65,7 +67,22 @@ def run(
     base_url: Annotated[
         str | None, typer.Option("--base-url", help="OpenAI-compatible server URL.")
     ] = None,
-    model: Annotated[str | None, typer.Option("--model", help="Model name to request.")] = None,
+    model: Annotated[
+        str | None,
+        typer.Option(
+            "--model", help="Model name to request; 'sim' plays harecap's simulated LLM instead."
+        ),
+    ] = None,
+    sim_seed: Annotated[
+        int | None, typer.Option("--sim-seed", help="Seed of the simulated LLM (with --model sim).")
+    ] = None,
+    sim_profile: Annotated[
+        str | None,
+        typer.Option(
+            "--sim-profile",
+            help="Error profile of the simulated LLM: perfect, careful, default, sloppy.",
+        ),
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
 ) -> None:
     """Run every selected task of a suite and write a resumable run directory.
@@ -77,6 +94,8 @@ def run(
     Example:
         harecap run configs/recap-robotouille-sync.yaml --workers 8 --limit 20
             --base-url http://localhost:8000/v1 --model Qwen/Qwen3.5-27B
+
+        harecap run configs/recap-alfworld.yaml --model sim --sim-seed 1 --limit 5
     """
     cfg = load_config(
         config,
@@ -89,6 +108,8 @@ def run(
             no_cache=no_cache,
             base_url=base_url,
             model=model,
+            sim_seed=sim_seed,
+            sim_profile=sim_profile,
         ),
     )
     run_dir = RunDir(out or default_run_dir(config, cfg))
@@ -126,12 +147,37 @@ def flag_updates(
     no_cache: bool = False,
     base_url: str | None = None,
     model: str | None = None,
+    sim_seed: int | None = None,
+    sim_profile: str | None = None,
 ) -> dict[str, Any]:
     """The config updates the command-line flags stand for.
 
+    ``model="sim"`` replaces the config's model section by the simulated LLM (whatever server
+    it named); ``sim_seed`` and ``sim_profile`` set its seed and profile, and without
+    ``model="sim"`` they apply to a config whose model already is ``kind: sim``.
+
     >>> flag_updates(limit=3, base_url="http://localhost:8000/v1", no_cache=True)
     {'suite': {'limit': 3}, 'model': {'cache': False, 'base_url': 'http://localhost:8000/v1'}}
+    >>> sim = flag_updates(model="sim", sim_seed=3)["model"]
+    >>> sim.kind, sim.seed, sim.profile
+    ('sim', 3, 'default')
+
+    Raises:
+        ConfigError: A simulated-LLM flag with a server model, or a server flag with
+            ``--model sim``.
     """
+    if model == "sim":
+        if base_url is not None or no_cache:
+            raise ConfigError("--base-url and --no-cache are for a model server, not --model sim")
+        return {
+            **flag_updates(workers=workers, limit=limit, tasks=tasks, shard=shard),
+            "model": sim_model(sim_seed, sim_profile),
+        }
+    if model is not None and (sim_seed is not None or sim_profile is not None):
+        raise ConfigError(
+            f"--sim-seed and --sim-profile set the simulated LLM; --model {model} is a server "
+            "model: add --model sim to play the simulated LLM"
+        )
     updates: dict[str, Any] = {}
     suite = {
         key: value
@@ -143,6 +189,10 @@ def flag_updates(
         model_updates["base_url"] = base_url
     if model is not None:
         model_updates["model"] = model
+    if sim_seed is not None:
+        model_updates["seed"] = sim_seed
+    if sim_profile is not None:
+        model_updates["profile"] = sim_profile
     if workers is not None:
         updates["workers"] = workers
     if suite:
@@ -150,6 +200,21 @@ def flag_updates(
     if model_updates:
         updates["model"] = model_updates
     return updates
+
+
+def sim_model(seed: int | None, profile: str | None) -> SimConfig:
+    """The simulated LLM that ``--model sim`` stands for.
+
+    Raises:
+        ConfigError: ``profile`` is not one of the simulated LLM's profiles.
+    """
+    if profile is not None and profile not in PROFILE_NAMES:
+        raise ConfigError(
+            f"--sim-profile {profile!r} is not a profile; choose one of {', '.join(PROFILE_NAMES)}"
+        )
+    return SimConfig.model_validate(
+        {"seed": 0 if seed is None else seed, "profile": profile or "default"}
+    )
 
 
 def default_run_dir(config_path: Path, cfg: RunConfig) -> Path:
