@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import json
+import os
 import random
+import subprocess
+import sys
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
@@ -212,3 +216,35 @@ def test_bound_never_exceeds_the_true_distance_from_random_states(
         bound = heuristic(state)
         assert bound is not None
         assert bound <= _bfs_length(state)
+
+
+PLAN_PRINTER = """
+import json, sys
+from pathlib import Path
+from harecap.envs.robotouille import load_instance, search_plan
+plans = [list(search_plan(load_instance(t, s, Path(sys.argv[1])).state).actions)
+         for t, s in json.loads(sys.argv[2])]
+print(json.dumps(plans))
+"""
+
+
+@pytest.mark.slow
+def test_plans_do_not_depend_on_the_string_hash_seed(robotouille_data: Path) -> None:
+    # Several plans are equally short; which one is returned must not change with
+    # PYTHONHASHSEED, or the simulated LLM and every test built on plans differ per process.
+    instances = json.dumps([
+        ["synchronous/0_cheese_sandwich", 84], ["synchronous/1_lettuce_sandwich", 42],
+        ["synchronous/4_cheeseburger", 84], ["asynchronous/0_cheese_chicken_sandwich", 42],
+    ])  # fmt: skip
+    outputs = {
+        subprocess.run(
+            [sys.executable, "-c", PLAN_PRINTER, str(robotouille_data), instances],
+            env={**os.environ, "PYTHONHASHSEED": str(hash_seed)},
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        for hash_seed in (0, 1, 2)
+    }
+    assert len(outputs) == 1
+    assert all(plan for plan in json.loads(outputs.pop()))
