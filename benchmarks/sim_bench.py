@@ -118,11 +118,20 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--tiny", action="store_true", help="play the tiny ALFWorld games too")
     parser.add_argument("--sim-seed", type=int, default=0)
     parser.add_argument("--profile", default="default", choices=PROFILE_NAMES)
+    parser.add_argument(
+        "--rate", action="append", default=[], help="replace one rate, e.g. false_finish=0.005"
+    )
     parser.add_argument("--methods", default="recap", help="comma list of recap, react, cot")
     parser.add_argument("--verbose", action="store_true", help="print every episode")
     args = parser.parse_args(argv)
-    config = SimConfig(
-        seed=args.sim_seed, profile=args.profile, robotouille_dir=args.robotouille_dir
+    rates = {key: float(value) for key, _, value in (r.partition("=") for r in args.rate)}
+    config = SimConfig.model_validate(
+        {
+            "seed": args.sim_seed,
+            "profile": args.profile,
+            "rates": rates,
+            "robotouille_dir": args.robotouille_dir,
+        }
     )
     model = SimModel(config)
     seeds = {int(s) for s in args.seeds.split(",") if s}
@@ -147,7 +156,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         benchmarks.append(("alfworld/unseen", picked, lambda: AlfworldEnv(args.alfworld_dir)))
     if args.tiny:
         benchmarks.append(("alfworld/tiny", alfworld_suite("alfworld/tiny"), AlfworldEnv))
-    print(f"simulated LLM {model.name}, seed {args.sim_seed} (not a model's results)\n")
+    print(
+        f"simulated LLM {model.name}, seed {args.sim_seed}"
+        + (f", rates {rates}" if rates else "")
+        + " (not a model's results)\n"
+    )
     print(HEADER)
     for method in args.methods.split(","):
         for name, tasks, make_env in benchmarks:

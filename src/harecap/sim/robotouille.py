@@ -463,6 +463,9 @@ def _robot_at(atoms: frozenset[Atom]) -> str | None:
 PLAN_NODES = 600
 """Expansions per search: the expert's A*, its staged search by dish and its weighted search
 each get this many before the sim splits the goal further."""
+LAST_RESORT_NODES = 4 * PLAN_NODES
+"""Expansions for the expert's whole search when splitting the goal led nowhere (reaching one
+literal at a time can corner the robot, e.g. a station left occupied that a later dish needs)."""
 _STAGE = {"iscut": 0, "iscooked": 0, "isfried": 0, "isboiling": 1, "addedto": 2}
 """Goal predicates that must come before the dish is assembled, in order."""
 
@@ -474,14 +477,23 @@ def plan_state(state: State) -> tuple[str, ...] | None:
     :data:`PLAN_NODES` expansions each. If it gives up, the dishes (the goal's independent
     parts) are planned one after another, each keeping the ones before, and a dish the search
     cannot reach at once is reached one literal at a time (processing first: cutting, cooking,
-    boiling, adding; then the assembly). The result is a valid plan, not always a shortest one;
-    ``None`` when even that fails.
+    boiling, adding; then the assembly). If that corners the robot too, the expert's whole
+    search runs once more with :data:`LAST_RESORT_NODES` expansions. The result is a valid
+    plan, not always a shortest one; ``None`` when even that fails.
     """
     if is_goal(state):
         return ()
-    found = _search(state, tuple(range(len(state.goal.literals))), PLAN_NODES)
-    if found is not None:
-        return found
+    everything = tuple(range(len(state.goal.literals)))
+    found = _search(state, everything, PLAN_NODES)
+    if found is None:
+        found = _piecewise(state)
+    if found is None:
+        found = _search(state, everything, LAST_RESORT_NODES)
+    return found
+
+
+def _piecewise(state: State) -> tuple[str, ...] | None:
+    """The dishes one after another, a dish out of reach one literal at a time (or None)."""
     steps: list[str] = []
     current: State = state
     kept: tuple[int, ...] = ()
