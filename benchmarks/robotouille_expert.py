@@ -4,7 +4,8 @@ Run: ``.venv/bin/python benchmarks/robotouille_expert.py [--data-dir DIR] [--max
 [--split synchronous] [--seeds 42,84] [--tasks 7_,8_] [--json OUT]``
 
 For each instance: the plan length, how it was found (``optimal``: A* proved it shortest;
-``staged``: the goal's parts one after another; ``w=1.5``: weighted A*), the lower bound A*
+``staged``: the goal's parts one after another; ``w=1.5``: weighted A*; ``= bound``: a fallback
+plan as long as the lower bound, so a shortest plan too), the lower bound A*
 proved, expansions and seconds, and the upstream ``optimal_steps``. Every plan is replayed on
 ``RobotouilleEnv`` with exact action strings and must end in success.
 """
@@ -58,12 +59,12 @@ def solve(env: RobotouilleEnv, task: Task, data_dir: Path | None, max_nodes: int
         seconds = time.perf_counter() - start
         return Row(name, task.seed, None, "none", None, optimal_steps, 0, seconds, False)
     seconds = time.perf_counter() - start
-    if result.optimal:
+    if result.weight == 1.0:
         how = "optimal"
-    elif result.weight == 0.0:
-        how = "staged"
     else:
-        how = f"w={result.weight}"
+        how = "staged" if result.weight == 0.0 else f"w={result.weight}"
+        if result.optimal:
+            how += ", = bound"  # as long as the proven lower bound: a shortest plan too
     return Row(
         name,
         task.seed,
@@ -110,9 +111,13 @@ def main() -> int:
     if args.json:
         payload = [dataclasses.asdict(r) for r in rows]
         args.json.write_text(json.dumps(payload, indent=1) + "\n", encoding="utf-8")
-    optimal = sum(r.how == "optimal" for r in rows)
+    optimal = sum(r.how == "optimal" or r.how.endswith("= bound") for r in rows)
     failed = sum(not r.replay_ok for r in rows)
-    print(f"\n{len(rows)} instances: {optimal} proven optimal, {failed} without a valid plan")
+    longer = sum(r.plan is not None and r.plan > r.optimal_steps for r in rows)
+    print(
+        f"\n{len(rows)} instances: {optimal} proven shortest, {failed} without a valid plan, "
+        f"{longer} plans longer than the configured optimal_steps"
+    )
     return 0 if failed == 0 else 1
 
 

@@ -132,8 +132,8 @@ def test_a_small_node_budget_falls_back_to_a_staged_plan(robotouille_data: Path)
     staged = staged_plan(state, max_nodes=40)
     assert staged is not None
     best = search_plan(state, max_nodes=40)  # staged or weighted A*, whichever is shorter
-    assert not best.optimal
-    assert best.weight in (0.0, 1.25)
+    assert best.weight in (0.0, 1.25)  # not the optimal search (weight 1)
+    assert best.optimal == (len(best.actions) == best.lower_bound)
     assert 30 < best.lower_bound <= len(best.actions) <= len(staged)
     for actions in (staged, best.actions):
         end = state

@@ -62,7 +62,8 @@ class PlanResult:
 
     actions: tuple[str, ...]
     optimal: bool
-    """True when A* with the admissible heuristic found it: no shorter plan exists."""
+    """True when no shorter plan exists: A* with the admissible heuristic found it, or a
+    fallback plan is as long as the lower bound A* proved."""
     weight: float
     """1.0 for an optimal search; ``w > 1`` for a weighted A* plan (length <= w x shortest);
     0.0 for a staged plan (the goal's parts reached one after another, no length bound)."""
@@ -132,7 +133,8 @@ def search_plan(
         )
     # The shortest; on a tie the weighted plan, whose length comes with a bound.
     _, _, weight, actions = min(plans, key=lambda p: (p[0], p[1]))
-    return PlanResult(actions, False, weight, bound, expanded)
+    # A plan as long as the bound A* proved is a shortest one, whichever search found it.
+    return PlanResult(actions, len(actions) <= bound, weight, bound, expanded)
 
 
 def staged_plan(
