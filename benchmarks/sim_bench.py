@@ -29,7 +29,7 @@ from harecap.envs.alfworld import load_suite as alfworld_suite
 from harecap.envs.robotouille import ROBOTOUILLE_IDS, RobotouilleEnv
 from harecap.envs.robotouille import load_suite as robotouille_suite
 from harecap.rules.exact import ExactGrounder, NoGrounder
-from harecap.runs.runner import RunHeader, run_episode
+from harecap.runs.episode import RunHeader, run_episode
 from harecap.sim import PROFILE_NAMES, SimConfig, SimModel
 from harecap.trajectory import EpisodeEnd, LLMCall, NodePush, Recorder
 

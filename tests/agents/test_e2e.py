@@ -21,7 +21,7 @@ from harecap.demos import load_demo
 from harecap.llm import ModelConfig, OpenAICompatModel, get_counter
 from harecap.llm.testserver import OpenAICompatServer, Step
 from harecap.rules.exact import ExactGrounder, NoGrounder
-from harecap.runs.runner import RunHeader, run_episode
+from harecap.runs.episode import RunHeader, run_episode
 from harecap.trajectory import Action, Episode, JsonlRecorder, LLMCall, read_episode
 
 

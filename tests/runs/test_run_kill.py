@@ -18,7 +18,8 @@ from pathlib import Path
 from harecap.config import config_from_data
 from harecap.runs.doubles import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
 from harecap.runs.layout import RunDir
-from harecap.runs.runner import Components, RunHeader, episode_id, run_suite
+from harecap.runs.episode import RunHeader, episode_id
+from harecap.runs.runner import Components, run_suite
 
 out, block = sys.argv[1], sys.argv[2]
 

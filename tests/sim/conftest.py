@@ -16,7 +16,7 @@ from harecap.demos import load_demo
 from harecap.envs.alfworld import ALFWORLD_IDS, AlfworldEnv
 from harecap.envs.robotouille import ROBOTOUILLE_IDS, RobotouilleEnv
 from harecap.rules.exact import ExactGrounder, NoGrounder
-from harecap.runs.runner import RunHeader, run_episode
+from harecap.runs.episode import RunHeader, run_episode
 from harecap.sim import SimConfig, SimModel
 from harecap.trajectory import Action, EpisodeEnd, LLMCall, NodePush, Recorder
 

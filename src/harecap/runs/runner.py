@@ -1,13 +1,9 @@
-"""Playing episodes: ``run_episode`` (one task, to its end) and ``run_suite`` (a whole run).
+"""A whole run: ``run_suite`` plays the episodes of a config into a run directory.
 
-``run_episode`` is the loop every method shares: reset the env, reset the agent, then ask the
-agent for an action and step the env until the goal is reached, the step budget runs out, the
-agent stops, or a limit or an unparsable reply ends the episode. It records ``episode_start``,
-one ``action`` per step and ``episode_end`` (the agent records its own calls and plan events).
-
-``run_suite`` plays the selected episodes of a config into a run directory
-(:mod:`harecap.runs.layout`) with a thread pool, resumes what an earlier session left, records
-any episode that raises as an error and goes on, and stops scheduling at a run-level cap.
+It lays out the directory (:mod:`harecap.runs.layout`), plays the episodes with a thread pool
+(each with :func:`harecap.runs.episode.run_episode`), resumes what an earlier session left,
+records any episode that raises as an error and goes on, and stops scheduling at a run-level
+cap.
 """
 
 from __future__ import annotations
@@ -20,27 +16,27 @@ import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from importlib import metadata
-from typing import Any
 
 import harecap
 from harecap.config import RunConfig, config_hash
 from harecap.core import (
-    Act,
     Agent,
-    CallContext,
     ChatModel,
-    Completion,
-    Finish,
-    IdSyntax,
-    Message,
-    StepResult,
     Task,
     TextEnv,
 )
-from harecap.errors import BudgetExceeded, ConfigError, ReplyParseError, TrajectoryError
+from harecap.errors import ConfigError, TrajectoryError
+from harecap.runs.episode import (
+    EpisodeModel,
+    RunHeader,
+    end_event,
+    episode_result,
+    run_episode,
+    start_event,
+)
 from harecap.runs.layout import (
     EpisodeResult,
     Manifest,
@@ -54,12 +50,9 @@ from harecap.trajectory import (
     Action,
     EpisodeEnd,
     EpisodeStart,
-    Event,
     JsonlRecorder,
     Recorder,
-    Termination,
     read_episode,
-    totals,
 )
 
 _log = logging.getLogger(__name__)
@@ -67,20 +60,6 @@ _log = logging.getLogger(__name__)
 AgentFactory = Callable[[ChatModel, Recorder, Task, int], Agent]
 """Builds the agent of one episode from the (per-episode) model, its recorder, the task and the
 sample index."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class RunHeader:
-    """What every ``episode_start`` of a run records besides the task."""
-
-    method: str
-    """``recap``, ``harecap``, ``react`` or ``cot``."""
-    model: str
-    simulated_model: bool = False
-    config_hash: str = ""
-    id_syntax: IdSyntax | None = None
-    settings: Mapping[str, Any] = field(default_factory=dict)
-    """The agent, grounder and model settings (JSON values), and the run's ``label``."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -101,238 +80,6 @@ class Components:
     header: RunHeader
     library_hash: str | None = None
     """SHA-256 of the rule library file, for the manifest."""
-
-
-# -- one episode -------------------------------------------------------------------------------
-
-
-def run_episode(
-    env: TextEnv,
-    agent: Agent,
-    task: Task,
-    *,
-    recorder: Recorder,
-    header: RunHeader,
-    sample_index: int = 0,
-) -> EpisodeResult:
-    """Play ``task`` to its end and return the outcome; every step is recorded.
-
-    Unexpected exceptions propagate (``run_suite`` records them as errors); a
-    :class:`~harecap.errors.BudgetExceeded` or :class:`~harecap.errors.ReplyParseError` ends the
-    episode with that reason.
-    """
-    started = time.monotonic()
-    reset = env.reset(task)
-    recorder.record(
-        start_event(task, header, sample_index=sample_index, goal=reset.goal, info=reset.info)
-    )
-    observation, steps, success = reset.observation, 0, False
-    termination: Termination = "max_steps"
-    message: str | None = None
-    try:
-        agent.reset(task, observation)
-        while not task.max_steps or steps < task.max_steps:
-            decision = agent.act(observation)
-            if isinstance(decision, Finish):
-                termination = "agent_done"
-                break
-            result = env.step(decision.action)
-            steps += 1
-            success = bool(result.info.get("success", False))
-            recorder.record(action_event(steps, decision, observation.valid_actions, result))
-            observation = result.observation
-            if success:
-                termination = "goal"
-                break
-            if result.terminated or result.truncated:
-                termination = "max_steps"  # the env's own step limit ended it
-                break
-    except BudgetExceeded as e:
-        termination, message = budget_termination(e.limit), str(e)
-    except ReplyParseError as e:
-        termination, message = "parse_error", str(e)
-    end = end_event(
-        recorder.events,
-        success=success,
-        steps=steps,
-        termination=termination,
-        wall_s=time.monotonic() - started,
-        error=message,
-    )
-    recorder.record(end)
-    return _result(end, recorder)
-
-
-def start_event(
-    task: Task,
-    header: RunHeader,
-    *,
-    sample_index: int,
-    goal: str,
-    info: Mapping[str, Any] | None = None,
-) -> EpisodeStart:
-    """The ``episode_start`` of ``task`` in a run described by ``header``.
-
-    The scalar entries of the env's reset ``info`` are kept as ``env_info``.
-    """
-    ids = header.id_syntax
-    return EpisodeStart(
-        episode_id=episode_id(task.id, sample_index),
-        task_id=task.id,
-        env=task.env,
-        suite=task.suite,
-        split=str(task.meta.get("split", "")),
-        seed=task.seed,
-        sample_index=sample_index,
-        goal=goal,
-        max_steps=task.max_steps,
-        method=header.method,
-        model=header.model,
-        simulated_model=header.simulated_model,
-        config_hash=header.config_hash,
-        id_pattern=ids.pattern if ids else "",
-        id_type_group=ids.type_group if ids else 1,
-        meta=dict(task.meta),
-        env_info={k: v for k, v in (info or {}).items() if isinstance(v, str | int | float | bool)},
-        settings=dict(header.settings),
-        harecap_version=harecap.__version__,
-    )
-
-
-def action_event(t: int, act: Act, valid_actions: Sequence[str], result: StepResult) -> Action:
-    """The ``action`` event of step ``t``.
-
-    It holds the decision, the valid actions it was chosen from, and what the env answered.
-    """
-    return Action(
-        t=t,
-        action=act.action,
-        source=act.source,
-        node_id=act.node_id,
-        node_task=act.node_task,
-        depth=act.depth,
-        call_id=act.call_id,
-        rule_id=act.rule_id,
-        valid_actions=list(valid_actions),
-        observation=result.observation.text,
-        reward=result.reward,
-        terminated=result.terminated,
-        truncated=result.truncated,
-        success=bool(result.info.get("success", False)),
-        valid=bool(result.info.get("valid_action", True)),
-    )
-
-
-def end_event(
-    events: Sequence[Event],
-    *,
-    success: bool,
-    steps: int,
-    termination: Termination,
-    wall_s: float,
-    error: str | None = None,
-    traceback_text: str | None = None,
-) -> EpisodeEnd:
-    """The ``episode_end`` with totals computed from the events recorded so far.
-
-    >>> end_event([], success=False, steps=0, termination="agent_done", wall_s=0.0).n_calls
-    0
-    """
-    sums = totals(events)
-    return EpisodeEnd(
-        success=success,
-        steps=steps,
-        termination=termination,
-        n_calls=sums.n_calls,
-        n_grounding_calls=sums.n_grounding_calls,
-        n_rule_fires=sums.n_rule_fires,
-        n_shortcuts=sums.n_shortcuts,
-        usage=sums.usage,
-        local_prompt_tokens=sums.local_prompt_tokens,
-        llm_latency_s=sums.llm_latency_s,
-        wall_s=wall_s,
-        error=error,
-        traceback=traceback_text,
-    )
-
-
-def budget_termination(limit: str) -> Termination:
-    """The termination reason of a :class:`~harecap.errors.BudgetExceeded` limit.
-
-    >>> budget_termination("max_calls"), budget_termination("run_tokens")
-    ('max_calls', 'run_budget')
-    """
-    if limit in ("max_calls", "max_tokens", "max_steps"):
-        return limit  # type: ignore[return-value]
-    if limit.startswith("run_"):
-        return "run_budget"
-    return "max_calls"
-
-
-def episode_id(task_id: str, sample_index: int) -> str:
-    """The id of one episode: the task id, with ``@k`` for repetitions other than the first.
-
-    >>> episode_id("sync/0/42", 0), episode_id("sync/0/42", 2)
-    ('sync/0/42', 'sync/0/42@2')
-    """
-    return f"{task_id}@{sample_index}" if sample_index else task_id
-
-
-def _result(end: EpisodeEnd, recorder: Recorder) -> EpisodeResult:
-    start = next(e for e in recorder.events if isinstance(e, EpisodeStart))
-    path = getattr(recorder, "path", None)
-    name = path.name if path is not None else ""
-    return EpisodeResult.of(start, end, episode_file=f"episodes/{name}" if name else "")
-
-
-# -- per-episode model wrapper -----------------------------------------------------------------
-
-
-class EpisodeModel:
-    """The shared model as one episode sees it: enforces per-episode caps, feeds the run meter.
-
-    It holds no connection of its own, so every episode still shares the underlying model's
-    connection limit.
-    """
-
-    def __init__(
-        self,
-        model: ChatModel,
-        *,
-        meter: RunMeter | None = None,
-        max_calls: int | None = None,
-        max_tokens: int | None = None,
-    ) -> None:
-        self.model = model
-        self.meter = meter
-        self.max_calls = max_calls
-        self.max_tokens = max_tokens
-        self.calls = 0
-        self.tokens = 0
-
-    @property
-    def name(self) -> str:
-        return self.model.name
-
-    def complete(
-        self, messages: Sequence[Message], *, context: CallContext | None = None
-    ) -> Completion:
-        if self.max_calls is not None and self.calls >= self.max_calls:
-            raise BudgetExceeded(
-                f"the episode used its {self.max_calls} model calls (limits.max_calls)",
-                limit="max_calls",
-            )
-        if self.max_tokens is not None and self.tokens >= self.max_tokens:
-            raise BudgetExceeded(
-                f"the episode used {self.tokens} tokens, over limits.max_tokens={self.max_tokens}",
-                limit="max_tokens",
-            )
-        completion = self.model.complete(messages, context=context)
-        self.calls += 1
-        self.tokens += completion.usage.total_tokens
-        if self.meter is not None:
-            self.meter.add_call(completion.usage)
-        return completion
 
 
 # -- a whole run -------------------------------------------------------------------------------
@@ -619,7 +366,7 @@ def _record_error(
         recorder.record(start_event(task, header, sample_index=sample_index, goal=task.goal))
     ended = [e for e in recorder.events if isinstance(e, EpisodeEnd)]
     if ended:  # it failed after its end was written: the episode itself is complete
-        return _result(ended[-1], recorder)
+        return episode_result(ended[-1], recorder)
     steps = sum(isinstance(e, Action) for e in recorder.events)
     end = end_event(
         recorder.events,
@@ -631,7 +378,7 @@ def _record_error(
         traceback_text="".join(traceback.format_exception(error)),
     )
     recorder.record(end)
-    return _result(end, recorder)
+    return episode_result(end, recorder)
 
 
 class _EnvPool:
