@@ -39,7 +39,7 @@ from harecap.envs.robotouille import (
 )
 from harecap.envs.robotouille.datafiles import EXAMPLES_DIR, domain_path
 from harecap.envs.robotouille.effects import Atom, Entity, split_name
-from harecap.envs.robotouille.expert import goal_parts
+from harecap.envs.robotouille.expert import goal_parts, staged_plan
 from harecap.envs.robotouille.goal import restrict_goal
 from harecap.envs.robotouille.problem import Problem
 from harecap.envs.robotouille.state import apply_grounding, make_state
@@ -463,9 +463,8 @@ def _robot_at(atoms: frozenset[Atom]) -> str | None:
 PLAN_NODES = 600
 """Expansions per search: the expert's A*, its staged search by dish and its weighted search
 each get this many before the sim splits the goal further."""
-LAST_RESORT_NODES = 4 * PLAN_NODES
-"""Expansions for the expert's whole search when splitting the goal led nowhere (reaching one
-literal at a time can corner the robot, e.g. a station left occupied that a later dish needs)."""
+STAGED_NODES = 4 * PLAN_NODES
+"""Expansions per dish for the expert's dish-by-dish search when the first searches give up."""
 _STAGE = {"iscut": 0, "iscooked": 0, "isfried": 0, "isboiling": 1, "addedto": 2}
 """Goal predicates that must come before the dish is assembled, in order."""
 
@@ -474,21 +473,23 @@ def plan_state(state: State) -> tuple[str, ...] | None:
     """A plan from ``state`` to its goal with the engine's expert, on a budget.
 
     The expert's search (optimal A*, then its dish-by-dish and weighted searches) gets
-    :data:`PLAN_NODES` expansions each. If it gives up, the dishes (the goal's independent
-    parts) are planned one after another, each keeping the ones before, and a dish the search
-    cannot reach at once is reached one literal at a time (processing first: cutting, cooking,
-    boiling, adding; then the assembly). If that corners the robot too, the expert's whole
-    search runs once more with :data:`LAST_RESORT_NODES` expansions. The result is a valid
-    plan, not always a shortest one; ``None`` when even that fails.
+    :data:`PLAN_NODES` expansions each. If it gives up, its dish-by-dish search runs again with
+    :data:`STAGED_NODES` per dish. Failing that, the dishes (the goal's independent parts) are
+    planned one after another, each keeping the ones before, and a dish the search cannot reach
+    at once is reached one literal at a time (processing first: cutting, cooking, boiling,
+    adding; then the assembly). The result is a valid plan, not always a shortest one; ``None``
+    when even that fails.
     """
     if is_goal(state):
         return ()
-    everything = tuple(range(len(state.goal.literals)))
-    found = _search(state, everything, PLAN_NODES)
+    found = _search(state, tuple(range(len(state.goal.literals))), PLAN_NODES)
+    if found is None:
+        try:
+            found = staged_plan(state, max_nodes=STAGED_NODES, weights=(2.0,))
+        except HarecapError:  # a dish out of reach
+            found = None
     if found is None:
         found = _piecewise(state)
-    if found is None:
-        found = _search(state, everything, LAST_RESORT_NODES)
     return found
 
 
