@@ -235,3 +235,17 @@ def test_sim_flags_on_a_sim_config_and_their_errors(tmp_path: Path) -> None:
         flag_updates(model="sim", sim_profile="lucky")
     with pytest.raises(ConfigError, match="--base-url and --no-cache are for a model server"):
         flag_updates(model="sim", base_url="http://localhost:8000/v1")
+
+
+@pytest.mark.slow
+def test_experiment_with_model_sim(tmp_path: Path, robotouille_data: Path) -> None:
+    args = ["experiment", str(CONFIGS / "recap-robotouille-sync.yaml"), "--model", "sim",
+            "--sim-seed", "3", "--set", f"env.data_dir={robotouille_data}",
+            "--tasks", "synchronous/0_*", "--limit", "2", "--support", "1", "--no-heldout",
+            "-o", str(tmp_path / "exp"), "-q"]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "sim:default [SIMULATED] | recap |" in result.stdout
+    for stage in ("recap", "harecap-s1"):
+        model = json.loads((tmp_path / "exp" / stage / "manifest.json").read_text())["config"]
+        assert (model["model"]["kind"], model["model"]["seed"]) == ("sim", 3)

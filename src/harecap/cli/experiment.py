@@ -8,7 +8,21 @@ from typing import Annotated
 import typer
 
 from harecap.cli.common import err_console
-from harecap.cli.run import DEFAULT_ROOT, RichProgress, flag_updates
+from harecap.cli.run import (
+    DEFAULT_ROOT,
+    BaseUrl,
+    Limit,
+    ModelName,
+    NoCache,
+    Overrides,
+    Quiet,
+    RichProgress,
+    SimProfile,
+    SimSeed,
+    TaskGlobs,
+    Workers,
+    flag_updates,
+)
 from harecap.config import config_from_data, config_hash, load_config
 from harecap.errors import ConfigError, DataNotFoundError
 from harecap.report.build import build_report, write_report
@@ -26,10 +40,7 @@ def register(app: typer.Typer) -> None:
 
 def experiment(
     config: Annotated[Path, typer.Argument(help="The ReCAP baseline config (YAML).")],
-    overrides: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="Override a config key: a.b=value (value parsed as JSON)."),
-    ] = None,
+    overrides: Overrides = None,
     out: Annotated[
         Path | None,
         typer.Option("-o", "--out", help="Experiment folder (default: runs/experiment-...)."),
@@ -45,22 +56,16 @@ def experiment(
     heldout: Annotated[
         bool, typer.Option(help="Also learn rules on disjoint episodes (two folds).")
     ] = True,
-    workers: Annotated[
-        int | None, typer.Option("-w", "--workers", help="Episodes at once (one shared model).")
-    ] = None,
-    limit: Annotated[int | None, typer.Option(help="Play the first N selected tasks.")] = None,
-    tasks: Annotated[
-        list[str] | None, typer.Option("--tasks", help="Glob on task ids (repeatable).")
-    ] = None,
-    no_cache: Annotated[
-        bool, typer.Option("--no-cache", help="Do not use the response cache.")
-    ] = False,
-    base_url: Annotated[
-        str | None, typer.Option("--base-url", help="OpenAI-compatible server URL.")
-    ] = None,
-    model: Annotated[str | None, typer.Option("--model", help="Model name to request.")] = None,
+    workers: Workers = None,
+    limit: Limit = None,
+    tasks: TaskGlobs = None,
+    no_cache: NoCache = False,
+    base_url: BaseUrl = None,
+    model: ModelName = None,
+    sim_seed: SimSeed = None,
+    sim_profile: SimProfile = None,
     seed: Annotated[int, typer.Option(help="Seed of the report's bootstrap.")] = 0,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")] = False,
+    quiet: Quiet = False,
 ) -> None:
     """ReCAP baseline, rules from its successes, HaReCAP at each m, the report.
 
@@ -71,6 +76,8 @@ def experiment(
     Example:
         harecap experiment configs/recap-robotouille-sync.yaml --limit 20
             --base-url http://localhost:8000/v1 --model Qwen/Qwen3.5-27B -w 8
+
+        harecap experiment configs/recap-robotouille-sync.yaml --limit 6 --model sim
     """
     cfg = load_config(
         config,
@@ -82,6 +89,8 @@ def experiment(
             no_cache=no_cache,
             base_url=base_url,
             model=model,
+            sim_seed=sim_seed,
+            sim_profile=sim_profile,
         ),
     )
     folder = out or DEFAULT_ROOT / f"experiment-{config.stem}-{config_hash(cfg)[:8]}"

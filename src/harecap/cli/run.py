@@ -28,6 +28,37 @@ from harecap.sim import PROFILE_NAMES, SimConfig
 DEFAULT_ROOT = Path("runs")
 """Where run directories go when ``-o`` is not given (relative to the working directory)."""
 
+# Options `run` shares with `experiment` (one declaration each).
+Overrides = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="Override a config key: a.b=value (value parsed as JSON)."),
+]
+Workers = Annotated[
+    int | None, typer.Option("-w", "--workers", help="Episodes at once (one shared model).")
+]
+Limit = Annotated[int | None, typer.Option(help="Play the first N selected tasks.")]
+TaskGlobs = Annotated[
+    list[str] | None, typer.Option("--tasks", help="Glob on task ids (repeatable).")
+]
+NoCache = Annotated[bool, typer.Option("--no-cache", help="Do not use the response cache.")]
+BaseUrl = Annotated[str | None, typer.Option("--base-url", help="OpenAI-compatible server URL.")]
+ModelName = Annotated[
+    str | None,
+    typer.Option(
+        "--model", help="Model name to request; 'sim' plays harecap's simulated LLM instead."
+    ),
+]
+SimSeed = Annotated[
+    int | None, typer.Option("--sim-seed", help="Seed of the simulated LLM (with --model sim).")
+]
+SimProfile = Annotated[
+    str | None,
+    typer.Option(
+        "--sim-profile", help=f"Error profile of the simulated LLM: {', '.join(PROFILE_NAMES)}."
+    ),
+]
+Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")]
+
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the main app."""
@@ -36,21 +67,14 @@ def register(app: typer.Typer) -> None:
 
 def run(
     config: Annotated[Path, typer.Argument(help="Run config (YAML), e.g. configs/*.yaml.")],
-    overrides: Annotated[
-        list[str] | None,
-        typer.Option("--set", help="Override a config key: a.b=value (value parsed as JSON)."),
-    ] = None,
+    overrides: Overrides = None,
     out: Annotated[
         Path | None,
         typer.Option("-o", "--out", help="Run directory (default: runs/CONFIG-HASH)."),
     ] = None,
-    workers: Annotated[
-        int | None, typer.Option("-w", "--workers", help="Episodes at once (one shared model).")
-    ] = None,
-    limit: Annotated[int | None, typer.Option(help="Play the first N selected tasks.")] = None,
-    tasks: Annotated[
-        list[str] | None, typer.Option("--tasks", help="Glob on task ids (repeatable).")
-    ] = None,
+    workers: Workers = None,
+    limit: Limit = None,
+    tasks: TaskGlobs = None,
     shard: Annotated[str | None, typer.Option(help="Play part i of n: i/n (from 1).")] = None,
     resume: Annotated[
         bool, typer.Option(help="Skip finished episodes; --no-resume plays all again.")
@@ -61,29 +85,12 @@ def run(
     force: Annotated[
         bool, typer.Option("--force", help="Add to a run directory of another config.")
     ] = False,
-    no_cache: Annotated[
-        bool, typer.Option("--no-cache", help="Do not use the response cache.")
-    ] = False,
-    base_url: Annotated[
-        str | None, typer.Option("--base-url", help="OpenAI-compatible server URL.")
-    ] = None,
-    model: Annotated[
-        str | None,
-        typer.Option(
-            "--model", help="Model name to request; 'sim' plays harecap's simulated LLM instead."
-        ),
-    ] = None,
-    sim_seed: Annotated[
-        int | None, typer.Option("--sim-seed", help="Seed of the simulated LLM (with --model sim).")
-    ] = None,
-    sim_profile: Annotated[
-        str | None,
-        typer.Option(
-            "--sim-profile",
-            help="Error profile of the simulated LLM: perfect, careful, default, sloppy.",
-        ),
-    ] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    no_cache: NoCache = False,
+    base_url: BaseUrl = None,
+    model: ModelName = None,
+    sim_seed: SimSeed = None,
+    sim_profile: SimProfile = None,
+    quiet: Quiet = False,
 ) -> None:
     """Run every selected task of a suite and write a resumable run directory.
 
