@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from harecap.cli.common import play_at_prompt
 from harecap.envs.alfworld import AlfworldEnv, find_task, load_suite
 from harecap.envs.alfworld.dialect import Dialect
 from harecap.envs.alfworld.dump import dump_episode
@@ -61,28 +62,10 @@ def play_alfworld(
     task = find_task(game, data_dir)
     with AlfworldEnv(data_dir, dialect=_dialect(dialect), keep_loc_prefix=keep_loc_prefix) as env:
         reset = env.reset(task)
-        observation, steps = reset.observation, 0
         typer.echo(f"{task.id} (native dialect: {reset.info['native_dialect']})\n")
-        typer.echo(observation.text)
-        while True:
-            typer.echo("\nValid actions:")
-            for i, action in enumerate(observation.valid_actions, 1):
-                typer.echo(f"  {i:2}. {action}")
-            try:
-                line = input("> ").strip()
-            except EOFError:
-                break
-            if line in ("quit", "exit"):
-                break
-            if line.isdigit() and 1 <= int(line) <= len(observation.valid_actions):
-                line = observation.valid_actions[int(line) - 1]
-            result = env.step(line)
-            observation, steps = result.observation, steps + 1
-            typer.echo(observation.text)
-            if result.terminated:
-                typer.echo(f"\nWon in {steps} steps.")
-                return
-        typer.echo(f"\nStopped after {steps} steps, not won.")
+        typer.echo(reset.observation.text)
+        steps, won = play_at_prompt(env, reset.observation)
+    typer.echo(f"\nWon in {steps} steps." if won else f"\nStopped after {steps} steps, not won.")
 
 
 def dump_alfworld(

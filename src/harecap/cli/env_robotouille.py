@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from harecap.cli.common import play_at_prompt
 from harecap.core import Task
 from harecap.envs.robotouille import RobotouilleEnv, load_suite
 from harecap.envs.robotouille.dump import dump_episode, read_actions
@@ -58,28 +59,10 @@ def play_robotouille(
     env = RobotouilleEnv(data_dir, goal_line=goal_line)
     reset = env.reset(Task(id=f"{task}/{seed}", env="robotouille", suite="", goal="", seed=seed))
     typer.echo(f"{task} seed {seed} (layout seed {reset.info['effective_seed']})\n")
-    observation, steps = reset.observation, 0
-    typer.echo(observation.text)
-    while True:
-        typer.echo("")
-        for i, action in enumerate(observation.valid_actions, 1):
-            typer.echo(f"  {i:2}. {action}")
-        try:
-            line = input("> ").strip()
-        except EOFError:
-            break
-        if line in ("quit", "exit"):
-            break
-        if line.isdigit() and 1 <= int(line) <= len(observation.valid_actions):
-            line = observation.valid_actions[int(line) - 1]
-        result = env.step(line)
-        observation = result.observation
-        if result.info["valid_action"]:
-            steps += 1
-        typer.echo(f"\n[step {steps}]\n{observation.text}")
-        if result.terminated:
-            typer.echo(f"\nGoal reached in {steps} steps.")
-            break
+    typer.echo(reset.observation.text)
+    steps, success = play_at_prompt(env, reset.observation)
+    if success:
+        typer.echo(f"\nGoal reached in {steps} steps.")
 
 
 def dump_robotouille(
