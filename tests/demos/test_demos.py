@@ -226,7 +226,7 @@ def test_stored_actions_are_expert_plans(robotouille_data: Path, alfworld_data: 
     from harecap.envs.alfworld import walkthrough
     from harecap.envs.robotouille import expert_plan, load_suite
 
-    record = read_record("robotouille")
+    record = read_record("robotouille_cheese_onion_sandwich")
     task = next(
         t
         for t in load_suite("robotouille/synchronous_train", robotouille_data)
@@ -241,13 +241,18 @@ def test_stored_actions_are_expert_plans(robotouille_data: Path, alfworld_data: 
 
 def test_cli_show(tmp_path: Path) -> None:
     runner = CliRunner()
-    result = runner.invoke(app, ["demos", "show", "robotouille"])
+    result = runner.invoke(app, ["demos", "show", "robotouille_cheese_onion_sandwich"])
     assert result.exit_code == 0, result.output
-    assert "demo robotouille: synchronous_train/0_cheese_onion_sandwich/26" in result.output
+    assert (
+        "demo robotouille_cheese_onion_sandwich: synchronous_train/0_cheese_onion_sandwich/26"
+        in result.output
+    )
     flat = runner.invoke(app, ["demos", "show", "alfworld_pick_two_obj_and_place", "--flat"])
     assert flat.exit_code == 0
     assert flat.output.startswith("You will interact with a household")
-    bad: Any = runner.invoke(app, ["demos", "show", "robotouille", "--agent", "x"])
+    bad: Any = runner.invoke(
+        app, ["demos", "show", "robotouille_cheese_onion_sandwich", "--agent", "x"]
+    )
     assert bad.exit_code != 0
 
 
@@ -269,5 +274,7 @@ def test_cli_build_replay(robotouille_data: Path, tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     from harecap.demos import data_dir
 
-    built = (tmp_path / "robotouille.json").read_text(encoding="utf-8")
-    assert built == (data_dir() / "robotouille.json").read_text(encoding="utf-8")
+    built = (tmp_path / "robotouille_cheese_onion_sandwich.json").read_text(encoding="utf-8")
+    assert built == (data_dir() / "robotouille_cheese_onion_sandwich.json").read_text(
+        encoding="utf-8"
+    )

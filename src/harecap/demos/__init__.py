@@ -36,7 +36,10 @@ ALFWORLD_TASK_TYPES = (
 )
 """ALFWorld's six task types; each has its own demo, as in the original."""
 
-DEMO_NAMES: tuple[str, ...] = ("robotouille", *(f"alfworld_{t}" for t in ALFWORLD_TASK_TYPES))
+DEMO_NAMES: tuple[str, ...] = (
+    "robotouille_cheese_onion_sandwich",
+    *(f"alfworld_{t}" for t in ALFWORLD_TASK_TYPES),
+)
 """Every demo file, without ``.json``."""
 
 DemoAgent = Literal["recap", "react", "cot"]
@@ -46,10 +49,10 @@ def demo_name(pack: PackName, task_type: str | None = None) -> str:
     """The demo a pack uses: one for Robotouille (both splits), one per ALFWorld task type.
 
     >>> demo_name("robotouille_async"), demo_name("alfworld", "pick_two_obj_and_place")
-    ('robotouille', 'alfworld_pick_two_obj_and_place')
+    ('robotouille_cheese_onion_sandwich', 'alfworld_pick_two_obj_and_place')
     """
     if pack in ("robotouille_sync", "robotouille_async"):
-        return "robotouille"
+        return "robotouille_cheese_onion_sandwich"
     if pack != "alfworld":
         raise ConfigError(f"unknown prompt pack {pack!r}")
     if task_type not in ALFWORLD_TASK_TYPES:

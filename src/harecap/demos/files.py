@@ -36,7 +36,7 @@ def build_files(
     files: dict[str, str] = {}
     if "robotouille" in wanted:
         trace = robotouille_trace(robotouille_dir, planner=robotouille_planner)
-        files["robotouille"] = dumps(demo_record(trace, "robotouille_sync"))
+        files["robotouille_cheese_onion_sandwich"] = dumps(demo_record(trace, "robotouille_sync"))
     if "alfworld" in wanted:
         traces = alfworld_traces(alfworld_dir, planner=alfworld_planner)
         for task_type, trace in traces.items():
