@@ -478,16 +478,11 @@ class _MacroSuccessors:
         player = next(iter(locs))[1]
         atoms = (ticked.atoms - locs) | {("loc", player, dest) for dest in moves}
         index = index_atoms(atoms)
-        position = ticked.table.position
         found: list[tuple[Grounding, Grounding]] = []
         for rel in self.relocatable:
             action = ticked.domain.actions[rel.index]
-            matches = match_action(action, atoms, index, ticked.table)
-            # In upstream order, as :func:`groundings` lists them: the matcher walks sets,
-            # whose order changes with the string hash seed, and the order decides which
-            # of several equally short plans the search returns.
-            matches.sort(key=lambda args: [position[a] for a in args])
-            for args in matches:
+            # In upstream order: the order decides which of several equally short plans wins.
+            for args in match_action(action, atoms, index, ticked.table):
                 g2 = Grounding(action, args, action.text_format.format(*args))
                 found.append((moves[args[rel.station_param]], g2))
         return found

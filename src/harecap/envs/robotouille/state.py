@@ -158,12 +158,9 @@ def _faces(player: Placement, station: Placement) -> bool:
 def groundings(state: State) -> list[Grounding]:
     """The valid actions of ``state`` in upstream order."""
     index = index_atoms(state.atoms)
-    position = state.table.position
     out: list[Grounding] = []
     for action in state.domain.actions:
         found = match_action(action, state.atoms, index, state.table)
-        if len(found) > 1:
-            found.sort(key=lambda args: [position[a] for a in args])
         out.extend(Grounding(action, args, render_action(action, args)) for args in found)
     return out
 
@@ -187,13 +184,19 @@ def match_action(
     """All argument tuples (in ``action.params`` order) meeting the preconditions in ``atoms``.
 
     ``index`` is ``atoms`` grouped by predicate (see :func:`~goal.index_atoms`). Arguments are
-    distinct objects of the parameters' types, as upstream's groundings are.
+    distinct objects of the parameters' types, as upstream's groundings are. The tuples come in
+    upstream order (by the objects' positions): the matcher walks sets, whose order changes with
+    the string hash seed, and callers such as the expert's tie-breaking need a fixed order.
     """
     if any(step.predicate not in index for step in action.plan.steps):
         return []
     matcher = _Matcher(action, atoms, index, table)
     matcher.join(0)
-    return matcher.found
+    found = matcher.found
+    if len(found) > 1:
+        position = table.position
+        found.sort(key=lambda args: [position[a] for a in args])
+    return found
 
 
 class _Matcher:
