@@ -213,6 +213,39 @@ class Grounder(Protocol):
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class PlanDecision:
+    """A planner's answer for a new non-leaf subtask: a reused decomposition, or an abstention."""
+
+    subtasks: tuple[str, ...]
+    """The ordered subtask list to use instead of the DOWN call; ``()`` to abstain."""
+    planner: str
+    """Which planner decided, e.g. ``"plans"``."""
+    reason: str
+    """``"fired"`` when ``subtasks`` is set; otherwise a short code saying which check failed."""
+    rule_id: str | None = None
+    support: int | None = None
+    details: Mapping[str, Any] = field(default_factory=dict)
+    """Audit data: the matched keys, the id bindings and where each bound id was found."""
+
+    @property
+    def fired(self) -> bool:
+        """True when the planner chose a decomposition."""
+        return bool(self.subtasks)
+
+
+class Planner(Protocol):
+    """Maps a new non-leaf subtask to a reused decomposition without a model call, or abstains.
+
+    A plan reflex: asked before a node's DOWN call, after every grounder abstained. It may only
+    use object ids that occur in the current observation or its valid actions.
+    """
+
+    @property
+    def name(self) -> str: ...
+    def plan(self, subtask: str, observation: Observation) -> PlanDecision: ...
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Act:
     """The agent's decision to execute one action, with where it came from."""
 

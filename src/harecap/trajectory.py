@@ -282,6 +282,30 @@ class GroundAbstain(_Event):
     details: dict[str, Any] = Field(default_factory=dict)
 
 
+class PlanReflex(_Event):
+    """A planner reused a learned decomposition for a new non-leaf node instead of a DOWN call."""
+
+    kind: Literal["plan_reflex"] = "plan_reflex"
+    node_id: str | None = None
+    task: str
+    planner: str
+    subtasks: list[str]
+    rule_id: str | None = None
+    support: int | None = None
+    details: dict[str, Any] = Field(default_factory=dict)
+
+
+class PlanAbstain(_Event):
+    """A planner declined a new non-leaf node; ``reason`` names the check that failed."""
+
+    kind: Literal["plan_abstain"] = "plan_abstain"
+    node_id: str | None = None
+    task: str
+    planner: str
+    reason: str
+    details: dict[str, Any] = Field(default_factory=dict)
+
+
 class ShadowCheck(_Event):
     """Shadow mode: a rule fired and the model was also asked; did they agree?"""
 
@@ -375,6 +399,8 @@ Event = Annotated[
     | NodePop
     | GroundFire
     | GroundAbstain
+    | PlanReflex
+    | PlanAbstain
     | ShadowCheck
     | Action
     | WindowTrim

@@ -30,7 +30,7 @@ def many(sim_runs: tuple[Path, Path], tmp_path_factory: pytest.TempPathFactory) 
         (run / "episodes").mkdir(parents=True, exist_ok=True)
         (run / "episodes" / f"copy{i:03}.jsonl").write_text(text)
     # A killed episode: no episode_end, an event kind no harecap writes yet, a torn last line.
-    extra = {"v": 1, "ts": 1.0, "kind": "plan_reflex", "node_id": "n0", "pattern": "p-42"}
+    extra = {"v": 1, "ts": 1.0, "kind": "macro_step", "node_id": "n0", "pattern": "p-42"}
     killed = [json.dumps({**start, "task_id": "killed"}) + "\n", *lines[1:-1], json.dumps(extra)]
     (run / "episodes" / "killed.jsonl").write_text("".join(killed) + '\n{"v": 1, "ki')
     return build_site([run], run.parent / "site")
@@ -62,6 +62,6 @@ def test_an_unfinished_episode_shows_what_it_did(page: Page, many: Site) -> None
     assert page.page.locator("#timeline .tl.end").count() == 0
     assert "did not finish" in page.page.inner_text("#timeline .tl.unfinished")
     notes = page.page.locator("#timeline .note-row").all_inner_texts()
-    assert any("plan_reflex" in n and "pattern=p-42" in n for n in notes)
-    assert page.page.locator("li[data-node=n0] > .row .badge.note", has_text="plan_reflex").count()
+    assert any("macro_step" in n and "pattern=p-42" in n for n in notes)
+    assert page.page.locator("li[data-node=n0] > .row .badge.note", has_text="macro_step").count()
     page.shot("episode-unfinished")

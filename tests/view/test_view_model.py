@@ -102,7 +102,7 @@ def harecap_events() -> list[Event | dict[str, Any]]:
         ),
         step(1, "n1", "Pick up bread1", "rule", rule_id="r-abc"),
         NodePop(node_id="n1", reason="executed"),
-        {"v": 1, "ts": 1.0, "kind": "plan_reflex", "node_id": "n0", "pattern": "p-1"},
+        {"v": 1, "ts": 1.0, "kind": "macro_step", "node_id": "n0", "pattern": "p-1"},
         call(1, "n0", "leaf_up", subtasks=["Move r1 to t1", "stack it", "check"]),
         NodePush(node_id="n2", parent_id="n0", depth=1, task="Move r1 to t1", call_id=1),
         GroundFire(
@@ -171,7 +171,7 @@ def test_plan_tree_costs_and_grounding(tmp_path: Path) -> None:
     assert root.tokens == 1050 + 3 * 110
     assert (root.subtree_calls, root.subtree_tokens) == (6, 1050 + 3 * 110 + 305 + 110)
     assert root.grounding is None  # an inner node nobody tried to ground
-    assert [n.kind for n in root.notes] == ["plan_reflex"]
+    assert [n.kind for n in root.notes] == ["macro_step"]
     rule = nodes["n1"].grounding
     assert rule is not None
     assert (rule.source, rule.rule_id, rule.score, rule.action) == (
@@ -197,12 +197,12 @@ def test_plan_tree_costs_and_grounding(tmp_path: Path) -> None:
 def test_unknown_kinds_and_fields_are_kept_and_shown(tmp_path: Path) -> None:
     trace = read_trace(write(tmp_path / "e.jsonl", harecap_events()))
     others = [e for e in trace.events if isinstance(e, Other)]
-    # plan_reflex is a kind the trajectory models do not know; both window trims (one with
+    # macro_step is a kind the trajectory models do not know; both window trims (one with
     # reason server_context) are known events, and every one of them is shown as a note.
-    assert [(o.kind, o.node_id) for o in others] == [("plan_reflex", "n0")]
+    assert [(o.kind, o.node_id) for o in others] == [("macro_step", "n0")]
     items = timeline(trace.events)
     notes = [i for i in items if i["type"] == "note"]
-    assert [n["kind"] for n in notes] == ["plan_reflex", "window_trim", "window_trim", "llm_error"]
+    assert [n["kind"] for n in notes] == ["macro_step", "window_trim", "window_trim", "llm_error"]
     assert notes[3]["node"] == "n3"
     assert "error=HTTP 500" in notes[3]["text"]
     assert "status=500" in notes[3]["text"]
