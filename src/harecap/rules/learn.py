@@ -25,6 +25,7 @@ from harecap.core import IdSyntax
 from harecap.errors import ConfigError
 from harecap.rules.canonical import Canonical, IdMatcher
 from harecap.rules.library import LibrarySettings, Rule, RuleLibrary
+from harecap.rules.plans import episode_down_examples, learn_plans
 from harecap.trajectory import Action, Episode
 
 DEFAULT_SOURCES: tuple[str, ...] = ("llm", "exact_shortcut")
@@ -127,8 +128,12 @@ def learn_library(
     max_examples: int = 3,
     source_runs: Sequence[str] = (),
     typed_ids: bool = True,
+    plans: bool = True,
 ) -> RuleLibrary:
     """Learn a library from the successful episodes among harecap trajectories.
+
+    With ``plans`` (the default) it also learns plan rules from the episodes' DOWN calls
+    (:func:`harecap.rules.plans.learn_plans`, the library's ``plans`` section).
 
     Args:
         episodes: Episodes, e.g. ``trajectory.read_episodes([run_dir])``.
@@ -138,14 +143,16 @@ def learn_library(
         max_examples: Raw ``(task, action)`` examples kept per rule.
         source_runs: Where the episodes came from, recorded in the settings.
         typed_ids: Keys keep the ids' types (the paper); ``False``: bare ``#`` placeholders.
+        plans: Learn plan rules too.
 
     Raises:
         ConfigError: an episode has no id syntax and ``ids`` is not given, or the episodes
             disagree on the env or the id syntax.
     """
     counted = _EpisodeCounter()
-    return _learn(
-        leaf_events(counted.count(episodes)),
+    kept: list[Episode] = []
+    library = _learn(
+        leaf_events(counted.count(_keep(episodes, kept if plans else None))),
         sources=sources,
         ids=ids,
         min_episodes=min_episodes,
@@ -154,6 +161,36 @@ def learn_library(
         episode_counts=counted,
         typed_ids=typed_ids,
     )
+    syntax = library.settings.id_syntax or ids or _recorded_syntax(kept)
+    if not plans or syntax is None:
+        return library
+    stats: Counter[str] = Counter(library.stats)
+    learned = learn_plans(
+        episode_down_examples(kept),
+        syntax,
+        typed_ids=typed_ids,
+        min_episodes=min_episodes,
+        max_examples=max_examples,
+        stats=stats,
+    )
+    return RuleLibrary(
+        library.rules, settings=library.settings, stats=dict(stats), plans=learned.plans
+    )
+
+
+def _keep(episodes: Iterable[Episode], into: list[Episode] | None) -> Iterator[Episode]:
+    for episode in episodes:
+        if into is not None:
+            into.append(episode)
+        yield episode
+
+
+def _recorded_syntax(episodes: Sequence[Episode]) -> IdSyntax | None:
+    for episode in episodes:
+        start = episode.start
+        if start.id_pattern:
+            return IdSyntax(pattern=start.id_pattern, type_group=start.id_type_group)
+    return None
 
 
 def learn_from_leaf_events(

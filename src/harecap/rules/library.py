@@ -2,8 +2,10 @@
 
 A library file is one JSON object: ``format``, ``version``, ``settings`` (how it was built),
 ``stats`` (what the builder saw) and ``rules``, one rule per line, sorted by task key then action
-key, each rule's keys sorted. A changed rule is therefore one changed line in a diff. See
-``docs/rules.md`` for the field reference.
+key, each rule's keys sorted. A changed rule is therefore one changed line in a diff. An optional
+``plans`` list (plan reflexes, :mod:`harecap.rules.plans`) follows, written only when the library
+has plan rules, so a file without plans reads and hashes as before. See ``docs/rules.md`` for the
+field reference.
 """
 
 from __future__ import annotations
@@ -12,11 +14,11 @@ import hashlib
 import json
 import os
 import tempfile
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -67,6 +69,54 @@ class Rule:
         return rule_id(self.task_key, self.action_key)
 
 
+def plan_id(task_key: str, parents: int, keys: Sequence[str]) -> str:
+    """Short content hash of a plan rule: parent task key, its id count and its subtask keys.
+
+    >>> plan_id("bring tomato# to sink#", 2, ["move {F0} from {F1} to {P1}", "place {P0} on {P1}"])
+    'dd4e715eabf8'
+    """
+    text = "\0".join([task_key, str(parents), *keys])
+    return hashlib.sha256(f"plan\0{text}".encode()).hexdigest()[:12]
+
+
+class PlanExample(NamedTuple):
+    """One recorded DOWN call a plan rule was learned from."""
+
+    episode_id: str
+    task: str
+    subtasks: tuple[str, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlanRule:
+    """A canonical decomposition: a non-leaf task key -> an ordered list of subtask templates.
+
+    Templates name ids by slot: ``{P0}``.. are the parent task's ids in order of first mention,
+    ``{F0}``.. the other ids the subtasks mention, found in a new observation by ``binders``.
+    """
+
+    task_key: str
+    """Canonical key of the parent task, e.g. ``"bring tomato# to sink#"``."""
+    parents: int
+    """Distinct ids of the parent task (slots ``P0``..)."""
+    subtasks: tuple[str, ...]
+    """Output templates, the most common surface form, e.g. ``("Move {F0} from {F1} to {P1}",)``."""
+    keys: tuple[str, ...]
+    """Canonical key of each subtask with slot names (the decomposition's identity)."""
+    binders: tuple[tuple[str, ...], ...] = ()
+    """Per free slot ``F0``.., the binders common to every example (``only:robot``,
+    ``fact:{F0} is at {F1}``), sorted."""
+    support: int
+    """Distinct successful episodes in which this decomposition was chosen for this task key."""
+    episodes: tuple[str, ...] = ()
+    examples: tuple[PlanExample, ...] = ()
+
+    @property
+    def id(self) -> str:
+        """Content hash of the keys (:func:`plan_id`)."""
+        return plan_id(self.task_key, self.parents, self.keys)
+
+
 class LibrarySettings(BaseModel):
     """How a library was built; saved in the file so a library explains itself."""
 
@@ -109,7 +159,7 @@ class RuleLibrary:
         ConfigError: two rules have the same keys, or a support is negative.
     """
 
-    __slots__ = ("_by_id", "_by_task", "_rules", "_settings", "_stats")
+    __slots__ = ("_by_id", "_by_task", "_plans", "_plans_by_task", "_rules", "_settings", "_stats")
 
     def __init__(
         self,
@@ -117,6 +167,7 @@ class RuleLibrary:
         *,
         settings: LibrarySettings | None = None,
         stats: Mapping[str, int] | None = None,
+        plans: Iterable[PlanRule] = (),
     ) -> None:
         ordered = tuple(sorted(rules, key=lambda r: (r.task_key, r.action_key)))
         by_task: dict[str, list[Rule]] = {}
@@ -145,6 +196,26 @@ class RuleLibrary:
             }
         )
         self._by_id: Mapping[str, Rule] = MappingProxyType(by_id)
+        self._plans = tuple(sorted(plans, key=lambda p: (p.task_key, p.parents, p.keys)))
+        plans_by_task: dict[str, list[PlanRule]] = {}
+        plan_ids: set[str] = set()
+        for plan in self._plans:
+            if plan.support < 0:
+                raise ConfigError(f"plan {plan.id}: support must be >= 0, got {plan.support}")
+            if plan.id in plan_ids:
+                raise ConfigError(f"plan ({plan.task_key!r} -> {plan.keys}) appears twice")
+            if len(plan.subtasks) != len(plan.keys):
+                raise ConfigError(
+                    f"plan {plan.id}: {len(plan.subtasks)} subtasks but {len(plan.keys)} keys"
+                )
+            plan_ids.add(plan.id)
+            plans_by_task.setdefault(plan.task_key, []).append(plan)
+        self._plans_by_task: Mapping[str, tuple[PlanRule, ...]] = MappingProxyType(
+            {
+                key: tuple(sorted(group, key=lambda p: (-p.support, p.keys)))
+                for key, group in plans_by_task.items()
+            }
+        )
 
     @property
     def rules(self) -> tuple[Rule, ...]:
@@ -160,6 +231,15 @@ class RuleLibrary:
     def stats(self) -> Mapping[str, int]:
         """Counts from construction (episodes read, events kept and rejected by reason)."""
         return self._stats
+
+    @property
+    def plans(self) -> tuple[PlanRule, ...]:
+        """Every plan rule (plan reflexes), sorted by task key, then subtask keys."""
+        return self._plans
+
+    def plans_for(self, task_key: str) -> tuple[PlanRule, ...]:
+        """The plan rules of one parent task key, highest support first (``()`` if none)."""
+        return self._plans_by_task.get(task_key, ())
 
     def __repr__(self) -> str:
         return f"RuleLibrary({len(self._rules)} rules, {len(self._by_task)} task keys)"
@@ -234,6 +314,28 @@ class _RuleRecord(BaseModel):
     agree: int = Field(default=0, ge=0)
 
 
+class _PlanExampleRecord(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    episode: str
+    task: str
+    subtasks: tuple[str, ...]
+
+
+class _PlanRecord(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    id: str
+    task_key: str
+    parents: int = Field(ge=0)
+    subtasks: tuple[str, ...] = Field(min_length=1)
+    keys: tuple[str, ...] = Field(min_length=1)
+    binders: tuple[tuple[str, ...], ...] = ()
+    support: int = Field(ge=0)
+    episodes: tuple[str, ...] = ()
+    examples: tuple[_PlanExampleRecord, ...] = ()
+
+
 class _LibraryFile(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -242,6 +344,7 @@ class _LibraryFile(BaseModel):
     settings: LibrarySettings
     stats: dict[str, int] = Field(default_factory=dict)
     rules: list[_RuleRecord]
+    plans: list[_PlanRecord] = Field(default_factory=list)
 
 
 def _rule_record(rule: Rule) -> dict[str, Any]:
@@ -260,6 +363,23 @@ def _rule_record(rule: Rule) -> dict[str, Any]:
     return record
 
 
+def _plan_record(plan: PlanRule) -> dict[str, Any]:
+    return {
+        "binders": [list(b) for b in plan.binders],
+        "episodes": list(plan.episodes),
+        "examples": [
+            {"episode": e.episode_id, "subtasks": list(e.subtasks), "task": e.task}
+            for e in plan.examples
+        ],
+        "id": plan.id,
+        "keys": list(plan.keys),
+        "parents": plan.parents,
+        "subtasks": list(plan.subtasks),
+        "support": plan.support,
+        "task_key": plan.task_key,
+    }
+
+
 def to_json(library: RuleLibrary) -> str:
     """The library as file text: fixed top-level order, sorted keys, one rule per line."""
 
@@ -271,13 +391,15 @@ def to_json(library: RuleLibrary) -> str:
     ).replace("\n", "\n  ")
     stats = json.dumps(dict(library.stats), sort_keys=True, indent=2).replace("\n", "\n  ")
     rules = ",\n".join(f"    {dump(_rule_record(rule))}" for rule in library.rules)
+    plans = ",\n".join(f"    {dump(_plan_record(plan))}" for plan in library.plans)
+    plan_part = f',\n  "plans": [\n{plans}\n  ]' if plans else ""  # absent when no plans
     return (
         "{\n"
         f'  "format": {dump(FORMAT)},\n'
         f'  "version": {LIBRARY_VERSION},\n'
         f'  "settings": {settings},\n'
         f'  "stats": {stats},\n'
-        f'  "rules": [{chr(10) + rules + chr(10) + "  " if rules else ""}]\n'
+        f'  "rules": [{chr(10) + rules + chr(10) + "  " if rules else ""}]{plan_part}\n'
         "}\n"
     )
 
@@ -347,7 +469,32 @@ def from_data(data: Any, *, where: str = "<library>") -> RuleLibrary:
                 f"{len(record.episodes)} episodes"
             )
         rules.append(rule)
+    plans = [_plan(record, number, where) for number, record in enumerate(parsed.plans)]
     try:
-        return RuleLibrary(rules, settings=parsed.settings, stats=parsed.stats)
+        return RuleLibrary(rules, settings=parsed.settings, stats=parsed.stats, plans=plans)
     except ConfigError as e:
         raise ConfigError(f"{where}: {e}") from None
+
+
+def _plan(record: _PlanRecord, number: int, where: str) -> PlanRule:
+    plan = PlanRule(
+        task_key=record.task_key,
+        parents=record.parents,
+        subtasks=record.subtasks,
+        keys=record.keys,
+        binders=record.binders,
+        support=record.support,
+        episodes=record.episodes,
+        examples=tuple(PlanExample(e.episode, e.task, e.subtasks) for e in record.examples),
+    )
+    if record.id != plan.id:
+        raise ConfigError(
+            f"{where}: plans[{number}] has id {record.id!r} but its keys hash to {plan.id!r} "
+            "(the keys were edited by hand?)"
+        )
+    if record.episodes and len(record.episodes) != record.support:
+        raise ConfigError(
+            f"{where}: plans[{number}] ({plan.id}) has support {record.support} but lists "
+            f"{len(record.episodes)} episodes"
+        )
+    return plan

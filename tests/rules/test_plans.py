@@ -1,0 +1,305 @@
+"""Plan reflexes (rules side): learning decompositions from DOWN calls, binding ids, the file."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import pytest
+
+from harecap.core import Message, Observation, Planner
+from harecap.envs.robotouille import ROBOTOUILLE_IDS
+from harecap.errors import ConfigError
+from harecap.rules import learn_library, load_library
+from harecap.rules.canonical import IdMatcher
+from harecap.rules.library import PlanRule, Rule, RuleLibrary, from_data, to_json
+from harecap.rules.plans import DownExample, PlanGrounder, down_examples, learn_plans
+from harecap.trajectory import (
+    Action,
+    EpisodeEnd,
+    EpisodeStart,
+    JsonlRecorder,
+    LLMCall,
+    NodePush,
+    UsageRecord,
+    read_episode,
+    read_episodes,
+)
+from tests.rules.conftest import RT
+
+START = "robot1 is at fryer1\nrobot1 is holding tomato1\nsink1 is a sink\nfryer2 is a fryer"
+BRING = ("Move robot1 from fryer1 to sink1", "place tomato1 on sink1")
+
+
+def _example(episode_id: str, **kw: object) -> DownExample:
+    values: dict[str, object] = {
+        "episode_id": episode_id,
+        "success": True,
+        "task": "bring tomato1 to sink1",
+        "subtasks": BRING,
+        "observation": Observation(text=START),
+    }
+    values.update(kw)
+    return DownExample(**values)  # type: ignore[arg-type]
+
+
+def _call(call_id: int, node: str, depth: int, kind: str, subtasks: Sequence[str]) -> LLMCall:
+    return LLMCall(
+        call_id=call_id,
+        node_id=node,
+        depth=depth,
+        prompt_kind=kind,
+        messages=[],
+        raw="{}",
+        parsed={"think": "", "subtasks": list(subtasks)},
+        usage=UsageRecord(prompt_tokens=10, completion_tokens=5),
+    )
+
+
+def _write_episode(path: Path, episode_id: str, *, success: bool = True) -> Path:
+    """Root INIT, a DOWN at depth 1 before any step, a step, then a second depth-1 DOWN."""
+    recorder = JsonlRecorder(path)
+    recorder.record(
+        EpisodeStart(
+            episode_id=episode_id,
+            task_id=episode_id,
+            env="robotouille",
+            suite="robotouille/test",
+            goal="make lunch",
+            max_steps=20,
+            method="recap",
+            model="scripted",
+            id_pattern=RT.pattern,
+        )
+    )
+    init_messages = recorder.message_refs([Message("user", f"rules\n\n{START}\n\nGoal: lunch")])
+    recorder.record(NodePush(node_id="n0", parent_id=None, depth=0, task="make lunch"))
+    init = _call(0, "n0", 0, "init", ["bring tomato1 to sink1", "cut onion1"])
+    recorder.record(init.model_copy(update={"messages": init_messages}))
+    recorder.record(NodePush(node_id="n1", parent_id="n0", depth=1, task="bring tomato1 to sink1"))
+    recorder.record(_call(1, "n1", 1, "down", BRING))
+    recorder.record(NodePush(node_id="n2", parent_id="n1", depth=2, task=BRING[0], call_id=1))
+    recorder.record(
+        Action(
+            t=1,
+            action=BRING[0],
+            source="exact_shortcut",
+            node_id="n2",
+            valid_actions=[BRING[0], "Move robot1 from fryer1 to board1"],
+            observation="robot1 is at board1",
+        )
+    )
+    recorder.record(NodePush(node_id="n3", parent_id="n0", depth=1, task="cut onion1"))
+    recorder.record(_call(2, "n3", 1, "down", ["Cut onion1 on board1 using robot1"]))
+    recorder.record(NodePush(node_id="n4", parent_id="n0", depth=1, task="serve onion1"))
+    recorder.record(_call(3, "n4", 1, "down", ["go to table1", "place onion1 on table1"]))
+    recorder.record(
+        Action(
+            t=2,
+            action="Do nothing",
+            source="llm",
+            node_id="n4",
+            valid_actions=["Do nothing", "Move robot1 from board1 to table1"],
+            observation="later",
+        )
+    )
+    recorder.record(EpisodeEnd(success=success, steps=2, termination="goal"))
+    recorder.close()
+    return path
+
+
+def test_down_examples_are_non_root_multi_step_down_calls_with_their_observation(
+    tmp_path: Path,
+) -> None:
+    episode = read_episode(_write_episode(tmp_path / "e1.jsonl", "e1"))
+    found = list(down_examples(episode))
+    assert [(e.task, e.call_id) for e in found] == [
+        ("bring tomato1 to sink1", 1),  # the root's INIT and the one-action DOWN are not
+        ("serve onion1", 3),
+    ]
+    first, second = found
+    assert first.observation.text == f"rules\n\n{START}\n\nGoal: lunch"  # the first prompt
+    assert first.observation.valid_actions == (BRING[0], "Move robot1 from fryer1 to board1")
+    assert second.observation.text == "robot1 is at board1"  # the last step's observation
+    assert second.observation.valid_actions == ("Do nothing", "Move robot1 from board1 to table1")
+
+
+def test_learn_library_learns_plans_with_episode_level_support(tmp_path: Path) -> None:
+    for name, success in (("a", True), ("b", True), ("c", False)):
+        _write_episode(tmp_path / "run" / "episodes" / f"{name}.jsonl", name, success=success)
+    library = learn_library(read_episodes([tmp_path / "run"]))
+    by_task = {p.task_key: p for p in library.plans}
+    assert set(by_task) == {"bring tomato# to sink#", "serve onion#"}
+    bring = by_task["bring tomato# to sink#"]
+    assert bring.support == 2
+    assert bring.episodes == ("a", "b")
+    assert bring.subtasks == ("Move {F0} from {F1} to {P1}", "place {P0} on {P1}")
+    assert bring.keys == ("move {F0} from {F1} to {P1}", "place {P0} on {P1}")
+    assert bring.binders[0] == ("fact:{F0} is holding {P0}", "only:robot")
+    assert library.stats["plan_skipped_failed_episode"] == 2
+    assert library.stats["plans"] == 2
+    assert not learn_library(read_episodes([tmp_path / "run"]), plans=False).plans
+
+
+def test_support_counts_episodes_not_calls() -> None:
+    library = learn_plans([_example("e1"), _example("e1"), _example("e2")], RT)
+    (plan,) = library.plans
+    assert plan.support == 2
+    assert len(plan.examples) == 3
+
+
+def test_a_free_slot_without_a_common_binder_is_not_kept() -> None:
+    two_robots = Observation(text=START + "\nrobot2 is at sink1")
+    other = _example("e2", observation=Observation(text="robot1 is holding tomato1"))
+    kept = learn_plans([_example("e1"), _example("e3", observation=two_robots)], RT)
+    assert kept.plans
+    assert kept.plans[0].binders[0] == ("fact:{F0} is holding {P0}",)
+    library = learn_plans([_example("e1"), other], RT)  # no fact places the robot at F1
+    assert library.plans == ()
+    assert library.stats["plans_unbindable"] == 1
+
+
+def _planner(*examples: DownExample, min_support: int = 2) -> PlanGrounder:
+    return PlanGrounder(learn_plans(examples, RT), RT, min_support=min_support)
+
+
+def test_the_grounder_is_a_planner_and_fires_with_bindings() -> None:
+    planner: Planner = _planner(_example("e1"), _example("e2"))
+    now = Observation(
+        text="robot1 is at stove2\nrobot1 is holding tomato4",
+        valid_actions=("Place tomato4 on sink3 using robot1",),
+    )
+    decision = planner.plan("bring tomato4 to sink3", now)
+    assert planner.name == "plans"
+    assert decision.fired
+    assert decision.reason == "fired"
+    assert decision.subtasks == ("Move robot1 from stove2 to sink3", "place tomato4 on sink3")
+    assert decision.support == 2
+    assert decision.details["bindings"] == {
+        "P0": "tomato4",
+        "P1": "sink3",
+        "F0": "robot1",
+        "F1": "stove2",
+    }
+    assert decision.details["task_key"] == "bring tomato# to sink#"
+
+
+@pytest.mark.parametrize(
+    ("task", "text", "reason"),
+    [
+        ("bring the tomato over", START, "no_ids"),
+        ("cut onion1", START, "no_plan"),
+        ("bring tomato1 to sink1", "robot1 is at fryer1\nsink1 is a sink", "unbound"),
+        ("bring tomato1 to sink9", START, "unseen_id"),
+    ],
+)
+def test_abstain_reasons(task: str, text: str, reason: str) -> None:
+    decision = _planner(_example("e1"), _example("e2")).plan(task, Observation(text=text))
+    assert not decision.fired
+    assert (decision.reason, decision.subtasks, decision.planner) == (reason, (), "plans")
+
+
+def test_below_support_and_ambiguous() -> None:
+    once = _planner(_example("e1"))
+    assert once.plan("bring tomato1 to sink1", Observation(text=START)).reason == "below_support"
+    other = ("go to sink1", "place tomato1 on sink1")
+    both = _planner(_example("e1"), _example("e2", subtasks=other), min_support=1)
+    decision = both.plan("bring tomato1 to sink1", Observation(text=START))
+    assert decision.reason == "ambiguous"
+    assert len(decision.details["candidates"]) == 2
+
+
+def test_binding_is_unique_or_nothing() -> None:
+    planner = _planner(_example("e1"), _example("e2"))
+    crowd = Observation(
+        text=START.replace("robot1 is at fryer1", "robot1 is at fryer1\nrobot1 is at stove1")
+    )
+    assert planner.plan("bring tomato1 to sink1", crowd).reason == "unbound"
+
+
+def _library_with_plan() -> RuleLibrary:
+    plans = learn_plans([_example("e1"), _example("e2")], RT).plans
+    rule = Rule(task_key="cut onion#", action_key="cut onion# on board#", support=2)
+    return RuleLibrary([rule], plans=plans)
+
+
+def test_plans_round_trip_through_the_file(tmp_path: Path) -> None:
+    library = _library_with_plan()
+    library.save(tmp_path / "lib.json")
+    loaded = load_library(tmp_path / "lib.json")
+    assert loaded.plans == library.plans
+    assert to_json(loaded) == (tmp_path / "lib.json").read_text()
+    data = json.loads((tmp_path / "lib.json").read_text())
+    data["plans"][0]["keys"][0] = "go to {F1}"
+    with pytest.raises(ConfigError, match=r"plans\[0\] has id"):
+        from_data(data)
+
+
+def test_a_library_without_plans_keeps_its_old_file_text(tmp_path: Path) -> None:
+    rule = Rule(task_key="cut onion#", action_key="cut onion# on board#", support=2)
+    text = to_json(RuleLibrary([rule]))
+    assert '"plans"' not in text
+    old = tmp_path / "old.json"
+    old.write_text(text)
+    assert to_json(load_library(old)) == text
+
+
+def test_a_plan_rule_reads_back_as_the_same_plan() -> None:
+    plan = _library_with_plan().plans[0]
+    assert isinstance(plan, PlanRule)
+    again = from_data(json.loads(to_json(_library_with_plan()))).plans[0]
+    assert again.id == plan.id
+    assert again.binders == plan.binders
+
+
+@pytest.mark.slow
+def test_plans_from_real_sim_trajectories_bind_only_ids_in_sight(
+    robotouille_data: Path, tmp_path: Path
+) -> None:
+    from harecap.config import config_from_data
+    from harecap.runs.layout import RunDir
+    from harecap.runs.runner import run_suite
+
+    cfg = config_from_data(
+        {
+            "env": {"kind": "robotouille", "data_dir": str(robotouille_data), "goal_line": False},
+            "suite": {
+                "name": "robotouille/synchronous",
+                "tasks": ["synchronous/[01]_*"],
+                "seeds": [42, 84, 126],
+            },
+            "model": {"kind": "sim", "robotouille_dir": str(robotouille_data)},
+            "agent": {"kind": "recap", "prompt_pack": "robotouille_sync"},
+            "grounder": {"kind": "exact"},
+            "workers": 1,
+        }
+    )
+    results = run_suite(cfg, RunDir(tmp_path / "run"), command=["test"])
+    assert len(results) == 6
+    episodes = read_episodes([tmp_path / "run"])
+    library = learn_library(episodes)
+    assert library.plans, dict(library.stats)
+    assert library.stats["plan_kept_calls"] > 0
+    library.save(tmp_path / "lib.json")
+    loaded = load_library(tmp_path / "lib.json")
+    assert loaded.plans == library.plans
+    planner = PlanGrounder(loaded, ROBOTOUILLE_IDS, min_support=1)
+    untyped = IdMatcher(ROBOTOUILLE_IDS, typed=False)
+    fired = agreed = 0
+    for episode in episodes:
+        for example in down_examples(episode):
+            decision = planner.plan(example.task, example.observation)
+            if not decision.fired:
+                continue
+            fired += 1
+            agreed += decision.subtasks == example.subtasks
+            sight = {
+                i
+                for text in (example.observation.text, *example.observation.valid_actions)
+                for i in untyped.scan(text).ids
+            }
+            used = {i for s in decision.subtasks for i in untyped.scan(s).ids}
+            assert used <= sight, (example.task, decision.details)
+    assert fired > 0
+    assert agreed > 0  # in-sample, a call's own decomposition comes back
