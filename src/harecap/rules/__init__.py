@@ -36,11 +36,13 @@ from harecap.rules.learn import (
 from harecap.rules.library import (
     LIBRARY_VERSION,
     LibrarySettings,
+    PlanRule,
     Rule,
     RuleLibrary,
     load_library,
     rule_id,
 )
+from harecap.rules.plans import PlanGrounder, learn_plans
 
 __all__ = [
     "DEFAULT_SOURCES",
@@ -56,6 +58,8 @@ __all__ = [
     "LeafEvent",
     "LibrarySettings",
     "NoGrounder",
+    "PlanGrounder",
+    "PlanRule",
     "Rule",
     "RuleContribution",
     "RuleGrounder",
@@ -67,6 +71,7 @@ __all__ = [
     "learn_from_leaf_events",
     "learn_from_leaves",
     "learn_library",
+    "learn_plans",
     "load_library",
     "make_grounder",
     "read_leaf_events",

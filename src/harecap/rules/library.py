@@ -458,16 +458,7 @@ def from_data(data: Any, *, where: str = "<library>") -> RuleLibrary:
             checks=record.checks,
             agree=record.agree,
         )
-        if record.id != rule.id:
-            raise ConfigError(
-                f"{where}: rules[{number}] has id {record.id!r} but its keys hash to {rule.id!r} "
-                "(the keys were edited by hand?)"
-            )
-        if record.episodes and len(record.episodes) != record.support:
-            raise ConfigError(
-                f"{where}: rules[{number}] ({rule.id}) has support {record.support} but lists "
-                f"{len(record.episodes)} episodes"
-            )
+        _check_record(f"{where}: rules[{number}]", record.id, rule.id, record)
         rules.append(rule)
     plans = [_plan(record, number, where) for number, record in enumerate(parsed.plans)]
     try:
@@ -487,14 +478,19 @@ def _plan(record: _PlanRecord, number: int, where: str) -> PlanRule:
         episodes=record.episodes,
         examples=tuple(PlanExample(e.episode, e.task, e.subtasks) for e in record.examples),
     )
-    if record.id != plan.id:
+    _check_record(f"{where}: plans[{number}]", record.id, plan.id, record)
+    return plan
+
+
+def _check_record(what: str, stored: str, computed: str, record: _RuleRecord | _PlanRecord) -> None:
+    """A record's id must be its keys' hash, and its episodes (if listed) its support."""
+    if stored != computed:
         raise ConfigError(
-            f"{where}: plans[{number}] has id {record.id!r} but its keys hash to {plan.id!r} "
+            f"{what} has id {stored!r} but its keys hash to {computed!r} "
             "(the keys were edited by hand?)"
         )
     if record.episodes and len(record.episodes) != record.support:
         raise ConfigError(
-            f"{where}: plans[{number}] ({plan.id}) has support {record.support} but lists "
+            f"{what} ({computed}) has support {record.support} but lists "
             f"{len(record.episodes)} episodes"
         )
-    return plan
