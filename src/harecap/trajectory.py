@@ -377,6 +377,8 @@ class EpisodeEnd(_Event):
     n_grounding_calls: int = 0
     n_rule_fires: int = 0
     n_shortcuts: int = 0
+    n_plan_reflexes: int = 0
+    """``plan_reflex`` events: DOWN calls replaced by a reused decomposition."""
     usage: UsageRecord = Field(default_factory=UsageRecord)
     local_prompt_tokens: int | None = None
     llm_latency_s: float = 0.0
@@ -421,6 +423,8 @@ class Totals:
     n_grounding_calls: int
     n_rule_fires: int
     n_shortcuts: int
+    n_plan_reflexes: int
+    """DOWN calls a plan reflex replaced (``plan_reflex`` events)."""
     usage: UsageRecord
     """Summed server usage; cached/reasoning tokens are ``None`` if no call reported them."""
     calls_reporting_cache: int
@@ -438,12 +442,14 @@ def totals(events: Iterable[Event]) -> Totals:
     """
     calls: list[LLMCall] = []
     sources: list[str] = []
-    failed = 0
+    failed = plans = 0
     for event in events:
         if isinstance(event, LLMCall):
             calls.append(event)
         elif isinstance(event, FailedCall):
             failed += 1
+        elif isinstance(event, PlanReflex):
+            plans += 1
         elif isinstance(event, Action):
             sources.append(event.source)
     cached = [c.usage.cached_tokens for c in calls if c.usage.cached_tokens is not None]
@@ -455,6 +461,7 @@ def totals(events: Iterable[Event]) -> Totals:
         n_grounding_calls=sum(c.grounding for c in calls),
         n_rule_fires=sources.count("rule"),
         n_shortcuts=sources.count("exact_shortcut"),
+        n_plan_reflexes=plans,
         usage=UsageRecord(
             prompt_tokens=sum(c.usage.prompt_tokens for c in calls),
             completion_tokens=sum(c.usage.completion_tokens for c in calls),

@@ -12,7 +12,7 @@ from harecap.agents.context import TokenCounter
 from harecap.agents.cot import CotAgent
 from harecap.agents.react import ReactAgent
 from harecap.agents.recap import RecapAgent
-from harecap.core import Agent, ChatModel, Grounder, Message
+from harecap.core import Agent, ChatModel, Grounder, Message, Planner
 from harecap.trajectory import Recorder
 
 __all__ = [
@@ -37,8 +37,9 @@ def make_agent(
     count_tokens: TokenCounter | None = None,
     episode_id: str = "",
     sample_index: int = 0,
+    planner: Planner | None = None,
 ) -> Agent:
-    """The agent ``config`` describes; the flat baselines ignore ``grounder``.
+    """The agent ``config`` describes; the flat baselines ignore ``grounder`` and ``planner``.
 
     ``demo`` is the one-shot conversation in the agent's own format: see
     :func:`harecap.demos.load_demo` (``agent="recap"`` for ReCAP, ``"react"`` for the others).
@@ -47,6 +48,7 @@ def make_agent(
         return RecapAgent(
             model,
             grounder,
+            planner=planner,
             config=config,
             recorder=recorder,
             demo=demo,

@@ -195,6 +195,15 @@ class PromptPack:
         """The think of the synthetic reply injected when a grounder fires."""
         return self._render("synthetic_think", task=task, action=action)
 
+    def synthetic_plan_think(self, task: str, subtasks: Sequence[str]) -> str:
+        """The think of the synthetic reply injected when a planner reuses a decomposition.
+
+        >>> pack = PromptPack("alfworld")
+        >>> pack.synthetic_plan_think("clean a mug", ["go to sink 1", "clean mug 1"])[:45]
+        'I break the task clean a mug into the 2 steps'
+        """
+        return self._render("synthetic_plan_think", task=task, subtasks=list(subtasks))
+
     def template(self, name: str, **values: Any) -> str:
         """Render any template of the pack by name (the baselines' templates, for instance)."""
         return self._render(name, **values)

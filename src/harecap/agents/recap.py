@@ -36,6 +36,7 @@ from harecap.core import (
     Grounder,
     Message,
     Observation,
+    Planner,
     Task,
 )
 from harecap.errors import BudgetExceeded, ContextLengthExceeded, HarecapError, ReplyParseError
@@ -46,6 +47,8 @@ from harecap.trajectory import (
     LLMCall,
     NodePop,
     NodePush,
+    PlanAbstain,
+    PlanReflex,
     Recorder,
     ShadowCheck,
     WindowTrim,
@@ -72,10 +75,14 @@ def root_task(goal: str, observation: Observation, env: str) -> str:
 
 @dataclass(frozen=True, slots=True)
 class _Grounded:
-    """A grounder's decision waiting to go through branch A as a synthetic reply."""
+    """A reflex's decision waiting to go through the tree as a synthetic reply.
+
+    A grounder's action goes through branch A (``source`` says which grounder); a planner's
+    decomposition (``source`` ``None``) goes through branch C and descends into its head.
+    """
 
     reply: PlanReply
-    source: ActionSource
+    source: ActionSource | None
     rule_id: str | None
 
 
@@ -83,14 +90,19 @@ class RecapAgent:
     """ReCAP with an injected grounder.
 
     ``ExactGrounder`` gives ReCAP-Robotouille (the exact-name shortcut), ``NoGrounder`` gives
-    ReCAP-ALFWorld, and a chain with a rule grounder gives HaReCAP.
+    ReCAP-ALFWorld, and a chain with a rule grounder gives HaReCAP. A ``planner`` adds plan
+    reflexes: a new non-leaf node that no grounder answered may reuse a learned decomposition
+    instead of its DOWN call.
 
     Args:
         model: the chat model; each call gets a :class:`~harecap.core.CallContext`.
         grounder: asked before every DOWN call whether the new child is an action already.
+        planner: asked next, when the grounder abstained and the child is neither the root nor
+            at the depth limit, whether a learned decomposition replaces the DOWN call
+            (``None``: never; ReCAP and the paper's HaReCAP).
         config: the agent's settings.
-        recorder: takes the episode's ``llm_call``, ``node_*``, ``ground_*``, ``window_trim``
-            and ``deviation`` events (the runner writes the others).
+        recorder: takes the episode's ``llm_call``, ``node_*``, ``ground_*``, ``plan_*``,
+            ``window_trim`` and ``deviation`` events (the runner writes the others).
         demo: the one-shot demo conversation; it is flattened into ONE pinned user message.
         count_tokens: counts a request's prompt tokens for the token budget; by default a
             conservative character estimate (:func:`~harecap.agents.context.approx_tokens`).
@@ -103,6 +115,7 @@ class RecapAgent:
         model: ChatModel,
         grounder: Grounder,
         *,
+        planner: Planner | None = None,
         config: RecapConfig,
         recorder: Recorder,
         demo: Sequence[Message] | None,
@@ -111,6 +124,7 @@ class RecapAgent:
         sample_index: int = 0,
     ) -> None:
         self.grounder = grounder
+        self.planner = planner
         self.config = config
         self.recorder = recorder
         self.calls = ModelCalls(model, recorder, config.max_calls, episode_id, sample_index)
@@ -363,13 +377,14 @@ class RecapAgent:
                 self._set_prompt(prompt)
                 return None
             case Descend(child=child, prompt=prompt):
+                # A child made by a plan reflex's synthetic reply comes from no model call.
                 self.recorder.record(
                     NodePush(
                         node_id=child.id,
                         parent_id=None if child.parent is None else child.parent.id,
                         depth=child.depth,
                         task=child.task,
-                        call_id=self._last_call,
+                        call_id=self._last_call if grounded is None else None,
                     )
                 )
                 self._set_prompt(prompt)
@@ -411,7 +426,11 @@ class RecapAgent:
                     f"executing {action!r}; the original driver would execute {first!r}, "
                     "the first valid action contained in it",
                 )
-        source: ActionSource = "llm" if grounded is None else grounded.source
+        source: ActionSource = "llm"
+        if grounded is not None:
+            if grounded.source is None:  # a decomposition descends (branch C), never executes
+                raise HarecapError(f"a plan reflex's reply for {node.task!r} reached an action")
+            source = grounded.source
         return Act(
             action=action,
             source=source,
@@ -425,7 +444,10 @@ class RecapAgent:
     # -- grounding --------------------------------------------------------------------------
 
     def _ground(self, child: PlanNode, observation: Observation) -> None:
-        """Ask the grounder about a new child before its DOWN call (spec section 3)."""
+        """Ask the grounder about a new child before its DOWN call (spec section 3).
+
+        When it abstains, the planner (if any) may reuse a decomposition instead.
+        """
         decision = self.grounder.ground(child.task, observation.valid_actions)
         if decision.action is None:
             if self.grounder.name != "none":
@@ -438,6 +460,7 @@ class RecapAgent:
                         details=dict(decision.details),
                     )
                 )
+            self._plan(child, observation)
             return
         if decision.action not in observation.valid_actions:
             raise HarecapError(
@@ -461,17 +484,67 @@ class RecapAgent:
             think=self.pack.synthetic_think(child.task, decision.action),
             subtasks=(decision.action,),
         )
+        source: ActionSource = "exact_shortcut" if decision.grounder == "exact_shortcut" else "rule"
+        self._synthetic(child, _Grounded(reply=reply, source=source, rule_id=decision.rule_id))
+
+    def _plan(self, child: PlanNode, observation: Observation) -> None:
+        """Ask the planner whether a learned decomposition replaces the child's DOWN call.
+
+        Not at the root (its INIT call states the plan) and not at the depth limit (a node there
+        is a leaf).
+        """
+        tree = self.tree
+        at_limit = tree.max_depth is not None and child.depth >= tree.max_depth
+        if self.planner is None or child.parent is None or at_limit:
+            return
+        decision = self.planner.plan(child.task, observation)
+        if not decision.fired:
+            self.recorder.record(
+                PlanAbstain(
+                    node_id=child.id,
+                    task=child.task,
+                    planner=decision.planner,
+                    reason=decision.reason,
+                    details=dict(decision.details),
+                )
+            )
+            return
+        if len(decision.subtasks) < 2 or not all(s.strip() for s in decision.subtasks):
+            raise HarecapError(
+                f"planner {decision.planner!r} gave {list(decision.subtasks)!r} for "
+                f"{child.task!r}; a reused decomposition needs two or more non-empty subtasks "
+                "(one would be read as a grounding attempt)"
+            )
+        self.recorder.record(
+            PlanReflex(
+                node_id=child.id,
+                task=child.task,
+                planner=decision.planner,
+                subtasks=list(decision.subtasks),
+                rule_id=decision.rule_id,
+                support=decision.support,
+                details=dict(decision.details),
+            )
+        )
+        reply = PlanReply(
+            think=self.pack.synthetic_plan_think(child.task, decision.subtasks),
+            subtasks=tuple(decision.subtasks),
+        )
+        self._synthetic(child, _Grounded(reply=reply, source=None, rule_id=decision.rule_id))
+
+    def _synthetic(self, child: PlanNode, grounded: _Grounded) -> None:
+        """Queue a reflex's reply in place of the child's DOWN call, with its synthetic turn."""
         if self.config.synthetic_turn:
             self.history += [
                 Message("user", self._prompt_text),
-                Message("assistant", plan_json(reply)),
+                Message("assistant", plan_json(grounded.reply)),
             ]
         else:
+            what = "grounded" if grounded.source is not None else "planned"
             self._deviation(
-                "no_synthetic_turn", f"grounded {child.task!r} without adding a synthetic turn"
+                "no_synthetic_turn", f"{what} {child.task!r} without adding a synthetic turn"
             )
-        source: ActionSource = "exact_shortcut" if decision.grounder == "exact_shortcut" else "rule"
-        self._grounded = _Grounded(reply=reply, source=source, rule_id=decision.rule_id)
+        self._grounded = grounded
 
     def _shadow(self, child: PlanNode, decision: GroundDecision, observation: Observation) -> None:
         """Shadow mode: ask the model too, on a copy of the history, and compare."""

@@ -207,6 +207,7 @@ def end_event(
         n_grounding_calls=sums.n_grounding_calls,
         n_rule_fires=sums.n_rule_fires,
         n_shortcuts=sums.n_shortcuts,
+        n_plan_reflexes=sums.n_plan_reflexes,
         usage=sums.usage,
         local_prompt_tokens=sums.local_prompt_tokens,
         llm_latency_s=sums.llm_latency_s,

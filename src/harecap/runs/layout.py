@@ -57,6 +57,8 @@ class EpisodeResult(BaseModel):
     """Strict leaf grounding calls (paper Figure 1)."""
     n_rule_fires: int = 0
     n_shortcuts: int = 0
+    n_plan_reflexes: int = 0
+    """DOWN calls replaced by a reused decomposition (plan reflexes)."""
     prompt_tokens: int = 0
     completion_tokens: int = 0
     cached_tokens: int | None = None
@@ -107,6 +109,7 @@ class EpisodeResult(BaseModel):
             n_grounding_calls=end.n_grounding_calls,
             n_rule_fires=end.n_rule_fires,
             n_shortcuts=end.n_shortcuts,
+            n_plan_reflexes=end.n_plan_reflexes,
             prompt_tokens=end.usage.prompt_tokens,
             completion_tokens=end.usage.completion_tokens,
             cached_tokens=end.usage.cached_tokens,
