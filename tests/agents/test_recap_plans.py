@@ -24,15 +24,7 @@ from harecap.trajectory import (
     Recorder,
     totals,
 )
-
-PICK = "Pick up bread1 from table1 using robot1"
-PLACE = "Place bread1 on board1 using robot1"
-WAIT = "Do nothing"
-ACTIONS = (PICK, PLACE, WAIT)
-
-
-def plan(*subtasks: str, think: str = "t") -> str:
-    return json.dumps({"think": think, "subtasks": list(subtasks)})
+from tests.agents.test_recap import ACTIONS, PICK, PLACE, WAIT, events, plan
 
 
 class TablePlanner:
@@ -76,10 +68,6 @@ def make(
         demo=None,
     )
     return agent, model, recorder
-
-
-def events(recorder: Recorder, kind: type[Any]) -> list[Any]:
-    return [e for e in recorder.events if isinstance(e, kind)]
 
 
 def kinds(recorder: Recorder) -> list[str]:
