@@ -98,7 +98,9 @@ class SuiteConfig(_Config):
     exclude: tuple[str, ...] = ()
     """Globs on task ids to leave out."""
     seeds: tuple[int, ...] = ()
-    """Keep only tasks with these seeds (empty: all)."""
+    """Keep only tasks with these seeds (empty: all). Robotouille instances its tasks at any
+    seed given here (other kitchen layouts of the same recipes; the evaluation seeds are 42, 84,
+    ..., 420), e.g. a calibration set for ``grounder.certify`` that is not the evaluation."""
     limit: int | None = Field(default=None, ge=0)
     """Keep the first N tasks left after the filters. ``--limit``."""
     shard: str | None = None

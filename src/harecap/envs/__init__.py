@@ -12,6 +12,7 @@ ALFWorld extra is needed only by ALFWorld runs.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Literal
@@ -85,6 +86,7 @@ def load_suite(
     *,
     max_steps: int | None = None,
     budget: Budget | None = None,
+    seeds: Sequence[int] = (),
 ) -> list[Task]:
     """The tasks of suite ``name`` of ``config``'s env, in the suite's order.
 
@@ -93,6 +95,8 @@ def load_suite(
         name: e.g. ``robotouille/synchronous`` or ``alfworld/eval_out_of_distribution``.
         max_steps: Every task's step budget (default: the suite's own).
         budget: Robotouille's budget convention, ``recap`` (default) or ``robotouille``.
+        seeds: Robotouille: instance the tasks at these seeds instead of the suite's own
+            (any seed gives a kitchen layout). ALFWorld games have no seeds; ignored.
 
     Raises:
         ConfigError: The suite is unknown to the env, or ``budget`` is given for ALFWorld.
@@ -101,7 +105,9 @@ def load_suite(
     if isinstance(config, RobotouilleEnvConfig):
         from harecap.envs import robotouille
 
-        tasks = robotouille.load_suite(name, config.data_dir, budget=budget or "recap")
+        tasks = robotouille.load_suite(
+            name, config.data_dir, budget=budget or "recap", seeds=seeds
+        )
         if max_steps is not None:
             tasks = [replace(task, max_steps=max_steps) for task in tasks]
         return tasks

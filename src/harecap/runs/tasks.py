@@ -57,7 +57,9 @@ def parse_shard(text: str) -> Shard:
 def suite_tasks(cfg: RunConfig) -> list[Task]:
     """The tasks ``cfg`` selects from its suite, in suite order (loads the suite from disk)."""
     suite = cfg.suite
-    tasks = envs.load_suite(cfg.env, suite.name, max_steps=suite.max_steps, budget=suite.budget)
+    tasks = envs.load_suite(
+        cfg.env, suite.name, max_steps=suite.max_steps, budget=suite.budget, seeds=suite.seeds
+    )
     check_unique_ids(tasks)
     return select_tasks(
         tasks,

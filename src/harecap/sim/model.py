@@ -12,7 +12,9 @@ sent as valid JSON instead, and nothing else changes.
 Usage is reported as a server would: prompt tokens of the rendered chat template and completion
 tokens of the reply, counted with the real Qwen tokenizer, ``usage_source="server"``, and, for
 calls that name their episode, the cached tokens of a prefix-caching server
-(:mod:`harecap.sim.prefix`: the common prefix with the episode's previous request).
+(:mod:`harecap.sim.prefix`: the common prefix with the episode's previous request). Requests
+served over HTTP name no episode; they report the longest common prefix with the recent requests
+served (a server's shared cache).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from harecap.sim.alfworld import Household
 from harecap.sim.config import SimConfig
 from harecap.sim.errors import Dice, make_dice
 from harecap.sim.memo import Memo, digest
-from harecap.sim.prefix import PrefixCache
+from harecap.sim.prefix import PrefixCache, RecentPrefixes
 from harecap.sim.reading import Reading, read
 from harecap.sim.replies import (
     PlanAnswer,
@@ -70,6 +72,7 @@ class SimModel:
         self.kitchen = RobotouilleKnowledge(self.config.robotouille_dir)
         self._counts: Memo[tuple[str, str], int] = Memo(50_000)
         self._prefixes = PrefixCache()
+        self._served = RecentPrefixes()
 
     @property
     def name(self) -> str:
@@ -99,13 +102,15 @@ class SimModel:
         *,
         enable_thinking: bool | None,
         episode: str | None = None,
+        served: bool = False,
         json_mode: bool = False,
     ) -> Completion:
         """The completion for ``messages``, counting the prompt with ``enable_thinking``.
 
         With ``episode``, ``usage.cached_tokens`` is the prompt's common prefix in tokens with
-        that episode's previous request (``None`` without: no cache is simulated). With
-        ``json_mode``, no ReCAP reply is unparsable.
+        that episode's previous request; with ``served`` (an HTTP request, which names no
+        episode), its longest common prefix with the recent requests served (``None`` with
+        neither: no cache is simulated). With ``json_mode``, no ReCAP reply is unparsable.
         """
         started = time.perf_counter()
         text = self.reply(messages, json_mode=json_mode)
@@ -115,7 +120,7 @@ class SimModel:
             prompt = self.count_prompt(messages, enable_thinking=enable_thinking)
             completion = self.counter.count_text(text)
             cached = None
-            if episode is not None:
+            if episode is not None or served:
                 cached = self.cached_prompt_tokens(episode, messages, enable_thinking, prompt)
             usage = Usage(prompt_tokens=prompt, completion_tokens=completion, cached_tokens=cached)
         if self.config.latency_s > 0:
@@ -139,7 +144,7 @@ class SimModel:
         if not isinstance(thinking, bool):
             thinking = self.config.enable_thinking
         json_mode = body.get("response_format") == {"type": "json_object"}
-        return self.answer(messages, enable_thinking=thinking, json_mode=json_mode)
+        return self.answer(messages, enable_thinking=thinking, served=True, json_mode=json_mode)
 
     # -- replies -----------------------------------------------------------------------
 
@@ -180,12 +185,13 @@ class SimModel:
 
     def cached_prompt_tokens(
         self,
-        episode: str,
+        episode: str | None,
         messages: Sequence[Message],
         enable_thinking: bool | None,
         prompt_tokens: int,
     ) -> int:
-        """Tokens a prefix cache would hold: the common prefix with the episode's last prompt."""
+        """Tokens a prefix cache would hold: the common prefix with the episode's last prompt
+        (``episode`` ``None``: with the recent prompts served over HTTP)."""
         counter = self.counter
         if counter is None:
             return 0
@@ -193,7 +199,12 @@ class SimModel:
         ids = counter.encode(
             render_prompt(messages, family=family, enable_thinking=enable_thinking)
         )
-        return max(0, min(self._prefixes.cached_tokens(episode, ids), prompt_tokens - 1))
+        held = (
+            self._served.cached_tokens(ids)
+            if episode is None
+            else self._prefixes.cached_tokens(episode, ids)
+        )
+        return max(0, min(held, prompt_tokens - 1))
 
     def count_prompt(self, messages: Sequence[Message], *, enable_thinking: bool | None) -> int:
         """Prompt tokens of the rendered chat template, summed per message (exact for ChatML).

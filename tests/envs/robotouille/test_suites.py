@@ -76,6 +76,29 @@ def test_train_suites_are_the_in_context_instances(robotouille_data: Path) -> No
     assert sync.seed == 26
 
 
+def test_other_seeds_instance_the_same_recipes_at_other_layouts(robotouille_data: Path) -> None:
+    from harecap.config import RunConfig
+    from harecap.runs.tasks import suite_tasks
+
+    tasks = load_suite("robotouille/synchronous", robotouille_data, seeds=(30, 31))
+    assert [t.id for t in tasks[:2]] == [
+        "synchronous/0_cheese_sandwich/30",
+        "synchronous/0_cheese_sandwich/31",
+    ]
+    assert len(tasks) == 20 and {t.seed for t in tasks} == {30, 31}
+    evaluated = {t.meta["task_name"]: t for t in load_suite("robotouille/synchronous", robotouille_data)}
+    assert tasks[0].goal == evaluated["synchronous/0_cheese_sandwich"].goal
+    cfg = RunConfig.model_validate(
+        {
+            "env": {"kind": "robotouille", "data_dir": str(robotouille_data)},
+            "suite": {"name": "robotouille/synchronous", "tasks": ["*/3_*"], "seeds": [33, 42]},
+            "model": {"kind": "sim"},
+            "agent": {"kind": "recap", "prompt_pack": "robotouille_sync"},
+        }
+    )
+    assert [t.id for t in suite_tasks(cfg)] == ["synchronous/3_burger/33", "synchronous/3_burger/42"]
+
+
 def test_unknown_suite_or_budget(robotouille_data: Path) -> None:
     with pytest.raises(ConfigError, match="unknown suite 'robotouille/sync'"):
         load_suite("robotouille/sync", robotouille_data)

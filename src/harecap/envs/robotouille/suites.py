@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from fractions import Fraction
 from pathlib import Path
 from typing import Literal
@@ -125,7 +125,13 @@ def instruction(goal_description: str) -> str:
     return goal_description.strip().removesuffix(".")
 
 
-def load_suite(name: str, data_dir: Path | None = None, *, budget: Budget = "recap") -> list[Task]:
+def load_suite(
+    name: str,
+    data_dir: Path | None = None,
+    *,
+    budget: Budget = "recap",
+    seeds: Sequence[int] = (),
+) -> list[Task]:
     """The tasks of a suite, in task order then seed order.
 
     Args:
@@ -134,6 +140,9 @@ def load_suite(name: str, data_dir: Path | None = None, *, budget: Budget = "rec
         data_dir: The Robotouille data folder (default: ``$HARECAP_DATA_DIR`` or the cache);
             the goal sentences are read from the task files.
         budget: ``"recap"`` (x4, x3 for synchronous 2, 4, 6) or ``"robotouille"`` (x1.5).
+        seeds: Instance every task at these seeds instead of the suite's own (evaluation seeds
+            42, ..., 420; 26 for a ``_train`` split): other seeds give other kitchen layouts of
+            the same recipes, e.g. a calibration set that shares no episode with the evaluation.
 
     Raises:
         ConfigError: unknown suite or budget.
@@ -148,7 +157,8 @@ def load_suite(name: str, data_dir: Path | None = None, *, budget: Budget = "rec
         else resolve_robotouille_dir(data_dir)
     )
     recap = recap_goals(root)
-    seeds = (TRAIN_SEED,) if split.endswith("_train") else EVAL_SEEDS
+    if not seeds:
+        seeds = (TRAIN_SEED,) if split.endswith("_train") else EVAL_SEEDS
     tasks = []
     for task, optimal in OPTIMAL_STEPS[split].items():
         task_name = f"{split}/{task}"
