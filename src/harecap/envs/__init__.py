@@ -105,9 +105,7 @@ def load_suite(
     if isinstance(config, RobotouilleEnvConfig):
         from harecap.envs import robotouille
 
-        tasks = robotouille.load_suite(
-            name, config.data_dir, budget=budget or "recap", seeds=seeds
-        )
+        tasks = robotouille.load_suite(name, config.data_dir, budget=budget or "recap", seeds=seeds)
         if max_steps is not None:
             tasks = [replace(task, max_steps=max_steps) for task in tasks]
         return tasks

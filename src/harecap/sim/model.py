@@ -190,8 +190,11 @@ class SimModel:
         enable_thinking: bool | None,
         prompt_tokens: int,
     ) -> int:
-        """Tokens a prefix cache would hold: the common prefix with the episode's last prompt
-        (``episode`` ``None``: with the recent prompts served over HTTP)."""
+        """Tokens a prefix cache would hold for this prompt.
+
+        The common prefix with the episode's last prompt; with ``episode`` ``None``, with the
+        recent prompts served over HTTP.
+        """
         counter = self.counter
         if counter is None:
             return 0

@@ -85,8 +85,11 @@ def test_other_seeds_instance_the_same_recipes_at_other_layouts(robotouille_data
         "synchronous/0_cheese_sandwich/30",
         "synchronous/0_cheese_sandwich/31",
     ]
-    assert len(tasks) == 20 and {t.seed for t in tasks} == {30, 31}
-    evaluated = {t.meta["task_name"]: t for t in load_suite("robotouille/synchronous", robotouille_data)}
+    assert len(tasks) == 20
+    assert {t.seed for t in tasks} == {30, 31}
+    evaluated = {
+        t.meta["task_name"]: t for t in load_suite("robotouille/synchronous", robotouille_data)
+    }
     assert tasks[0].goal == evaluated["synchronous/0_cheese_sandwich"].goal
     cfg = RunConfig.model_validate(
         {
@@ -96,7 +99,10 @@ def test_other_seeds_instance_the_same_recipes_at_other_layouts(robotouille_data
             "agent": {"kind": "recap", "prompt_pack": "robotouille_sync"},
         }
     )
-    assert [t.id for t in suite_tasks(cfg)] == ["synchronous/3_burger/33", "synchronous/3_burger/42"]
+    assert [t.id for t in suite_tasks(cfg)] == [
+        "synchronous/3_burger/33",
+        "synchronous/3_burger/42",
+    ]
 
 
 def test_unknown_suite_or_budget(robotouille_data: Path) -> None:
