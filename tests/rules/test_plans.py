@@ -14,6 +14,7 @@ from harecap.errors import ConfigError
 from harecap.rules import learn_library, load_library
 from harecap.rules.canonical import IdMatcher
 from harecap.rules.library import PlanRule, Rule, RuleLibrary, from_data, to_json
+from harecap.rules.plan_audit import audit_plans
 from harecap.rules.plans import DownExample, PlanGrounder, down_examples, learn_plans
 from harecap.trajectory import (
     Action,
@@ -26,9 +27,11 @@ from harecap.trajectory import (
     read_episode,
     read_episodes,
 )
+from tests.conftest import HarecapCommand
 from tests.rules.conftest import RT
 
 START = "robot1 is at fryer1\nrobot1 is holding tomato1\nsink1 is a sink\nfryer2 is a fryer"
+PROMPT = f"You are robot1.\nHere is the current observation:\n{START}\n\nGoal: lunch"
 BRING = ("Move robot1 from fryer1 to sink1", "place tomato1 on sink1")
 
 
@@ -73,7 +76,7 @@ def _write_episode(path: Path, episode_id: str, *, success: bool = True) -> Path
             id_pattern=RT.pattern,
         )
     )
-    init_messages = recorder.message_refs([Message("user", f"rules\n\n{START}\n\nGoal: lunch")])
+    init_messages = recorder.message_refs([Message("user", PROMPT)])
     recorder.record(NodePush(node_id="n0", parent_id=None, depth=0, task="make lunch"))
     init = _call(0, "n0", 0, "init", ["bring tomato1 to sink1", "cut onion1"])
     recorder.record(init.model_copy(update={"messages": init_messages}))
@@ -119,7 +122,7 @@ def test_down_examples_are_non_root_multi_step_down_calls_with_their_observation
         ("serve onion1", 3),
     ]
     first, second = found
-    assert first.observation.text == f"rules\n\n{START}\n\nGoal: lunch"  # the first prompt
+    assert first.observation.text == START  # the first prompt's observation, without its rules
     assert first.observation.valid_actions == (BRING[0], "Move robot1 from fryer1 to board1")
     assert second.observation.text == "robot1 is at board1"  # the last step's observation
     assert second.observation.valid_actions == ("Do nothing", "Move robot1 from board1 to table1")
@@ -303,3 +306,44 @@ def test_plans_from_real_sim_trajectories_bind_only_ids_in_sight(
             assert used <= sight, (example.task, decision.details)
     assert fired > 0
     assert agreed > 0  # in-sample, a call's own decomposition comes back
+
+
+def test_the_audit_replays_down_calls_for_coverage_and_agreement(tmp_path: Path) -> None:
+    for name in ("a", "b"):
+        _write_episode(tmp_path / "train" / "episodes" / f"{name}.jsonl", name)
+    _write_episode(tmp_path / "test" / "episodes" / "c.jsonl", "c")
+    library = learn_library(read_episodes([tmp_path / "train"]))
+    report = audit_plans(library, read_episodes([tmp_path / "test"]), min_support=2)
+    # c's DOWN calls: the plan one (fires, same list), a one-action DOWN and "serve onion1",
+    # whose plan binds table1 (the only table in the valid actions) but onion1 is not in sight
+    assert (report.n_down_calls, report.n_multi_calls) == (3, 2)
+    assert (report.n_fired, report.n_exact, report.n_canonical) == (1, 1, 1)
+    assert report.coverage == pytest.approx(1 / 3)
+    assert report.agreement == 1.0
+    assert report.abstentions == {"no_plan": 1, "unseen_id": 1}
+    assert report.per_plan[0].task_key == "bring tomato# to sink#"
+    data = report.to_dict()
+    assert data["coverage_multi"] == 0.5
+    assert data["agreement_ci"][1] == 1.0
+    seen = audit_plans(library, read_episodes([tmp_path / "train"]), held_out_only=True)
+    assert (seen.n_episodes, seen.n_overlap_episodes, seen.n_down_calls) == (0, 2, 0)
+
+
+def test_rules_commands_learn_show_and_audit_plans(tmp_path: Path, harecap: HarecapCommand) -> None:
+    for name in ("a", "b"):
+        _write_episode(tmp_path / "train" / "episodes" / f"{name}.jsonl", name)
+    _write_episode(tmp_path / "test" / "episodes" / "c.jsonl", "c")
+    lib = tmp_path / "lib.json"
+    done = harecap("rules", "learn", tmp_path / "train", "-o", lib)
+    assert done.code == 0, done.err
+    assert "plans: 2 decompositions from 4 of 4 non-root DOWN calls with 2+ subtasks" in done.out
+    shown = harecap("rules", "show", lib)
+    assert "plans: 2 decompositions of 2 task keys; by support gate m=1: 2; m=2: 2" in shown.out
+    assert "bring tomato# to sink#  ->  Move {F0} from {F1} to {P1} ; place {P0} on {P1}" in (
+        shown.out
+    )
+    audited = harecap("rules", "audit", lib, tmp_path / "test", "--json", tmp_path / "a.json")
+    assert audited.code == 0, audited.err
+    assert "plan coverage: 0.333 (1/3); of 2+ subtask calls 0.500 (1/2)" in audited.out
+    assert "agreement with the model: exact 1.000 (1/1), canonical 1.000 (1/1)" in audited.out
+    assert json.loads((tmp_path / "a.json").read_text())["plans"]["n_fired"] == 1

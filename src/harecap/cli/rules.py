@@ -14,6 +14,7 @@ from typing import Annotated
 
 import typer
 
+from harecap.cli import plans as plan_text
 from harecap.core import IdSyntax
 from harecap.errors import ConfigError
 from harecap.rules import (
@@ -30,6 +31,7 @@ from harecap.rules import (
     read_leaf_events,
 )
 from harecap.rules.library import FORMAT as LIBRARY_FORMAT
+from harecap.rules.plan_audit import audit_plans
 from harecap.runs.layout import write_atomic
 from harecap.runs.outputs import check_output_file, json_with_key
 from harecap.trajectory import read_episodes
@@ -165,6 +167,8 @@ def learn(
     ]
     if skipped:
         typer.echo("not learned from: " + ", ".join(skipped))
+    if "plan_down_calls" in stats:
+        typer.echo(plan_text.learn_line(stats))
 
 
 @app.command("show")
@@ -172,7 +176,7 @@ def show(
     library_file: Annotated[Path, typer.Argument(help="Library file.", metavar="LIBRARY")],
     top: Annotated[int, typer.Option("--top", "-n", help="Rules to list, by support.")] = 20,
 ) -> None:
-    """Print a library's size, build settings, support profile and its top rules.
+    """Print a library's size, build settings, support profile, its top rules and plans.
 
     Example: harecap rules show rules/robotouille.json --top 10
     """
@@ -203,6 +207,7 @@ def _describe(library: RuleLibrary, top: int) -> list[str]:
         lines.extend(
             f"  {r.support:>7}  {r.id}  {r.task_key}  ->  {r.action_key}" for r in library.top(top)
         )
+    lines.extend(plan_text.show_lines(library, top))
     return lines
 
 
@@ -300,6 +305,9 @@ def audit(
 ) -> None:
     """Replay the leaf grounding calls of RUNS: firing rate, precision, disagreements.
 
+    A library with plans also replays the non-root DOWN calls: plan coverage and
+    agreement with the model's own decomposition (exact and canonical).
+
     Example: harecap rules audit rules/robotouille.json runs/recap-robotouille-test
     """
     if json_out is not None:
@@ -321,9 +329,21 @@ def audit(
         order_aware=order_aware,
         held_out_only=held_out_only,
     )
-    typer.echo("\n".join(format_report(report, show_disagreements)))
+    lines = list(format_report(report, show_disagreements))
+    data = report.to_dict()
+    if library.plans:
+        plans = audit_plans(
+            library,
+            episodes,
+            ids=env_ids(env),
+            min_support=min_support,
+            held_out_only=held_out_only,
+        )
+        lines += plan_text.audit_lines(plans, show_disagreements)
+        data["plans"] = plans.to_dict()
+    typer.echo("\n".join(lines))
     if json_out is not None:
-        write_atomic(json_out, json.dumps(report.to_dict(), indent=2) + "\n")
+        write_atomic(json_out, json.dumps(data, indent=2) + "\n")
 
 
 def format_report(report: AuditReport, n_disagreements: int = 20) -> Sequence[str]:

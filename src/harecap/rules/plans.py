@@ -68,10 +68,16 @@ class DownExample(NamedTuple):
     subtasks: tuple[str, ...]
     observation: Observation
     call_id: int = -1
+    depth: int = 1
 
 
-def down_examples(episode: Episode, episode_id: str | None = None) -> Iterator[DownExample]:
-    """The DOWN calls of one episode at non-root nodes whose reply has >= 2 subtasks.
+def down_examples(
+    episode: Episode, episode_id: str | None = None, *, min_subtasks: int = 2
+) -> Iterator[DownExample]:
+    """The DOWN calls of one episode at non-root nodes whose reply has >= ``min_subtasks``.
+
+    A reply that is not a subtask list counts as none. (A plan is learned from two or more
+    subtasks; an audit replays every DOWN call with ``min_subtasks=0``.)
 
     The observation is the latest one before the call: the text of the last ``action`` before it
     (the episode's first prompt before any step), with the valid actions the next step was
@@ -96,9 +102,13 @@ def down_examples(episode: Episode, episode_id: str | None = None) -> Iterator[D
         elif isinstance(event, LLMCall):
             if text is None and event.prompt_kind == "init":
                 request = episode.request(event)
-                text = next((m.content for m in reversed(request) if m.role == "user"), "")
+                text = first_observation(
+                    next((m.content for m in reversed(request) if m.role == "user"), "")
+                )
             subtasks = _reply_subtasks(event)
-            if event.prompt_kind != "down" or not event.depth or len(subtasks) < 2:
+            if event.prompt_kind != "down" or not event.depth or len(subtasks) < min_subtasks:
+                continue
+            if event.parsed is None:
                 continue
             task = tasks.get(event.node_id or "")
             if not task or text is None:
@@ -111,7 +121,28 @@ def down_examples(episode: Episode, episode_id: str | None = None) -> Iterator[D
                 subtasks=subtasks,
                 observation=Observation(text=text, valid_actions=valid or ()),
                 call_id=event.call_id,
+                depth=event.depth,
             )
+
+
+_OBSERVATION_HEADER = re.compile(r"(?im)^.*observation:[ \t]*$")
+_PROMPT_TAIL = re.compile(r"(?m)^(now you need|goal:|your current task:)", re.IGNORECASE)
+
+
+def first_observation(prompt: str) -> str:
+    r"""The observation part of an episode's first prompt (the env's text, as later steps give it).
+
+    The text after the prompt's last line ending in ``observation:``, up to its goal or task
+    line; a prompt without that header is returned up to its task line.
+
+    >>> first_observation("Rules: you are robot1.\nHere is the observation:\nrobot1 is at sink1"
+    ...                   "\n\nGoal: lunch\nYour current task: lunch")
+    'robot1 is at sink1'
+    """
+    headers = list(_OBSERVATION_HEADER.finditer(prompt))
+    body = prompt[headers[-1].end() :] if headers else prompt
+    tail = _PROMPT_TAIL.search(body)
+    return (body[: tail.start()] if tail else body).strip()
 
 
 def _reply_subtasks(call: LLMCall) -> tuple[str, ...]:
