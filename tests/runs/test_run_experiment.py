@@ -108,6 +108,16 @@ def test_experiment_plays_every_stage_and_resumes(tmp_path: Path) -> None:
     assert manifest["library_hash"] == library_hash(harecap)
 
 
+def test_experiment_learns_every_library_with_its_key_settings(tmp_path: Path) -> None:
+    out = tmp_path / "exp"
+    run_experiment(
+        BASE, out, supports=(2,), build=Builder(), typed_ids=False, type_words=True
+    )  # fmt: skip
+    for name in ("all", "fold1", "fold2"):
+        settings = load_library(out / "rules" / f"{name}.json").settings
+        assert (settings.typed_ids, settings.type_words) == (False, True)
+
+
 def test_experiment_needs_a_recap_baseline(tmp_path: Path) -> None:
     cfg = harecap_config(BASE, library=tmp_path / "l.json", min_support=2)
     with pytest.raises(ConfigError, match="starts from a ReCAP config"):

@@ -92,6 +92,13 @@ def experiment(
             "--untyped-ids", help="Every library's keys drop the ids' types (rules learn)."
         ),
     ] = False,
+    type_words: Annotated[
+        bool,
+        typer.Option(
+            "--type-words",
+            help="Every library also learns id-free leaves that name objects by type word.",
+        ),
+    ] = False,
     protocol: Annotated[
         str,
         typer.Option(
@@ -208,6 +215,7 @@ def experiment(
         library_size=library_size,
         typed_ids=not untyped_ids,
         pool=pool or (),
+        type_words=type_words,
     )
     report = build_report(done.run_dirs, seed=seed, prices=price_table)
     used = {s.library: s.library.stem for s in done.stages if s.library is not None}

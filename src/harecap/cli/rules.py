@@ -111,6 +111,13 @@ def learn(
             "--untyped-ids", help="Keys drop the ids' types (bare #): rules transfer across types."
         ),
     ] = False,
+    type_words: Annotated[
+        bool,
+        typer.Option(
+            "--type-words",
+            help="Also learn id-free leaves that name an object by its type (grab the cheese).",
+        ),
+    ] = False,
     force: Force = False,
 ) -> None:
     """Learn a rule library from the successful episodes of RUNS (and leaf-event files).
@@ -142,6 +149,7 @@ def learn(
             max_examples=max_examples,
             source_runs=origin,
             typed_ids=not untyped_ids,
+            type_words=type_words,
         )
     else:
         library = learn_library(
@@ -152,6 +160,7 @@ def learn(
             max_examples=max_examples,
             source_runs=origin,
             typed_ids=not untyped_ids,
+            type_words=type_words,
         )
     library.save(out)
     stats = library.stats

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import re
 import unicodedata
+from collections.abc import Mapping
 from typing import NamedTuple
 
 from harecap.core import IdSyntax
@@ -22,6 +23,7 @@ _QUOTES = str.maketrans({"\u2018": "'", "\u2019": "'", "\u02bc": "'", "`": "'"})
 _OTHER = re.compile(r"[^\w#'/\s]+")
 _LONE_APOSTROPHE = re.compile(r"(?<![\w#])'|'(?![\w#])")
 _LONE_SLASH = re.compile(r"(?<![\w#])/|/(?![\w#])")
+_WORD = re.compile(r"\w+")
 _UNUSUAL = re.compile(r"[^a-z0-9#_ ]|  ")
 """A character that :func:`_clean` may change (the common case has none)."""
 
@@ -77,6 +79,56 @@ class IdMatcher:
             parts.append(self._placeholder(match))
             occurrences.append(match.group(0))
             position = match.end()
+        parts.append(normal[position:])
+        return Canonical(_clean("".join(parts)), tuple(occurrences))
+
+    def type_of(self, object_id: str) -> str | None:
+        """The type name of an id (``"bread12"`` -> ``"bread"``); ``None`` if it is not an id."""
+        match = self.regex.fullmatch(object_id)
+        return None if match is None else match.group(self.syntax.type_group)
+
+    def referents(self, *actions: Canonical, unique: bool = False) -> dict[str, str]:
+        """Type name -> an id of that type mentioned in ``actions`` (the first one).
+
+        With ``unique``, only the types with exactly one distinct id in ``actions``: there a
+        type word names one object without doubt.
+        """
+        found: dict[str, list[str]] = {}
+        for action in actions:
+            for object_id in action.ids:
+                kind = self.type_of(object_id)
+                if kind and object_id not in found.setdefault(kind, []):
+                    found[kind].append(object_id)
+        return {k: v[0] for k, v in found.items() if not unique or len(v) == 1}
+
+    def scan_type_words(self, text: str, referents: Mapping[str, str]) -> Canonical:
+        r"""The canonical form of an id-free text in which type words stand for ids.
+
+        Each whole word equal to a type name in ``referents`` becomes the placeholder an id of
+        that type gets (``grab the cheese`` -> ``grab the cheese#``, untyped ``grab the #``), and
+        its occurrence is ``referents[word]``. A text that mentions an id is scanned as usual.
+
+        >>> m = IdMatcher(IdSyntax(pattern=r"\b([a-z]+)(\d+)\b"), typed=False)
+        >>> m.scan_type_words("Grab the cheese", {"cheese": "cheese1", "table": "table2"})
+        Canonical(key='grab the #', occurrences=('cheese1',))
+        """
+        normal = " ".join(unicodedata.normalize("NFKC", text).lower().translate(_QUOTES).split())
+        if any(m.end() > m.start() for m in self.regex.finditer(normal)):
+            return self.scan(text)
+        parts: list[str] = []
+        occurrences: list[str] = []
+        position = 0
+        for word in _WORD.finditer(normal):
+            object_id = referents.get(word.group(0))
+            if object_id is None:
+                continue
+            match = self.regex.fullmatch(object_id)
+            if match is None:
+                continue
+            parts.append(normal[position : word.start()])
+            parts.append(self._placeholder(match))
+            occurrences.append(object_id)
+            position = word.end()
         parts.append(normal[position:])
         return Canonical(_clean("".join(parts)), tuple(occurrences))
 

@@ -3,7 +3,8 @@
 Given a leaf task and the current valid actions, :class:`RuleGrounder` returns one of the valid
 actions, chosen by a learned rule, or abstains, naming the check that failed:
 
-1. ``empty_key``: the task's canonical key is empty; ``no_ids``: the task mentions no object id.
+1. ``empty_key``: the task's canonical key is empty; ``no_ids``: the task mentions no object id
+   (with the library setting ``type_words``: nor a type name of the valid actions' ids).
 2. ``no_rule``: no rule has this task key; ``below_support``: none has support >= ``min_support``.
 3. ``no_unique_match``: no rule's action key matches exactly one valid action that covers the
    task's ids (a rule matching two or more is state ambiguity and yields nothing).
@@ -136,8 +137,7 @@ class RuleGrounder:
 
     def ground(self, subtask: str, valid_actions: Sequence[str]) -> GroundDecision:
         """One valid action for ``subtask``, or an abstention naming the failed check."""
-        task = self._matcher.scan(subtask)
-        details: dict[str, Any] = {"task_key": task.key, "task_ids": list(task.ids)}
+        task, details, by_type = self._read(subtask, valid_actions)
         if not task.key:
             return self._abstain("empty_key", details)
         if not task.occurrences:
@@ -158,7 +158,7 @@ class RuleGrounder:
                 entry["outcome"] = "below_support"
         if not eligible:
             return self._abstain("below_support", details)
-        candidates = self._candidates(task, eligible, valid_actions, trace)
+        candidates = self._candidates(task, eligible, valid_actions, trace, by_type=by_type)
         if not candidates:
             return self._abstain("no_unique_match", details)
         details["candidates"] = [c.record() for c in candidates]
@@ -194,8 +194,14 @@ class RuleGrounder:
         eligible: Sequence[Rule],
         valid_actions: Sequence[str],
         trace: list[dict[str, Any]],
+        *,
+        by_type: bool = False,
     ) -> list[_Candidate]:
         """The set C of (score, action) pairs, best first; each rule's outcome goes in ``trace``.
+
+        With ``by_type`` the task's occurrences stand for type words: an action matches a rule
+        when it has the rule's action key and an id of each word's type at the position the
+        rule's binding gives (a rule without a binding matches nothing).
 
         A valid action has one canonical key, so two rules of one task key never yield the same
         action: C needs no de-duplication, and the "same action" case of Algorithm 1's margin
@@ -209,19 +215,26 @@ class RuleGrounder:
         outcome = {entry["rule_id"]: entry for entry in trace}
         found: list[_Candidate] = []
         for rule in eligible:
-            matches = [
-                (action, scanned)
-                for action, scanned in by_key.get(rule.action_key, ())
-                if needed <= set(scanned.occurrences)
-            ]
+            if by_type:
+                matches = [
+                    (action, scanned)
+                    for action, scanned in by_key.get(rule.action_key, ())
+                    if rule.binding is not None and self._bound_types(rule.binding, task, scanned)
+                ]
+            else:
+                matches = [
+                    (action, scanned)
+                    for action, scanned in by_key.get(rule.action_key, ())
+                    if needed <= set(scanned.occurrences)
+                ]
             n_covering = len(matches)
-            if self.order_aware and rule.binding is not None:
+            if self.order_aware and rule.binding is not None and not by_type:
                 binding = rule.binding
                 matches = [m for m in matches if _bound(binding, task, m[1])]
             entry = outcome.get(rule.id)
             if entry is not None:
                 entry["matches"] = n_covering
-                if self.order_aware and rule.binding is not None:
+                if self.order_aware and rule.binding is not None and not by_type:
                     entry["matches_bound"] = len(matches)
             if len(matches) != 1:
                 if entry is not None:
@@ -231,6 +244,35 @@ class RuleGrounder:
                 entry["outcome"] = "candidate"
             found.append(_Candidate(rho(rule.support), matches[0][0], rule))
         return sorted(found, key=lambda c: (-c.score, c.action))
+
+    def _read(
+        self, subtask: str, valid_actions: Sequence[str]
+    ) -> tuple[Canonical, dict[str, Any], bool]:
+        """The task's canonical form, the decision's first details, and whether by type word.
+
+        Type words stand in for the ids of an id-free task when the library sets
+        ``type_words``: they are the type names of the valid actions' ids.
+        """
+        task = self._matcher.scan(subtask)
+        details: dict[str, Any] = {"task_key": task.key, "task_ids": list(task.ids)}
+        if not task.key or task.occurrences or not self.library.settings.type_words:
+            return task, details, False
+        scanned = [self._scan_action(action) for action in dict.fromkeys(valid_actions)]
+        task = self._matcher.scan_type_words(subtask, self._matcher.referents(*scanned))
+        if task.occurrences:
+            words = [self._matcher.type_of(o) for o in task.occurrences]
+            details.update(task_key=task.key, type_words=words)
+        return task, details, bool(task.occurrences)
+
+    def _bound_types(self, binding: Sequence[int], task: Canonical, action: Canonical) -> bool:
+        """True when the action holds an id of each task word's type at its bound position."""
+        if len(binding) != len(task.occurrences):
+            return False
+        type_of = self._matcher.type_of
+        return all(
+            j < len(action.occurrences) and type_of(action.occurrences[j]) == type_of(t)
+            for t, j in zip(task.occurrences, binding, strict=True)
+        )
 
     def _scan_action(self, action: str) -> Canonical:
         scanned = self._scanned.get(action)

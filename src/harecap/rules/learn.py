@@ -128,6 +128,7 @@ def learn_library(
     max_examples: int = 3,
     source_runs: Sequence[str] = (),
     typed_ids: bool = True,
+    type_words: bool = False,
     plans: bool = True,
 ) -> RuleLibrary:
     """Learn a library from the successful episodes among harecap trajectories.
@@ -143,6 +144,8 @@ def learn_library(
         max_examples: Raw ``(task, action)`` examples kept per rule.
         source_runs: Where the episodes came from, recorded in the settings.
         typed_ids: Keys keep the ids' types (the paper); ``False``: bare ``#`` placeholders.
+        type_words: Also learn from id-free leaf tasks whose whole words name the type of
+            exactly one id of the action (``grab the cheese`` -> ``Pick up cheese1 ...``).
         plans: Learn plan rules too.
 
     Raises:
@@ -160,6 +163,7 @@ def learn_library(
         source_runs=source_runs,
         episode_counts=counted,
         typed_ids=typed_ids,
+        type_words=type_words,
     )
     syntax = library.settings.id_syntax or ids or _recorded_syntax(kept)
     if not plans or syntax is None:
@@ -276,6 +280,7 @@ def learn_from_leaves(
     max_examples: int = 3,
     source_runs: Sequence[str] = (),
     typed_ids: bool = True,
+    type_words: bool = False,
 ) -> RuleLibrary:
     """Learn a library from leaf events (the core of :func:`learn_library`).
 
@@ -291,6 +296,7 @@ def learn_from_leaves(
         source_runs=source_runs,
         episode_counts=None,
         typed_ids=typed_ids,
+        type_words=type_words,
     )
 
 
@@ -304,6 +310,7 @@ def _learn(
     source_runs: Sequence[str],
     episode_counts: _EpisodeCounter | None,
     typed_ids: bool = True,
+    type_words: bool = False,
 ) -> RuleLibrary:
     if min_episodes < 1:
         raise ConfigError(f"min_episodes must be >= 1, got {min_episodes}")
@@ -330,6 +337,9 @@ def _learn(
             stats["skipped_source"] += 1
             continue
         task, action = matcher.scan(leaf.task), matcher.scan(leaf.action)
+        if type_words and task.key and not task.occurrences:
+            task = matcher.scan_type_words(leaf.task, matcher.referents(action, unique=True))
+            stats["type_word_events"] += bool(task.occurrences)
         reason = _rejection(task, action)
         if reason:
             stats[f"rejected_{reason}"] += 1
@@ -354,6 +364,7 @@ def _learn(
         id_pattern=chosen.pattern if chosen else "",
         id_type_group=chosen.type_group if chosen else 1,
         typed_ids=typed_ids,
+        type_words=type_words,
         sources=tuple(sources),
         min_episodes=min_episodes,
         max_examples=max_examples,

@@ -130,6 +130,11 @@ class LibrarySettings(BaseModel):
     typed_ids: bool = True
     """Keys keep each id's type (``bread#``, the paper); ``False``: every id is a bare ``#``, so
     a rule learned on one object type also fires on another (beyond the paper)."""
+    type_words: bool = False
+    """An id-free leaf task may name its objects by type word (``grab the cheese``): such a word
+    stands for the one id of that type in the action (learning) or for an id of that type at
+    the rule's bound position (grounding). ``False``: id-free leaves are never grounded (the
+    paper)."""
     sources: tuple[str, ...] = ("llm", "exact_shortcut")
     """Which executed-action sources were learned from."""
     min_episodes: int = Field(default=1, ge=1)

@@ -28,7 +28,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 from harecap import rules
 from harecap.config import RunConfig, config_from_data
@@ -162,6 +162,7 @@ def run_experiment(
     library_size: int = 10,
     typed_ids: bool = True,
     pool: Sequence[Path] = (),
+    type_words: bool = False,
 ) -> Experiment:
     """Play the ReCAP baseline, learn libraries, play HaReCAP at each support threshold.
 
@@ -182,6 +183,8 @@ def run_experiment(
         library_size: Seeds per task (Robotouille) or games (ALFWorld) of the library source.
         typed_ids: Every library's keys keep the ids' types (the paper); ``False``: bare ``#``
             placeholders, so rules transfer across object types (``rules learn --untyped-ids``).
+        type_words: Every library also learns id-free leaves that name objects by type word
+            (``rules learn --type-words``).
         pool: Run directories of other ReCAP baselines of the same environment whose successful
             episodes also go into the library (the paper pools Robotouille's two splits).
 
@@ -230,7 +233,8 @@ def run_experiment(
     stages = [play("recap", baseline, "recap")]
     base_dir = stages[0].run_dir
     everything = out / "rules" / "all.json"
-    _learn(base_dir, everything, task_ids=None, typed_ids=typed_ids, pool=pool)
+    keys = _Keys(typed_ids=typed_ids, type_words=type_words)
+    _learn(base_dir, everything, task_ids=None, keys=keys, pool=pool)
     for m in supports:
         cfg = harecap_config(baseline, library=everything, min_support=m)
         stages.append(play(cfg.display_label, cfg, f"harecap-s{m}", everything))
@@ -240,7 +244,7 @@ def run_experiment(
         fold_ids = [{t.id for t in selected if folds[t.id] == f} for f in (0, 1)]
         libraries = [out / "rules" / f"fold{f + 1}.json" for f in (0, 1)]
         for f in (0, 1):
-            _learn(base_dir, libraries[f], task_ids=fold_ids[f], typed_ids=typed_ids)
+            _learn(base_dir, libraries[f], task_ids=fold_ids[f], keys=keys)
         for m in heldout_supports:
             label = f"harecap s={m} held-out"
             for f in (0, 1):
@@ -255,7 +259,7 @@ def run_experiment(
 
     if library_from != "eval":
         sources = source_tasks(baseline, library_from, library_size, evaluation=selected)
-        stages += _from_source(play, baseline, out, library_from, sources, supports, typed_ids)
+        stages += _from_source(play, baseline, out, library_from, sources, supports, keys)
     return Experiment(out=out, stages=tuple(stages))
 
 
@@ -266,14 +270,14 @@ def _from_source(
     source: str,
     tasks: Sequence[Task],
     supports: Sequence[int],
-    typed_ids: bool,
+    keys: _Keys,
 ) -> list[Stage]:
     """ReCAP on the library-source tasks, its library, HaReCAP with it at each ``m``."""
     name = f"recap-{source}"
     stages = [play(f"recap ({source} tasks)", _source_config(baseline, source, tasks), name,
                    tasks=tasks)]  # fmt: skip
     library = out / "rules" / f"{source}.json"
-    _learn(out / name, library, task_ids=None, typed_ids=typed_ids)
+    _learn(out / name, library, task_ids=None, keys=keys)
     for m in supports:
         label = f"harecap s={m} {source}-library"
         cfg = harecap_config(baseline, library=library, min_support=m, label=label)
@@ -375,12 +379,19 @@ def assign_folds(tasks: Sequence[Task]) -> Mapping[str, int]:
     return folds
 
 
+class _Keys(NamedTuple):
+    """How every library of an experiment makes its keys (``rules learn`` settings)."""
+
+    typed_ids: bool
+    type_words: bool
+
+
 def _learn(
     run_dir: Path,
     path: Path,
     *,
     task_ids: set[str] | None,
-    typed_ids: bool = True,
+    keys: _Keys,
     pool: Sequence[Path] = (),
 ) -> None:
     """Learn a library from the successful episodes of ``run_dir`` (of ``task_ids`` only).
@@ -394,5 +405,7 @@ def _learn(
     ]
     episodes += [e for e in read_episodes(list(pool)) if e.finished]
     sources = (run_dir.name, *(f"{p.parent.name}/{p.name}" for p in pool))
-    library = rules.learn_library(episodes, source_runs=sources, typed_ids=typed_ids)
+    library = rules.learn_library(
+        episodes, source_runs=sources, typed_ids=keys.typed_ids, type_words=keys.type_words
+    )
     library.save(path)

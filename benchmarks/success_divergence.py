@@ -1,0 +1,89 @@
+"""Why HaReCAP stages lose tasks ReCAP solved: first divergence, and the sim's false-finish odds.
+
+Run: ``.venv/bin/python benchmarks/success_divergence.py EXPERIMENT_DIR`` (a folder written by
+``harecap experiment``: ``recap/`` and ``harecap-s*/`` run directories).
+
+For each HaReCAP stage it pairs episodes with the baseline's by task and sample and prints, per
+task the baseline solved and the stage did not, where the two first part
+(:mod:`harecap.report.divergence`). For runs of the simulated LLM it also replays the root
+decisions of every episode through the sim's own reader and dice: the ``false_finish`` rate of
+each root decision (``base x skill x (1 + executed / horizon)``) summed over the stage is the
+number of false finishes the stage should expect, beside the number that were drawn. Equal
+expectations with different draws mean the lost tasks are the sim's sampling noise: its draws
+are keyed on the request text, which a rule firing changes.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from pathlib import Path
+
+from harecap.report.divergence import lost_tasks
+from harecap.sim.config import SimConfig
+from harecap.sim.errors import make_dice
+from harecap.sim.memo import digest
+from harecap.sim.reading import read
+from harecap.trajectory import Episode, LLMCall, read_episodes
+
+
+def false_finish_odds(episodes: list[Episode]) -> tuple[float, int, int]:
+    """(expected false finishes, drawn false finishes, root decisions) of sim episodes."""
+    expected, drawn, decisions = 0.0, 0, 0
+    for episode in episodes:
+        model = episode.start.settings.get("model", {})
+        if model.get("kind") != "sim":
+            continue
+        config = SimConfig.model_validate({k: v for k, v in model.items() if k != "json_mode"})
+        rates = config.effective_rates()
+        for call in episode.of_kind(LLMCall):
+            if call.depth != 0 or call.prompt_kind == "init":
+                continue
+            messages = episode.request(call)
+            reading = read(messages)
+            if reading.kind == "init" or reading.task != reading.goal:
+                continue
+            request = digest(config.seed, *(f"{m.role}\0{m.content}" for m in messages))
+            dice = make_dice(rates, config.seed, reading.init_message, request)
+            scope = len(reading.executed)
+            decisions += 1
+            expected += dice.rate("false_finish", scope)
+            drawn += dice.slip("false_finish", scope)
+    return expected, drawn, decisions
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("experiment", type=Path)
+    args = parser.parse_args()
+    root: Path = args.experiment
+    baseline = list(read_episodes([root / "recap"]))
+    solved = sum(e.success for e in baseline)
+    expected, drawn, decisions = false_finish_odds(baseline)
+    print(f"recap: {solved}/{len(baseline)} solved; root decisions {decisions}, "
+          f"false finishes expected {expected:.2f}, drawn {drawn}")  # fmt: skip
+    kinds: Counter[str] = Counter()
+    for stage in sorted(p for p in root.iterdir() if p.name.startswith("harecap-s")):
+        episodes = list(read_episodes([stage]))
+        keys = {(e.start.task_id, e.start.sample_index) for e in episodes}
+        paired = [e for e in baseline if (e.start.task_id, e.start.sample_index) in keys]
+        lost = lost_tasks(paired, episodes)
+        gained = len(lost_tasks(episodes, paired))
+        expected, drawn, decisions = false_finish_odds(episodes)
+        print(
+            f"\n{stage.name}: {sum(e.success for e in episodes)}/{len(episodes)} solved "
+            f"(baseline {sum(e.success for e in paired)}); lost {len(lost)}, gained {gained}; "
+            f"root decisions {decisions}, false finishes expected {expected:.2f}, drawn {drawn}"
+        )
+        for task, where in lost:
+            kinds[where.kind] += 1
+            detail = "" if where.kind == "same_actions" else (
+                f": {where.source} chose {where.action!r} for {where.node_task!r}, "
+                f"baseline {where.baseline_action!r}"
+            )  # fmt: skip
+            print(f"  {task}: {where.kind} after {where.step} actions, {where.termination}{detail}")
+    print(f"\nlost tasks by first divergence: {dict(kinds)}")
+
+
+if __name__ == "__main__":
+    main()
