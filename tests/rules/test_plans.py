@@ -170,7 +170,7 @@ def _planner(*examples: DownExample, min_support: int = 2) -> PlanGrounder:
 def test_the_grounder_is_a_planner_and_fires_with_bindings() -> None:
     planner: Planner = _planner(_example("e1"), _example("e2"))
     now = Observation(
-        text="robot1 is at stove2\nrobot1 is holding tomato4",
+        text="robot1 is at stove2\nrobot1 is holding tomato4\nsink3 is a sink",
         valid_actions=("Place tomato4 on sink3 using robot1",),
     )
     decision = planner.plan("bring tomato4 to sink3", now)
@@ -211,6 +211,17 @@ def test_below_support_and_ambiguous() -> None:
     decision = both.plan("bring tomato1 to sink1", Observation(text=START))
     assert decision.reason == "ambiguous"
     assert len(decision.details["candidates"]) == 2
+
+
+def test_a_plan_fires_only_in_the_state_its_examples_shared() -> None:
+    planner = _planner(_example("e1"), _example("e2"))
+    (plan,) = planner.library.plans
+    assert "{P1} is a sink" in plan.conditions
+    assert "{F0} is at {F1}" in plan.conditions
+    not_a_sink = Observation(text=START.replace("sink1 is a sink", "sink1 is a stove"))
+    decision = planner.plan("bring tomato1 to sink1", not_a_sink)
+    assert decision.reason == "state_differs"
+    assert decision.details["rules"] == [plan.id]
 
 
 def test_binding_is_unique_or_nothing() -> None:
@@ -347,3 +358,10 @@ def test_rules_commands_learn_show_and_audit_plans(tmp_path: Path, harecap: Hare
     assert "plan coverage: 0.333 (1/3); of 2+ subtask calls 0.500 (1/2)" in audited.out
     assert "agreement with the model: exact 1.000 (1/1), canonical 1.000 (1/1)" in audited.out
     assert json.loads((tmp_path / "a.json").read_text())["plans"]["n_fired"] == 1
+
+
+def test_a_decomposition_with_an_id_free_subtask_is_not_learned() -> None:
+    stale = ("go over to the sink", "place tomato1 on sink1")
+    library = learn_plans([_example("e1", subtasks=stale), _example("e2", subtasks=stale)], RT)
+    assert library.plans == ()
+    assert library.stats["plan_rejected_idfree_subtask"] == 2

@@ -106,6 +106,9 @@ class PlanRule:
     binders: tuple[tuple[str, ...], ...] = ()
     """Per free slot ``F0``.., the binders common to every example (``only:robot``,
     ``fact:{F0} is at {F1}``), sorted."""
+    conditions: tuple[str, ...] = ()
+    """Facts over slots only that held in every example (``{F0} has no players at it``): the
+    state the decomposition relied on; each must hold again for the plan to fire."""
     support: int
     """Distinct successful episodes in which this decomposition was chosen for this task key."""
     episodes: tuple[str, ...] = ()
@@ -336,6 +339,7 @@ class _PlanRecord(BaseModel):
     subtasks: tuple[str, ...] = Field(min_length=1)
     keys: tuple[str, ...] = Field(min_length=1)
     binders: tuple[tuple[str, ...], ...] = ()
+    conditions: tuple[str, ...] = ()
     support: int = Field(ge=0)
     episodes: tuple[str, ...] = ()
     examples: tuple[_PlanExampleRecord, ...] = ()
@@ -371,6 +375,7 @@ def _rule_record(rule: Rule) -> dict[str, Any]:
 def _plan_record(plan: PlanRule) -> dict[str, Any]:
     return {
         "binders": [list(b) for b in plan.binders],
+        "conditions": list(plan.conditions),
         "episodes": list(plan.episodes),
         "examples": [
             {"episode": e.episode_id, "subtasks": list(e.subtasks), "task": e.task}
@@ -479,6 +484,7 @@ def _plan(record: _PlanRecord, number: int, where: str) -> PlanRule:
         subtasks=record.subtasks,
         keys=record.keys,
         binders=record.binders,
+        conditions=record.conditions,
         support=record.support,
         episodes=record.episodes,
         examples=tuple(PlanExample(e.episode, e.task, e.subtasks) for e in record.examples),

@@ -11,13 +11,19 @@ examples of the rule:
 - ``fact:<template>``: an observation line (a sentence, for prose) whose ids are all slots bound
   before it plus the free one, e.g. ``fact:{F0} is at {F1}``, matching exactly one id.
 
-Support is the number of distinct successful episodes with the (task key, decomposition) pair.
+A decomposition with a subtask that names no id (``go to the sink``) is not learned: nothing
+would tie that subtask to the new observation. Support is the number of distinct successful
+episodes with the (task key, decomposition) pair.
+
+A plan also keeps its *conditions*: the observation facts over slot ids only that held in every
+example (``{P1} is a sink``, ``{F0} is holding nothing``), the state the decomposition relied on.
 
 Matching (:class:`PlanGrounder`): rules of the task's key with support >= m bind ``P*`` from the
 task and each ``F*`` by its binders: every binder must pick out exactly one id and all must agree
-(strict: a binder that held in every example is a precondition of the rule). Every bound id must
-occur in the observation text or the valid actions. Exactly one distinct subtask list fires; two
-or more abstain as ``ambiguous``. All functions are pure; the grounder only reads its library.
+(a binder that held in every example is a precondition too). Every bound id must occur in the
+observation text or the valid actions (else ``unseen_id``), and every condition must hold again
+(else ``state_differs``). Exactly one distinct subtask list fires; two or more abstain as
+``ambiguous``. All functions are pure; the grounder only reads its library.
 
 >>> from harecap.core import IdSyntax, Observation
 >>> RT = IdSyntax(pattern=r"\b([a-z][a-z_]*?)(\d+)\b")
@@ -211,6 +217,22 @@ class _Scene:
                     found |= candidates
         return found
 
+    def holds(self, condition: str, bound: Mapping[str, str]) -> bool:
+        """True when a fact of the observation reads ``condition`` with the bound ids."""
+        slots = [f"{m.group(1)}{m.group(2)}" for m in _SLOT.finditer(condition)]
+        wanted = tuple(bound.get(s) for s in slots)
+        return wanted in self.facts.get(_SLOT.sub("#", condition), ())
+
+    def conditions(self, bound: Mapping[str, str]) -> set[str]:
+        """Every fact of the observation whose ids are all bound, as a slot template."""
+        names = {i: s for s, i in bound.items()}
+        return {
+            _fill(key, [names[i] for i in ids])
+            for key, occurrences in self.facts.items()
+            for ids in occurrences
+            if set(ids) <= names.keys()
+        }
+
 
 def _template(untyped: IdMatcher, text: str, slots: Mapping[str, str]) -> tuple[str, str] | None:
     """``(surface template, canonical key)`` of ``text`` with ids replaced by slot names."""
@@ -261,15 +283,19 @@ class _PlanGroup:
     episodes: set[str] = field(default_factory=set)
     surfaces: Counter[tuple[str, ...]] = field(default_factory=Counter)
     binders: list[set[str]] | None = None
+    conditions: set[str] | None = None
     examples: list[PlanExample] = field(default_factory=list)
 
-    def add(self, example: DownExample, surface: tuple[str, ...], binders: list[set[str]]) -> None:
+    def add(self, example: DownExample, learned: _Learned) -> None:
         self.episodes.add(example.episode_id)
-        self.surfaces[surface] += 1
+        self.surfaces[learned.surface] += 1
         self.binders = (
-            binders
+            learned.binders
             if self.binders is None
-            else [old & new for old, new in zip(self.binders, binders, strict=True)]
+            else [old & new for old, new in zip(self.binders, learned.binders, strict=True)]
+        )
+        self.conditions = (
+            learned.conditions if self.conditions is None else self.conditions & learned.conditions
         )
         self.examples.append(PlanExample(example.episode_id, example.task, example.subtasks))
 
@@ -301,31 +327,12 @@ def learn_plans(
         if not example.success:
             counts["plan_skipped_failed_episode"] += 1
             continue
-        task = matcher.scan(example.task)
-        if not task.key or not task.occurrences:
-            counts["plan_rejected_no_ids"] += 1
+        learned = _generalise(example, matcher, untyped)
+        if isinstance(learned, str):
+            counts[f"plan_rejected_{learned}"] += 1
             continue
-        slots = {i: f"P{n}" for n, i in enumerate(task.ids)}
-        free: list[str] = []
-        for subtask in example.subtasks:
-            for i in untyped.scan(subtask).ids:
-                if i not in slots:
-                    slots[i] = f"F{len(free)}"
-                    free.append(i)
-        made = [_template(untyped, s, slots) for s in example.subtasks]
-        templates = [t for t in made if t is not None]
-        if len(templates) != len(made) or not all(key for _, key in templates):
-            counts["plan_rejected_text"] += 1
-            continue
-        scene = _Scene(example.observation, untyped)
-        bound = {f"P{n}": i for n, i in enumerate(task.ids)}
-        binders: list[set[str]] = []
-        for n, target in enumerate(free):
-            binders.append(_binders(scene, untyped, f"F{n}", target, bound))
-            bound[f"F{n}"] = target
         counts["plan_kept_calls"] += 1
-        key = (task.key, len(task.ids), tuple(k for _, k in templates))
-        groups.setdefault(key, _PlanGroup()).add(example, tuple(s for s, _ in templates), binders)
+        groups.setdefault(learned.key, _PlanGroup()).add(example, learned)
     plans: list[PlanRule] = []
     for (task_key, parents, keys), group in groups.items():
         if len(group.episodes) < min_episodes:
@@ -342,6 +349,7 @@ def learn_plans(
                 subtasks=surface,
                 keys=keys,
                 binders=tuple(tuple(sorted(b)) for b in group.binders or ()),
+                conditions=tuple(sorted(group.conditions or ())),
                 support=len(group.episodes),
                 episodes=tuple(sorted(group.episodes)),
                 examples=tuple(sorted(group.examples)[:max_examples]),
@@ -352,6 +360,44 @@ def learn_plans(
         id_pattern=ids.pattern, id_type_group=ids.type_group, typed_ids=typed_ids
     )
     return RuleLibrary((), settings=settings, stats=dict(counts), plans=plans)
+
+
+class _Learned(NamedTuple):
+    """What one example teaches."""
+
+    key: tuple[str, int, tuple[str, ...]]
+    """(task key, parent ids, subtask keys): the plan's identity."""
+    surface: tuple[str, ...]
+    binders: list[set[str]]
+    conditions: set[str]
+
+
+def _generalise(example: DownExample, matcher: IdMatcher, untyped: IdMatcher) -> _Learned | str:
+    """What one example teaches, or why it cannot be learned from (the rejection reason)."""
+    task = matcher.scan(example.task)
+    if not task.key or not task.occurrences:
+        return "no_ids"
+    slots = {i: f"P{n}" for n, i in enumerate(task.ids)}
+    free: list[str] = []
+    for subtask in example.subtasks:
+        for i in untyped.scan(subtask).ids:
+            if i not in slots:
+                slots[i] = f"F{len(free)}"
+                free.append(i)
+    made = [_template(untyped, s, slots) for s in example.subtasks]
+    templates = [t for t in made if t is not None]
+    if len(templates) != len(made) or not all(key for _, key in templates):
+        return "text"
+    if not all("{" in key for _, key in templates):
+        return "idfree_subtask"  # nothing would tie that subtask to a new observation
+    scene = _Scene(example.observation, untyped)
+    bound = {f"P{n}": i for n, i in enumerate(task.ids)}
+    binders: list[set[str]] = []
+    for n, target in enumerate(free):
+        binders.append(_binders(scene, untyped, f"F{n}", target, bound))
+        bound[f"F{n}"] = target
+    key = (task.key, len(task.ids), tuple(k for _, k in templates))
+    return _Learned(key, tuple(s for s, _ in templates), binders, scene.conditions(bound))
 
 
 @dataclass(frozen=True, slots=True)
@@ -397,7 +443,7 @@ class PlanGrounder:
             details["best_support"] = max(r.support for r in rules)
             return self._abstain("below_support", details)
         scene = _Scene(observation, self._untyped)
-        outcomes: dict[str, list[PlanRule]] = {"unbound": [], "unseen_id": []}
+        outcomes: dict[str, list[PlanRule]] = {"unbound": [], "state_differs": [], "unseen_id": []}
         found: dict[tuple[str, ...], tuple[PlanRule, _Bound]] = {}
         for rule in eligible:
             bound = _bind(rule, task.ids, scene)
@@ -405,13 +451,15 @@ class PlanGrounder:
                 outcomes["unbound"].append(rule)
             elif not set(bound.bindings.values()) <= scene.seen:
                 outcomes["unseen_id"].append(rule)
+            elif not all(scene.holds(c, bound.bindings) for c in rule.conditions):
+                outcomes["state_differs"].append(rule)
             else:
                 found.setdefault(bound.subtasks, (rule, bound))
         if len(found) > 1:
             details["candidates"] = sorted(r.id for r, _ in found.values())
             return self._abstain("ambiguous", details)
         if not found:
-            reason = "unseen_id" if outcomes["unseen_id"] else "unbound"
+            reason = next(r for r in ("unseen_id", "state_differs", "unbound") if outcomes[r])
             details["rules"] = sorted(r.id for r in outcomes[reason])
             return self._abstain(reason, details)
         rule, bound = next(iter(found.values()))
