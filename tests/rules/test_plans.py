@@ -7,6 +7,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from harecap.core import Message, Observation, Planner
 from harecap.envs.robotouille import ROBOTOUILLE_IDS
@@ -365,3 +367,40 @@ def test_a_decomposition_with_an_id_free_subtask_is_not_learned() -> None:
     library = learn_plans([_example("e1", subtasks=stale), _example("e2", subtasks=stale)], RT)
     assert library.plans == ()
     assert library.stats["plan_rejected_idfree_subtask"] == 2
+
+
+def _scene(tomato: int, sink: int, robot: int, fryer: int) -> tuple[str, str, tuple[str, ...]]:
+    text = (
+        f"robot{robot} is at fryer{fryer}\nrobot{robot} is holding tomato{tomato}\n"
+        f"sink{sink} is a sink"
+    )
+    subtasks = (
+        f"Move robot{robot} from fryer{fryer} to sink{sink}",
+        f"place tomato{tomato} on sink{sink}",
+    )
+    return f"bring tomato{tomato} to sink{sink}", text, subtasks
+
+
+ids_of_a_scene = st.tuples(*(st.integers(min_value=1, max_value=99) for _ in range(4)))
+
+
+@settings(max_examples=100, suppress_health_check=[HealthCheck.too_slow])  # CI machines are shared
+@given(st.lists(ids_of_a_scene, min_size=2, max_size=4), ids_of_a_scene, st.booleans())
+def test_a_plan_transfers_under_any_renaming_of_ids(
+    learned: list[tuple[int, int, int, int]], new: tuple[int, int, int, int], extra_robot: bool
+) -> None:
+    examples = []
+    for n, numbers in enumerate(learned):
+        task, text, subtasks = _scene(*numbers)
+        examples.append(
+            _example(f"e{n}", task=task, subtasks=subtasks, observation=Observation(text=text))
+        )
+    planner = PlanGrounder(learn_plans(examples, RT), RT, min_support=2)
+    task, text, subtasks = _scene(*new)
+    if extra_robot:  # a second robot holding the same tomato: the binding is no longer unique
+        text += f"\nrobot{new[2] + 1} is holding tomato{new[0]}"
+    decision = planner.plan(task, Observation(text=text))
+    if extra_robot:
+        assert not decision.fired
+    else:
+        assert decision.subtasks == subtasks
