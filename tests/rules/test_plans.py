@@ -404,3 +404,27 @@ def test_a_plan_transfers_under_any_renaming_of_ids(
         assert not decision.fired
     else:
         assert decision.subtasks == subtasks
+
+
+def test_rules_learn_with_leaf_events_still_learns_the_runs_plans(
+    tmp_path: Path, harecap: HarecapCommand
+) -> None:
+    for name in ("a", "b"):
+        _write_episode(tmp_path / "train" / "episodes" / f"{name}.jsonl", name)
+    leaves = tmp_path / "leaves.jsonl"
+    leaves.write_text(
+        json.dumps(
+            {
+                "episode_id": "x",
+                "success": True,
+                "task": "cut onion1",
+                "action": "Cut onion1 on board1 using robot1",
+            }
+        )
+        + "\n"
+    )
+    done = harecap(
+        "rules", "learn", tmp_path / "train", "--leaf-events", leaves, "-o", tmp_path / "lib.json"
+    )
+    assert done.code == 0, done.err
+    assert len(load_library(tmp_path / "lib.json").plans) == 2

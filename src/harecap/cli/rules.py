@@ -30,6 +30,7 @@ from harecap.rules import (
     load_library,
     read_leaf_events,
 )
+from harecap.rules.learn import with_plans
 from harecap.rules.library import FORMAT as LIBRARY_FORMAT
 from harecap.rules.plan_audit import audit_plans
 from harecap.runs.layout import write_atomic
@@ -151,6 +152,8 @@ def learn(
             typed_ids=not untyped_ids,
             type_words=type_words,
         )
+        if episodes:
+            library = with_plans(library, episodes, ids=ids)
     else:
         library = learn_library(
             episodes,

@@ -165,21 +165,30 @@ def learn_library(
         typed_ids=typed_ids,
         type_words=type_words,
     )
-    syntax = library.settings.id_syntax or ids or _recorded_syntax(kept)
-    if not plans or syntax is None:
+    return with_plans(library, kept, ids=ids) if plans else library
+
+
+def with_plans(
+    library: RuleLibrary, episodes: Sequence[Episode], *, ids: IdSyntax | None = None
+) -> RuleLibrary:
+    """``library`` with plan rules learned from ``episodes`` (its own settings and id syntax).
+
+    The plan counts join the library's stats (``plan_*`` keys).
+    """
+    syntax = library.settings.id_syntax or ids or _recorded_syntax(episodes)
+    if syntax is None:
         return library
+    settings = library.settings
     stats: Counter[str] = Counter(library.stats)
     learned = learn_plans(
-        episode_down_examples(kept),
+        episode_down_examples(episodes),
         syntax,
-        typed_ids=typed_ids,
-        min_episodes=min_episodes,
-        max_examples=max_examples,
+        typed_ids=settings.typed_ids,
+        min_episodes=settings.min_episodes,
+        max_examples=settings.max_examples,
         stats=stats,
     )
-    return RuleLibrary(
-        library.rules, settings=library.settings, stats=dict(stats), plans=learned.plans
-    )
+    return RuleLibrary(library.rules, settings=settings, stats=dict(stats), plans=learned.plans)
 
 
 def _keep(episodes: Iterable[Episode], into: list[Episode] | None) -> Iterator[Episode]:
