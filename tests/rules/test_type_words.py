@@ -11,7 +11,15 @@ from typer.testing import CliRunner
 
 from harecap.cli.rules import app
 from harecap.core import IdSyntax
-from harecap.rules import Rule, RuleGrounder, RuleLibrary, learn_library, load_library
+from harecap.rules import (
+    LeafEvent,
+    Rule,
+    RuleGrounder,
+    RuleLibrary,
+    learn_from_leaves,
+    learn_library,
+    load_library,
+)
 from harecap.rules.canonical import IdMatcher
 from harecap.rules.library import LibrarySettings
 from harecap.trajectory import read_episodes
@@ -197,3 +205,14 @@ def test_type_words_only_add_firings_on_id_free_tasks(task: str, valid: list[str
         and matcher.type_of(matcher.scan(a).occurrences[position]) == word
     ]
     assert fitting == [words.action]
+
+
+def test_leaf_events_learn_type_words_too() -> None:
+    leaves = [
+        LeafEvent(episode_id=e, success=True, task="grab the cheese", action=PICK_CHEESE,
+                  env="robotouille", id_pattern=RT.pattern)
+        for e in ("a", "b")
+    ]  # fmt: skip
+    assert len(learn_from_leaves(leaves)) == 0
+    (rule,) = learn_from_leaves(leaves, type_words=True).rules
+    assert (rule.task_key, rule.support, rule.binding) == ("grab the cheese#", 2, (0,))
