@@ -225,7 +225,8 @@ class RunConfig(_Config):
         if self.label:
             return self.label
         if self.method == "harecap":
-            return f"harecap s={self.grounder.min_support}"
+            plans = " +plans" if self.grounder.plan_reflexes else ""
+            return f"harecap s={self.grounder.min_support}{plans}"
         return self.method
 
 
@@ -437,6 +438,12 @@ _NOT_IDENTITY: Mapping[str, tuple[str, ...]] = {
 keeps a run directory resumable."""
 
 
+_ADDED_LATER: Mapping[str, Mapping[str, Any]] = {"grounder": {"plan_reflexes": False}}
+"""Settings added after run directories existed, with the value that does what the older code
+did: at that value they are left out of the identity, so older run directories keep their hash
+(they resume); any other value changes it."""
+
+
 def identity(cfg: RunConfig) -> dict[str, Any]:
     """The parts of a config that change what an episode does (what :func:`config_hash` hashes)."""
     data = cfg.model_dump(mode="json")
@@ -444,6 +451,11 @@ def identity(cfg: RunConfig) -> dict[str, Any]:
         target = data if not section else data.get(section, {})
         for key in keys:
             target.pop(key, None)
+    for section, defaults in _ADDED_LATER.items():
+        target = data.get(section, {})
+        for key, value in defaults.items():
+            if key in target and target[key] == value:
+                del target[key]
     return data
 
 

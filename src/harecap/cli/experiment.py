@@ -99,6 +99,15 @@ def experiment(
             help="Every library also learns id-free leaves that name objects by type word.",
         ),
     ] = False,
+    plan_reflexes: Annotated[
+        bool,
+        typer.Option(
+            "--plan-reflexes",
+            help="Every HaReCAP stage also reuses the library's learned decompositions at "
+            "non-leaf nodes instead of their DOWN calls (grounder.plan_reflexes; stages "
+            "*-plans, labels '+plans').",
+        ),
+    ] = False,
     protocol: Annotated[
         str,
         typer.Option(
@@ -154,6 +163,9 @@ def experiment(
         harecap experiment configs/recap-robotouille-sync.yaml --model sim
             --library-from train --library-size 20
 
+        harecap experiment configs/recap-robotouille-sync.yaml --model sim
+            --support 2 --plan-reflexes
+
         harecap experiment --protocol paper configs/ --model sim --limit 2
     """
     updates = flag_updates(
@@ -173,6 +185,11 @@ def experiment(
     if protocol == "paper":
         if library_from != "eval" or pool:
             raise ConfigError("--protocol paper learns the paper's libraries: drop --library-from")
+        if plan_reflexes:
+            raise ConfigError(
+                "--protocol paper plays the paper's HaReCAP: drop --plan-reflexes, or use "
+                "--protocol single with one ReCAP config"
+            )
         paper_protocol(
             config,
             overrides=overrides or [],
@@ -216,6 +233,7 @@ def experiment(
         typed_ids=not untyped_ids,
         pool=pool or (),
         type_words=type_words,
+        plan_reflexes=plan_reflexes,
     )
     report = build_report(done.run_dirs, seed=seed, prices=price_table)
     used = {s.library: s.library.stem for s in done.stages if s.library is not None}

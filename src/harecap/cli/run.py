@@ -23,7 +23,7 @@ from rich.progress import (
 from harecap.cli.common import console, err_console
 from harecap.config import RunConfig, config_hash, load_config
 from harecap.errors import ConfigError, HarecapError
-from harecap.runs.facts import abstention_line, run_facts
+from harecap.runs.facts import abstention_line, plan_line, run_facts
 from harecap.runs.layout import EpisodeResult, RunDir
 from harecap.runs.notes import fidelity_notes
 from harecap.runs.progress import RunTotals
@@ -116,6 +116,14 @@ def run(
             "folder, while a path written in the config is relative to the config's folder).",
         ),
     ] = None,
+    plan_reflexes: Annotated[
+        bool,
+        typer.Option(
+            "--plan-reflexes",
+            help="Reuse the library's learned decompositions at non-leaf nodes instead of their "
+            "DOWN calls (grounder.plan_reflexes; HaReCAP configs).",
+        ),
+    ] = False,
     quiet: Quiet = False,
 ) -> None:
     """Run every selected task of a suite and write a resumable run directory.
@@ -136,9 +144,14 @@ def run(
         harecap run configs/recap-alfworld.yaml --model sim --sim-seed 1 --limit 5
 
         harecap run configs/harecap-robotouille-sync.yaml --library rules/sync.json
+
+        harecap run configs/harecap-robotouille-sync.yaml --library rules/sync.json
+            --plan-reflexes
     """
     if library is not None:
         overrides = [*(overrides or []), f"grounder.library={json.dumps(str(library))}"]
+    if plan_reflexes:
+        overrides = [*(overrides or []), "grounder.plan_reflexes=true"]
     cfg = load_config(
         config,
         overrides or [],
@@ -320,6 +333,9 @@ def summary(results: list[EpisodeResult], cfg: RunConfig, run_dir: RunDir) -> st
         fires = sum(r.n_rule_fires for r in finished)
         shortcuts = sum(r.n_shortcuts for r in finished)
         lines.append(escape(abstention_line(fires, shortcuts, facts.abstentions)))
+    if cfg.grounder.plan_reflexes:
+        reused = sum(r.n_plan_reflexes for r in finished)
+        lines.append(escape(plan_line(reused, facts.plan_abstentions)))
     if errors:
         lines.append(
             f"[red]{errors} episodes raised[/]: see their 'error' in "

@@ -162,7 +162,8 @@ def episodes_csv(groups: Sequence[Group]) -> str:
     writer.writerow(
         ["suite", "model", "simulated", "method", "label", "support", "task_id", "sample_index",
          "success", "termination", "steps", "n_calls", "n_grounding_calls", "n_rule_fires",
-         "n_shortcuts", "prompt_tokens", "completion_tokens", "cached_tokens", "path"]
+         "n_shortcuts", "n_plan_reflexes", "prompt_tokens", "completion_tokens", "cached_tokens",
+         "path"]
     )  # fmt: skip
     for g in groups:
         for r in g.rows:
@@ -170,7 +171,7 @@ def episodes_csv(groups: Sequence[Group]) -> str:
                 [r.suite, r.model, r.simulated, r.method, r.label,
                  "" if r.support is None else r.support, r.task_id, r.sample_index, r.success,
                  r.termination, r.steps, r.n_calls, r.n_grounding_calls, r.n_rule_fires,
-                 r.n_shortcuts, r.prompt_tokens, r.completion_tokens,
+                 r.n_shortcuts, r.n_plan_reflexes, r.prompt_tokens, r.completion_tokens,
                  "" if r.cached_tokens is None else r.cached_tokens, r.path]
             )  # fmt: skip
     return out.getvalue()

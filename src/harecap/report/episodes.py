@@ -41,6 +41,8 @@ class EpisodeRow:
     n_grounding_calls: int
     n_rule_fires: int
     n_shortcuts: int
+    n_plan_reflexes: int
+    """DOWN calls a plan reflex replaced (``plan_reflex`` events)."""
     prompt_tokens: int
     completion_tokens: int
     cached_tokens: int | None
@@ -150,6 +152,7 @@ def episode_row(episode: Episode) -> EpisodeRow:
         n_grounding_calls=sums.n_grounding_calls,
         n_rule_fires=sums.n_rule_fires,
         n_shortcuts=sums.n_shortcuts,
+        n_plan_reflexes=sums.n_plan_reflexes,
         prompt_tokens=sums.usage.prompt_tokens,
         completion_tokens=sums.usage.completion_tokens,
         cached_tokens=sums.usage.cached_tokens,

@@ -17,8 +17,8 @@ from harecap.report.tables import Cell, Column, Table
 GroupValue = Callable[[Group], Cell]
 """Computes one cell of a group's row."""
 
-Count = Literal["n_calls", "n_grounding_calls", "n_rule_fires", "n_shortcuts", "prompt_tokens",
-                "calls_reporting_cache"]  # fmt: skip
+Count = Literal["n_calls", "n_grounding_calls", "n_rule_fires", "n_shortcuts", "n_plan_reflexes",
+                "prompt_tokens", "calls_reporting_cache"]  # fmt: skip
 """An integer field of :class:`EpisodeRow` that the tables add up."""
 
 GROUP_COLUMNS = (Column("Model"), Column("Suite"), Column("Method"))
@@ -79,7 +79,18 @@ def success_table(groups: Sequence[Group]) -> Table:
 
 
 def composition_table(groups: Sequence[Group]) -> Table:
-    """Paper Figure 1: the share of strict leaf grounding calls, on successes and on all."""
+    """Paper Figure 1: the share of strict leaf grounding calls, on successes and on all.
+
+    When a group used plan reflexes, two more columns count the DOWN calls they saved.
+    """
+    planned = any(r.n_plan_reflexes for g in groups for r in g.rows)
+    plans: tuple[tuple[Column, GroupValue], ...] = (
+        (
+            Column("DOWN calls saved by plan reflexes (succ.)", "int"),
+            lambda g: _total(_wins(g), "n_plan_reflexes"),
+        ),
+        (Column("Plan reflex share (succ.)", "pct"), lambda g: plan_reflex_share(_wins(g))),
+    )
     return per_group_table(
         key="call_composition",
         title="Call composition: strict leaf grounding calls",
@@ -95,12 +106,20 @@ def composition_table(groups: Sequence[Group]) -> Table:
             (Column("Grounding share (all)", "pct"), lambda g: grounding_share(g.rows)),
             (Column("Rule fires / episode", "num"), lambda g: _per_episode(g, "n_rule_fires")),
             (Column("Shortcuts / episode", "num"), lambda g: _per_episode(g, "n_shortcuts")),
+            *(plans if planned else ()),
         ),
         notes=(
             "A strict leaf grounding call is a down/init call whose reply is one valid action "
             "(llm_call.grounding). Shares pool the calls of all episodes of the group.",
+            *((PLAN_NOTE,) if planned else ()),
         ),
     )
+
+
+PLAN_NOTE = (
+    "A plan reflex reuses a learned decomposition at a non-leaf node instead of its DOWN call "
+    "(grounder.plan_reflexes); its share is over LLM calls plus plan reflexes."
+)
 
 
 def per_success_table(groups: Sequence[Group]) -> Table:
@@ -202,6 +221,15 @@ def endings_table(groups: Sequence[Group]) -> Table:
 def grounding_share(rows: Sequence[EpisodeRow]) -> float | None:
     """Strict leaf grounding calls over all calls, pooled over ``rows``."""
     return ratio(_total(rows, "n_grounding_calls"), _total(rows, "n_calls"))
+
+
+def plan_reflex_share(rows: Sequence[EpisodeRow]) -> float | None:
+    """DOWN calls saved by plan reflexes over LLM calls plus plan reflexes, pooled over ``rows``.
+
+    ``0.0`` when no plan reflex fired; ``None`` without any call or reflex.
+    """
+    saved = _total(rows, "n_plan_reflexes")
+    return ratio(saved, _total(rows, "n_calls") + saved)
 
 
 # -- cells -------------------------------------------------------------------------------------

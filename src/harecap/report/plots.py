@@ -11,13 +11,15 @@ from matplotlib.figure import Figure
 
 from harecap.report.document import Report
 from harecap.report.episodes import Comparison, Metric, calls, tokens
-from harecap.report.group_tables import grounding_share
+from harecap.report.group_tables import grounding_share, plan_reflex_share
 from harecap.report.metrics import Interval, bootstrap_reduction, paired_reduction
 
 GROUNDING = "#d9822b"
 """Strict leaf grounding calls (the paper's orange)."""
 OTHER = "#2b5fa8"
 """The other calls: decomposition, refinement, judging (the paper's blue)."""
+PLANNED = "#8fb3e0"
+"""DOWN calls saved by plan reflexes (a light blue: decompositions reused, not asked for)."""
 
 
 def write_plots(report: Report, out_dir: Path) -> list[Path]:
@@ -88,27 +90,41 @@ def _success(report: Report) -> Figure:
 
 
 def _composition(report: Report) -> Figure:
-    """The paper's Figure 1: grounding share of calls in successful episodes, per group."""
+    """The paper's Figure 1: grounding share of calls in successful episodes, per group.
+
+    When some group used plan reflexes, each bar also holds the DOWN calls they saved (its own
+    category), and the shares are over LLM calls plus plan reflexes; the number printed beside
+    a bar stays the grounding share of LLM calls (the table's).
+    """
     groups = list(report.groups)
+    planned = any(r.n_plan_reflexes for g in groups for r in g.rows)
     figure = Figure(figsize=(7.5, 0.4 * len(groups) + 2.0), layout="constrained")
     axes = figure.add_subplot()
-    names, shares = [], []
+    names, shares, plans, texts = [], [], [], []
     for g in groups:
-        share = grounding_share([r for r in g.rows if r.success])
+        wins = [r for r in g.rows if r.success]
+        share = grounding_share(wins) or 0.0
+        plan = plan_reflex_share(wins) or 0.0
         names.append(f"{g.key.suite} · {g.label}")
-        shares.append(100 * (share or 0.0))
+        plans.append(100 * plan)
+        shares.append(100 * share * (1 - plan))
+        texts.append(f"{100 * share:.2f}%" + (f" · plans {100 * plan:.1f}%" if plan else ""))
     ys = range(len(groups))
-    axes.barh(ys, [100 - s for s in shares], color=OTHER, label="recursive reasoning/refinement")
-    axes.barh(ys, shares, left=[100 - s for s in shares], color=GROUNDING,
-              label="strict leaf/action grounding")  # fmt: skip
-    for y, share in zip(ys, shares, strict=True):
-        axes.text(101, y, f"{share:.2f}%", va="center", fontsize="small")
+    other = [100 - s - p for s, p in zip(shares, plans, strict=True)]
+    axes.barh(ys, other, color=OTHER, label="recursive reasoning/refinement")
+    axes.barh(ys, shares, left=other, color=GROUNDING, label="strict leaf/action grounding")
+    if planned:
+        axes.barh(ys, plans, left=[o + s for o, s in zip(other, shares, strict=True)],
+                  color=PLANNED, hatch="//", label="DOWN calls saved by plan reflexes")  # fmt: skip
+    for y, text in zip(ys, texts, strict=True):
+        axes.text(101, y, text, va="center", fontsize="small")
     axes.set_yticks(list(ys), names)
     axes.invert_yaxis()
-    axes.set_xlim(0, 115)
-    axes.set_xlabel("share of LLM calls in successful episodes (%)")
+    axes.set_xlim(0, 135 if planned else 115)
+    what = "LLM calls and plan reflexes" if planned else "LLM calls"
+    axes.set_xlabel(f"share of {what} in successful episodes (%)")
     _title(figure, report, "Call composition")
-    _legend(figure, 2)
+    _legend(figure, 3 if planned else 2)
     return figure
 
 

@@ -47,6 +47,8 @@ def summary_lines(report: Report, *, folder: Path, files: Sequence[Path] = ()) -
     def saved(group: Group) -> str:
         c = comparisons.get((group.key.suite, group.label))
         fires = f", {sum(r.n_rule_fires for r in group.rows)} fires"
+        plans = sum(r.n_plan_reflexes for r in group.rows)
+        fires += f", {plans} plan reflexes" if plans else ""
         return "-" if c is None else _reduction(c, report.seed, report.resamples) + fires
 
     grid("success (solved/scored)", labels, _success)

@@ -22,7 +22,7 @@ from harecap.rules.audit import (
 )
 from harecap.rules.canonical import Canonical, IdMatcher, canonical_leaf_text, ids
 from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
-from harecap.rules.factory import GrounderConfig, GrounderKind, make_grounder
+from harecap.rules.factory import GrounderConfig, GrounderKind, make_grounder, make_planner
 from harecap.rules.ground import RuleGrounder, rho
 from harecap.rules.learn import (
     DEFAULT_SOURCES,
@@ -74,6 +74,7 @@ __all__ = [
     "learn_plans",
     "load_library",
     "make_grounder",
+    "make_planner",
     "read_leaf_events",
     "rho",
     "rule_id",

@@ -7,11 +7,12 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from harecap.core import Grounder, IdSyntax
+from harecap.core import Grounder, IdSyntax, Planner
 from harecap.errors import ConfigError
 from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
 from harecap.rules.ground import RuleGrounder
-from harecap.rules.library import load_library
+from harecap.rules.library import RuleLibrary, load_library
+from harecap.rules.plans import PlanGrounder
 
 GrounderKind = Literal["none", "exact", "rules", "exact+rules"]
 """``none``: every leaf calls the model (ReCAP on ALFWorld). ``exact``: ReCAP's exact-name shortcut
@@ -63,11 +64,19 @@ class GrounderConfig(BaseModel):
     certify: CertifyConfig | None = None
     """Fire a rule only when its calibration counts (``harecap rules calibrate``) bound its
     disagreement with the model by ``max_error`` at ``confidence`` (``None``: off)."""
+    plan_reflexes: bool = False
+    """Reuse the library's learned decompositions at new non-leaf nodes instead of their DOWN
+    calls (plan reflexes, beyond the paper; off by default). Needs a rules kind."""
 
     @model_validator(mode="after")
     def _library_when_needed(self) -> GrounderConfig:
         if self.kind in ("rules", "exact+rules") and self.library is None:
             raise ValueError(f"grounder kind {self.kind!r} needs a library file (library: ...)")
+        if self.plan_reflexes and self.kind not in ("rules", "exact+rules"):
+            raise ValueError(
+                f"plan_reflexes needs a rule library: set grounder kind rules or exact+rules "
+                f"with a library (kind is {self.kind!r})"
+            )
         return self
 
 
@@ -89,13 +98,7 @@ def make_grounder(
         return NoGrounder()
     if config.kind == "exact":
         return ExactGrounder()
-    path = config.library
-    if path is None:
-        raise ConfigError(f"grounder kind {config.kind!r} needs a library file (library: ...)")
-    if base_dir is not None and not path.is_absolute():
-        path = base_dir / path
-    library = load_library(path)
-    library.check_env(env, source=f"grounder.library {path}", where="the run's env.kind")
+    library = _library(config, base_dir, env)
     rules = RuleGrounder(
         library,
         ids,
@@ -111,3 +114,42 @@ def make_grounder(
     if config.kind == "rules":
         return rules
     return ChainGrounder([ExactGrounder(), rules])
+
+
+def make_planner(
+    config: GrounderConfig, ids: IdSyntax, *, base_dir: Path | None = None, env: str = ""
+) -> Planner | None:
+    """The plan reflexes a config asks for: ``None`` when ``plan_reflexes`` is off.
+
+    The planner reads the plan rules of the grounder's library and fires at the grounder's
+    ``min_support``. Arguments as for :func:`make_grounder`.
+
+    >>> make_planner(GrounderConfig(kind="exact"), IdSyntax(pattern="x")) is None
+    True
+
+    Raises:
+        ConfigError: the library is missing or invalid, was learned for another id syntax, or
+            holds no plan rules.
+    """
+    if not config.plan_reflexes:
+        return None
+    library = _library(config, base_dir, env)
+    if not library.plans:
+        raise ConfigError(
+            f"grounder.plan_reflexes: the library {config.library} holds no plan rules; learn it "
+            "again with `harecap rules learn` (it learns plans by default) or turn "
+            "plan_reflexes off"
+        )
+    return PlanGrounder(library, ids, min_support=config.min_support)
+
+
+def _library(config: GrounderConfig, base_dir: Path | None, env: str) -> RuleLibrary:
+    """The library file a rules kind names, loaded and checked against the run's env."""
+    path = config.library
+    if path is None:
+        raise ConfigError(f"grounder kind {config.kind!r} needs a library file (library: ...)")
+    if base_dir is not None and not path.is_absolute():
+        path = base_dir / path
+    library = load_library(path)
+    library.check_env(env, source=f"grounder.library {path}", where="the run's env.kind")
+    return library

@@ -51,6 +51,7 @@ def build_components(cfg: RunConfig, *, tasks: Sequence[Task] | None = None) -> 
     ids = envs.id_syntax(cfg.env.kind)
     model = make_run_model(cfg)
     grounder = rules.make_grounder(cfg.grounder, ids, env=cfg.env.kind)
+    planner = rules.make_planner(cfg.grounder, ids, env=cfg.env.kind)
     count_tokens = prompt_counter(cfg)
     demo_of = demo_loader(cfg)
     agent_config, limit = context_budget(cfg, served_context(cfg.model))
@@ -65,6 +66,7 @@ def build_components(cfg: RunConfig, *, tasks: Sequence[Task] | None = None) -> 
             count_tokens=count_tokens,
             episode_id=episode_id(task.id, k),
             sample_index=k,
+            planner=planner,
         )
 
     header = RunHeader(

@@ -17,6 +17,10 @@
    ``out/rules/<source>.json`` there and plays HaReCAP on the evaluation tasks with it
    (``out/harecap-s<m>-<source>``, label ``harecap s=<m> <source>-library``).
 
+With ``plan_reflexes`` every HaReCAP stage also reuses its library's decompositions at non-leaf
+nodes; its run directory ends in ``-plans`` and its label in ``+plans``, so an experiment folder
+holds the stages with and without plan reflexes side by side (one baseline, one report).
+
 Every step is a normal run directory, so rerunning the experiment resumes it. The report is
 built by the caller (``harecap experiment``) from ``out``.
 """
@@ -163,6 +167,7 @@ def run_experiment(
     typed_ids: bool = True,
     pool: Sequence[Path] = (),
     type_words: bool = False,
+    plan_reflexes: bool = False,
 ) -> Experiment:
     """Play the ReCAP baseline, learn libraries, play HaReCAP at each support threshold.
 
@@ -187,6 +192,8 @@ def run_experiment(
             (``rules learn --type-words``).
         pool: Run directories of other ReCAP baselines of the same environment whose successful
             episodes also go into the library (the paper pools Robotouille's two splits).
+        plan_reflexes: Every HaReCAP stage reuses learned decompositions at non-leaf nodes
+            (``grounder.plan_reflexes``; beyond the paper).
 
     Raises:
         ConfigError: ``baseline`` is not a ReCAP config, or a threshold is below 1.
@@ -212,6 +219,7 @@ def run_experiment(
         shown: str = "",
         tasks: Sequence[Task] | None = None,
     ) -> Stage:
+        cfg, label, name, shown = _plans_stage(plan_reflexes, library, cfg, label, name, shown)
         run_dir = out / name
         parts = _parts(cfg, build, tasks)
         results = run_suite(
@@ -353,6 +361,29 @@ def harecap_config(
             "shard": None,
         }
     return config_from_data(data, where=f"HaReCAP s={min_support} twin of the baseline")
+
+
+def _plans_stage(
+    on: bool, library: Path | None, cfg: RunConfig, label: str, name: str, shown: str
+) -> tuple[RunConfig, str, str, str]:
+    """A HaReCAP stage's config, label, folder name and shown label, with plan reflexes if on."""
+    if not on or library is None:
+        return cfg, label, name, shown
+    cfg = with_plan_reflexes(cfg)
+    return cfg, cfg.display_label, f"{name}-plans", shown and f"{shown} +plans"
+
+
+def with_plan_reflexes(cfg: RunConfig) -> RunConfig:
+    """A HaReCAP config with plan reflexes on; an explicit label gets `` +plans``.
+
+    Raises:
+        ConfigError: ``cfg`` has no rule library.
+    """
+    data: dict[str, Any] = cfg.model_dump(mode="json")
+    data["grounder"] = {**data["grounder"], "plan_reflexes": True}
+    if data.get("label"):
+        data["label"] = f"{data['label']} +plans"
+    return config_from_data(data, where=f"{cfg.display_label} with plan reflexes")
 
 
 def assign_folds(tasks: Sequence[Task]) -> Mapping[str, int]:

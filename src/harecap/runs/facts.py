@@ -1,7 +1,8 @@
 """What a finished run's trajectories say beyond ``results.jsonl``, for its console summary.
 
-Whether the model was harecap's simulated LLM (also when served over HTTP), and why the rule
-grounder declined the leaves it was asked about (counts per abstention reason).
+Whether the model was harecap's simulated LLM (also when served over HTTP), why the rule
+grounder declined the leaves it was asked about and why plan reflexes declined the non-leaf
+nodes (counts per abstention reason).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from dataclasses import dataclass, field
 
 from harecap.errors import HarecapError
 from harecap.runs.layout import EpisodeResult, RunDir
-from harecap.trajectory import GroundAbstain, read_episode
+from harecap.trajectory import GroundAbstain, PlanAbstain, read_episode
 
 RULES = "rules"
 """The rule grounder's name in ``ground_abstain`` events (alone or last in a chain)."""
@@ -26,12 +27,15 @@ class RunFacts:
     """Some episode records ``simulated_model: true``."""
     abstentions: Mapping[str, int] = field(default_factory=dict)
     """The rule grounder's abstentions per reason (``no_rule``, ``below_support``...)."""
+    plan_abstentions: Mapping[str, int] = field(default_factory=dict)
+    """The planner's abstentions per reason (``no_plan``, ``unseen_id``...)."""
 
 
 def run_facts(run_dir: RunDir, results: Sequence[EpisodeResult]) -> RunFacts:
     """Read the episode files of ``results`` (unreadable ones are left out)."""
     simulated = False
     reasons: Counter[str] = Counter()
+    plans: Counter[str] = Counter()
     for result in results:
         if not result.episode_file:
             continue
@@ -43,7 +47,12 @@ def run_facts(run_dir: RunDir, results: Sequence[EpisodeResult]) -> RunFacts:
         reasons.update(
             e.reason for e in episode.events if isinstance(e, GroundAbstain) and e.grounder == RULES
         )
-    return RunFacts(simulated=simulated, abstentions=dict(reasons.most_common()))
+        plans.update(e.reason for e in episode.events if isinstance(e, PlanAbstain))
+    return RunFacts(
+        simulated=simulated,
+        abstentions=dict(reasons.most_common()),
+        plan_abstentions=dict(plans.most_common()),
+    )
 
 
 def abstention_line(fires: int, shortcuts: int, abstentions: Mapping[str, int]) -> str:
@@ -60,4 +69,17 @@ def abstention_line(fires: int, shortcuts: int, abstentions: Mapping[str, int]) 
         line += f"; they declined {declined} leaves: {reasons}"
     if shortcuts:
         line += f"; the exact shortcut answered {shortcuts} leaves first"
+    return line
+
+
+def plan_line(reused: int, abstentions: Mapping[str, int]) -> str:
+    """One line: decompositions the plan reflexes reused, and why they declined the others.
+
+    >>> print(plan_line(7, {"no_plan": 30, "unseen_id": 4}))
+    plan reflexes reused 7 decompositions; declined 34: no_plan 30, unseen_id 4
+    """
+    declined = sum(abstentions.values())
+    line = f"plan reflexes reused {reused} decomposition{'' if reused == 1 else 's'}"
+    if declined:
+        line += f"; declined {declined}: " + ", ".join(f"{r} {n}" for r, n in abstentions.items())
     return line

@@ -23,6 +23,8 @@ from harecap.trajectory import (
     MessageRecord,
     NodePop,
     NodePush,
+    PlanAbstain,
+    PlanReflex,
     ShadowCheck,
     totals,
 )
@@ -60,6 +62,16 @@ class Grounding:
 
 
 @dataclass(slots=True)
+class PlanUse:
+    """A plan reflex at a non-leaf node: the learned decomposition reused for its DOWN call."""
+
+    planner: str
+    subtasks: list[str]
+    rule_id: str | None = None
+    support: int | None = None
+
+
+@dataclass(slots=True)
 class Note:
     """An event shown as it is: window trims, deviations, shadow checks, unknown kinds."""
 
@@ -91,6 +103,10 @@ class PlanNode:
     """Why control left it (``executed``, ``declared_done``, ...); ``None``: still open."""
     grounding: Grounding | None = None
     """Set for leaves and for nodes a grounder looked at."""
+    plan: PlanUse | None = None
+    """Set when a plan reflex gave this node its subtasks (no DOWN call)."""
+    plan_declined: str | None = None
+    """``planner: reason`` when plan reflexes were asked about this node and declined."""
     notes: list[Note] = field(default_factory=list)
 
 
@@ -110,7 +126,7 @@ def note_text(data: dict[str, Any], *, skip: tuple[str, ...] = ()) -> str:
 
 
 STRUCTURAL = (EpisodeStart, MessageRecord, LLMCall, NodePush, NodePop, GroundFire, GroundAbstain,
-              Action, EpisodeEnd)  # fmt: skip
+              PlanReflex, PlanAbstain, Action, EpisodeEnd)  # fmt: skip
 """Events the tree, the calls and the steps are made of; every other event is shown as a note."""
 
 
@@ -183,6 +199,10 @@ def _attach(node: PlanNode, event: ViewEvent, fires: dict[str, GroundFire],
         node.grounding.abstained.extend(
             a for a in _abstentions(event) if a not in node.grounding.abstained
         )
+    elif isinstance(event, PlanReflex):
+        node.plan = PlanUse(event.planner, list(event.subtasks), event.rule_id, event.support)
+    elif isinstance(event, PlanAbstain):
+        node.plan_declined = f"{event.planner}: {event.reason}"
     elif isinstance(event, Action):
         node.steps.append(event.t)
         actions[node.id] = event
@@ -226,12 +246,14 @@ def call_row(call: LLMCall) -> dict[str, Any]:
 
 
 def timeline(events: list[ViewEvent]) -> list[dict[str, Any]]:
-    """Steps and notes in order; each step carries the calls made since the step before."""
+    """Steps, plan reflexes and notes in order; each step carries the calls made since the last."""
     items: list[dict[str, Any]] = []
     pending: list[LLMCall] = []
     for event in events:
         if isinstance(event, LLMCall):
             pending.append(event)
+        elif isinstance(event, PlanReflex):
+            items.append(_plan_item(event))
         elif isinstance(event, Action):
             items.append(_step(event, pending))
             pending = []
@@ -259,6 +281,18 @@ def _step(action: Action, calls: list[LLMCall]) -> dict[str, Any]:
         "valid_actions": action.valid_actions,
         "calls": [c.call_id for c in calls],
         "tokens": sum(c.usage.total_tokens for c in calls),
+    }
+
+
+def _plan_item(event: PlanReflex) -> dict[str, Any]:
+    return {
+        "type": "plan",
+        "node": event.node_id,
+        "task": event.task,
+        "planner": event.planner,
+        "rule_id": event.rule_id,
+        "support": event.support,
+        "subtasks": list(event.subtasks),
     }
 
 
@@ -304,6 +338,7 @@ def summary(trace: Trace, *, key: str, run: str) -> dict[str, Any]:
         "tokens": sums.usage.total_tokens,
         "fires": sums.n_rule_fires,
         "shortcuts": sums.n_shortcuts,
+        "plans": sums.n_plan_reflexes,
         "nodes": len(pushes),
         "depth": max((p.depth for p in pushes), default=0),
         "problem": trace.problem or (trace.end.error if trace.end else None),

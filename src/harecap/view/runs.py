@@ -101,6 +101,7 @@ def run_summary(run: RunFiles, starts: Sequence[dict[str, Any]], rows: Sequence[
         "tokens": sum(r["tokens"] for r in rows),
         "fires": sum(r["fires"] for r in rows),
         "shortcuts": sum(r["shortcuts"] for r in rows),
+        "plans": sum(r["plans"] for r in rows),
         "errors": sum(r["termination"] == "error" for r in rows),
         "unfinished": sum(r["termination"] == "unfinished" for r in rows),
         "unreadable": sum(r["termination"] == "unreadable" for r in rows),
@@ -142,7 +143,7 @@ def _side(detail: dict[str, Any]) -> dict[str, Any]:
     kinds = Counter(c["kind"] for c in detail["calls"])
     return {
         **{k: row[k] for k in ("key", "success", "termination", "calls", "tokens", "steps")},
-        **{k: row[k] for k in ("grounding_calls", "fires", "shortcuts")},
+        **{k: row[k] for k in ("grounding_calls", "fires", "shortcuts", "plans")},
         "label": (detail["start"] or {}).get("label", "?"),
         "by_kind": dict(sorted(kinds.items())),
     }

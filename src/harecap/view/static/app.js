@@ -74,6 +74,13 @@ const harecap = (() => {
     return `<span class="badge src-other">${esc(g.source)}</span>`;
   }
 
+  // A plan reflex: the node's subtasks came from a learned decomposition, not a DOWN call.
+  function planBadge(p) {
+    if (!p) return "";
+    const support = p.support === null || p.support === undefined ? "" : ` support ${p.support}`;
+    return `<span class="badge src-plan" title="subtasks reused: ${esc(p.subtasks.join("; "))}">plan reflex ${esc(p.rule_id || p.planner)}${support}</span>`;
+  }
+
   function setNav(name) {
     document.querySelectorAll("[data-nav]").forEach((a) => a.classList.toggle("active", a.dataset.nav === name));
   }
@@ -130,6 +137,7 @@ const harecap = (() => {
       <td class="n">${num(r.tokens)}</td>
       <td class="n">${num(r.fires)}</td>
       <td class="n">${num(r.shortcuts)}</td>
+      <td class="n">${num(r.plans)}</td>
       <td class="n ${r.errors ? "bad-text" : ""}">${num(r.errors)}</td>
       <td class="n ${r.unfinished + r.unreadable ? "warn-text" : ""}">${num(r.unfinished + r.unreadable)}</td>
     </tr>`).join("");
@@ -139,7 +147,7 @@ const harecap = (() => {
       <table class="grid" id="runs-table"><thead><tr>
         <th>Run</th><th>Method</th><th>Model</th><th>Suite</th><th class="n">Episodes</th><th class="n">Success</th>
         <th class="n">Calls</th><th class="n">Tokens</th><th class="n">Rule fires</th><th class="n">Shortcuts</th>
-        <th class="n">Errors</th><th class="n">Unfinished</th></tr></thead><tbody>${rows}</tbody></table>
+        <th class="n">Plan reflexes</th><th class="n">Errors</th><th class="n">Unfinished</th></tr></thead><tbody>${rows}</tbody></table>
       ${comparisonList()}`;
   }
 
@@ -155,9 +163,9 @@ const harecap = (() => {
     ["run", "Run"], ["task", "Task"], ["sample", "Sample", "n"], ["success", "Success"],
     ["termination", "Ending"], ["steps", "Steps", "n"], ["calls", "Calls", "n"],
     ["grounding_calls", "Grounding calls", "n"], ["tokens", "Tokens", "n"],
-    ["fires", "Rule fires", "n"], ["shortcuts", "Shortcuts", "n"],
+    ["fires", "Rule fires", "n"], ["shortcuts", "Shortcuts", "n"], ["plans", "Plan reflexes", "n"],
   ];
-  const ALIASES = { term: "termination", ending: "termination", ok: "success", rules: "fires", grounding: "grounding_calls" };
+  const ALIASES = { term: "termination", ending: "termination", ok: "success", rules: "fires", grounding: "grounding_calls", plan_reflexes: "plans" };
 
   function parseQuery(text) {
     const tests = [];
@@ -201,7 +209,7 @@ const harecap = (() => {
         <label>Ending <select id="f-end"><option value="">any</option>${endings.map((t) => `<option>${esc(t)}</option>`).join("")}</select></label>
         <label class="grow">Filter <input id="f-q" type="search" placeholder="task text, or e.g. calls>20 tokens<50000 fires>0 shortcuts=0"></label>
       </div>
-      <p class="muted small">Words match the task; <code>field&gt;n</code>, <code>&lt;</code>, <code>&gt;=</code>, <code>&lt;=</code>, <code>=</code>, <code>!=</code> test a column (calls, tokens, fires, shortcuts, steps, grounding, sample); <code>field:text</code> matches text. Click a header to sort.</p>
+      <p class="muted small">Words match the task; <code>field&gt;n</code>, <code>&lt;</code>, <code>&gt;=</code>, <code>&lt;=</code>, <code>=</code>, <code>!=</code> test a column (calls, tokens, fires, shortcuts, plans, steps, grounding, sample); <code>field:text</code> matches text. Click a header to sort.</p>
       <div class="pager"><span id="ep-count" class="count"></span><span id="ep-pages"></span></div>
       <table class="grid" id="episodes-table"><thead><tr>${COLUMNS.map(([k, t, c]) => `<th data-sort="${k}" class="${c || ""}">${t}</th>`).join("")}</tr></thead><tbody></tbody></table>`;
     const state = { run: p.run || "", success: p.success || "", end: p.end || "", q: p.q || "", sort: p.sort || "", dir: p.dir || "asc", page: p.page || "" };
@@ -249,7 +257,7 @@ const harecap = (() => {
         <td>${esc(runLabel(r.run))}</td><td>${epLink(r.key, r.task)}</td><td class="n">${r.sample}</td>
         <td>${okBadge(r.success)}</td><td>${endBadge(r)}</td><td class="n">${num(r.steps)}</td>
         <td class="n">${num(r.calls)}</td><td class="n">${num(r.grounding_calls)}</td><td class="n">${num(r.tokens)}</td>
-        <td class="n">${num(r.fires)}</td><td class="n">${num(r.shortcuts)}</td></tr>`).join("");
+        <td class="n">${num(r.fires)}</td><td class="n">${num(r.shortcuts)}</td><td class="n">${num(r.plans)}</td></tr>`).join("");
       const q = new URLSearchParams(Object.entries(state).filter(([, v]) => v)).toString();
       history.replaceState(null, "", "#episodes" + (q ? "?" + q : ""));
     }
@@ -265,7 +273,8 @@ const harecap = (() => {
     function one(n) {
       const leaf = !n.children.length;
       const g = n.grounding;
-      const abst = g && g.abstained.length ? `<span class="abst" title="grounders that declined first">declined: ${g.abstained.map(esc).join("; ")}</span>` : "";
+      const declined = [...(g ? g.abstained : []), ...(n.plan_declined ? [n.plan_declined] : [])];
+      const abst = declined.length ? `<span class="abst" title="grounders and plan reflexes that declined first">declined: ${declined.map(esc).join("; ")}</span>` : "";
       const cost = n.calls.length ? `<span class="cost" title="calls made at this node, prompt+completion tokens">${n.calls.length} call${n.calls.length > 1 ? "s" : ""} · ${num(n.tokens)} tok</span>` : "";
       const sub = !leaf ? `<span class="cost sub" title="calls in the whole subtree">subtree ${n.subtree_calls} · ${num(n.subtree_tokens)} tok</span>` : "";
       const ground = leaf ? sourceBadge(g) : "";
@@ -278,7 +287,7 @@ const harecap = (() => {
       return `<li class="${leaf ? "leaf" : "inner open"}${extra}" data-node="${esc(n.id)}">
         <div class="row">${leaf ? '<span class="twist none"></span>' : '<button class="twist" aria-label="fold">▾</button>'}
         <span class="nid">${esc(n.id)}</span><span class="depth">d${n.depth}</span>
-        <span class="task">${esc(n.task)}</span>${action}${ground}${cost}${sub}${pop}${notes}${steps}${abst}</div>${kids}</li>`;
+        <span class="task">${esc(n.task)}</span>${action}${ground}${planBadge(n.plan)}${cost}${sub}${pop}${notes}${steps}${abst}</div>${kids}</li>`;
     }
     return `<ul class="tree">${roots.map(one).join("")}</ul>`;
   }
@@ -327,7 +336,7 @@ const harecap = (() => {
     const st = ep.start || {};
     const pairs = pairsOf(key).map(([c, p]) => `<a href="#pair/${p.id}">paired: ${esc(runLabel(c.method))} vs ${esc(runLabel(c.base))}</a>`).join(" · ");
     const report = index.report ? ` · <a href="${esc(index.report)}">report</a>` : "";
-    const stats = [["steps", s.steps], ["calls", s.calls], ["grounding calls", s.grounding_calls], ["tokens", s.tokens], ["rule fires", s.fires], ["shortcuts", s.shortcuts], ["plan nodes", s.nodes], ["max depth", s.depth]]
+    const stats = [["steps", s.steps], ["calls", s.calls], ["grounding calls", s.grounding_calls], ["tokens", s.tokens], ["rule fires", s.fires], ["shortcuts", s.shortcuts], ["plan reflexes", s.plans], ["plan nodes", s.nodes], ["max depth", s.depth]]
       .map(([k, v]) => `<div class="stat"><b data-stat="${k}">${num(v)}</b><span>${k}</span></div>`).join("");
     const problem = s.problem ? `<p class="problem">${esc(s.problem)}</p>` : "";
     main.innerHTML = `<div class="crumbs"><a href="#episodes?run=${encodeURIComponent(s.run)}">← ${esc(runLabel(s.run))}</a>${report}${pairs ? " · " + pairs : ""}</div>
@@ -362,6 +371,8 @@ const harecap = (() => {
       main.querySelector("#node-panel").innerHTML = `<div class="panel"><h3>${esc(n.id)}: ${esc(n.task)}</h3>
         <p class="muted small">depth ${n.depth} · created by ${n.created_by === null ? "the goal" : "call #" + n.created_by} · left: ${esc(n.pop || "still open")} · ${n.calls.length} calls here, ${n.subtree_calls} in its subtree (${num(n.subtree_tokens)} tokens)</p>
         ${n.grounding ? `<p>Grounding: ${sourceBadge(n.grounding)} ${n.grounding.action ? esc(n.grounding.action) : ""}${n.grounding.abstained.length ? `<br><span class="muted small">declined first: ${n.grounding.abstained.map(esc).join("; ")}</span>` : ""}</p>` : ""}
+        ${n.plan ? `<p class="plan-use">Subtasks: ${planBadge(n.plan)} instead of a DOWN call</p><ol class="plan-subtasks">${n.plan.subtasks.map((t) => `<li>${esc(t)}</li>`).join("")}</ol>` : ""}
+        ${n.plan_declined ? `<p class="muted small">plan reflex declined: ${esc(n.plan_declined)}</p>` : ""}
         ${n.notes.map((x) => `<p class="note-row"><span class="badge note">${esc(x.kind)}</span> ${esc(x.text)}</p>`).join("")}
         ${calls.map(callHtml).join("") || '<p class="muted small">No model call at this node.</p>'}</div>`;
     });
@@ -375,6 +386,7 @@ const harecap = (() => {
     if (!ep.timeline.length) return '<p class="muted">No steps.</p>' + open;
     return ep.timeline.map((x) => {
       if (x.type === "note") return `<div class="tl note-row"><span class="badge note">${esc(x.kind)}</span> <span class="small">${esc(x.text)}</span></div>`;
+      if (x.type === "plan") return `<div class="tl plan-row" data-node="${esc(x.node || "")}">${planBadge(x)} <span class="small">for ${esc(x.node || "")}: ${esc(x.task)} → ${x.subtasks.map(esc).join("; ")}</span></div>`;
       if (x.type === "end") {
         const tb = x.traceback ? `<details><summary>traceback</summary><pre>${esc(x.traceback)}</pre></details>` : "";
         return `<div class="tl end ${x.success ? "ok" : "fail"}"><b>Episode ended:</b> ${esc(x.termination)} after ${x.steps} steps${x.error ? ` — <span class="problem">${esc(x.error)}</span>` : ""}${tb}${stepCalls(x.calls)}</div>`;
@@ -429,7 +441,7 @@ const harecap = (() => {
     const table = `<table class="grid compact" id="pair-sum"><thead><tr><th></th>${sides.map((s) => `<th class="n">${epLink(s.key, s.label)}</th>`).join("")}</tr></thead><tbody>
       ${line("success", (s) => okBadge(s.success))}${line("ending", (s) => esc(s.termination))}${line("steps", (s) => num(s.steps))}
       ${line("calls", (s) => `<b>${num(s.calls)}</b>`)}${line("tokens", (s) => num(s.tokens))}${line("leaf grounding calls", (s) => num(s.grounding_calls))}
-      ${line("rule fires", (s) => num(s.fires))}${line("exact shortcuts", (s) => num(s.shortcuts))}
+      ${line("rule fires", (s) => num(s.fires))}${line("exact shortcuts", (s) => num(s.shortcuts))}${line("plan reflexes", (s) => num(s.plans))}
       ${kinds.map((k) => line(`calls: ${esc(k)}`, (s) => num(s.by_kind[k] || 0))).join("")}</tbody></table>`;
     const removed = pair.removed.length ? `<table class="grid" id="removed"><thead><tr><th>Leaf subtask</th><th>Rule</th><th class="n">Score</th><th>Action</th><th>Call it replaced in ${esc(pair.base.label)}</th></tr></thead><tbody>
       ${pair.removed.map((r) => `<tr><td>${esc(r.task)}</td><td class="mono">${esc(r.rule_id)}</td><td class="n">${r.score === null ? "" : Number(r.score).toFixed(2)}</td><td>${esc(r.action)}</td>
