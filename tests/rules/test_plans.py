@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from harecap.core import Message, Observation, Planner
+from harecap.core import IdSyntax, Message, Observation, Planner
 from harecap.envs.robotouille import ROBOTOUILLE_IDS
 from harecap.errors import ConfigError
 from harecap.rules import learn_library, load_library
@@ -428,3 +428,18 @@ def test_rules_learn_with_leaf_events_still_learns_the_runs_plans(
     )
     assert done.code == 0, done.err
     assert len(load_library(tmp_path / "lib.json").plans) == 2
+
+
+def test_a_subtask_whose_text_hides_an_id_from_its_template_is_not_learned() -> None:
+    aw = IdSyntax(pattern=r"\b([a-z]+) (\d+)\b")
+    seen = Observation(text="you see a apple 1 on the table 2")
+    odd = DownExample(
+        episode_id="e1",
+        success=True,
+        task="put apple 1 in fridge 1",
+        subtasks=("take apple  1 from table 2", "go to fridge 1"),
+        observation=seen,
+    )
+    library = learn_plans([odd, odd._replace(episode_id="e2")], aw)
+    assert library.plans == ()  # "apple  1" scans as apple 1 but would stay raw in the template
+    assert library.stats["plan_rejected_text"] == 2

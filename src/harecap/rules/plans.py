@@ -235,22 +235,30 @@ class _Scene:
 
 
 def _template(untyped: IdMatcher, text: str, slots: Mapping[str, str]) -> tuple[str, str] | None:
-    """``(surface template, canonical key)`` of ``text`` with ids replaced by slot names."""
+    """``(surface template, canonical key)`` of ``text`` with ids replaced by slot names.
+
+    ``None`` when the text has braces or the surface and the key do not name the same slots in
+    the same order (so a reused subtask never carries an id that was not bound).
+    """
     scanned = untyped.scan(text)
     if "{" in text or "}" in text or scanned.key.count("#") != len(scanned.occurrences):
         return None
-    key = _fill(scanned.key, [slots[i] for i in scanned.occurrences])
+    names = [slots[i] for i in scanned.occurrences]
     lower = text.lower()
     if len(lower) != len(text):
         text = lower
     parts: list[str] = []
+    seen: list[str] = []
     position = 0
     for match in untyped.regex.finditer(lower):
         if match.end() > match.start():
-            parts += [text[position : match.start()], "{" + slots[match.group(0)] + "}"]
+            seen.append(slots.get(match.group(0), ""))
+            parts += [text[position : match.start()], "{" + seen[-1] + "}"]
             position = match.end()
     parts.append(text[position:])
-    return "".join(parts), key
+    if seen != names:
+        return None
+    return "".join(parts), _fill(scanned.key, names)
 
 
 def _fill(key: str, slots: Sequence[str]) -> str:
