@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import pickle
 from pathlib import Path
 from typing import Any
 
@@ -116,6 +117,20 @@ def test_experiment_learns_every_library_with_its_key_settings(tmp_path: Path) -
     for name in ("all", "fold1", "fold2"):
         settings = load_library(out / "rules" / f"{name}.json").settings
         assert (settings.typed_ids, settings.type_words) == (False, True)
+
+
+def test_a_stage_of_its_own_tasks_gives_the_runner_a_factory_worker_processes_can_call() -> None:
+    from harecap.runs.compose import build_components
+    from harecap.runs.experiment import _parts
+
+    parts, factory = _parts(BASE, None, TASKS[:2])
+    assert parts is None  # parts built by the caller would play in threads only
+    restored = pickle.loads(pickle.dumps(factory))  # the process executor sends it to workers
+    assert (restored.func, restored.keywords) == (build_components, {"tasks": tuple(TASKS[:2])})
+    built, none = _parts(BASE, Builder(), TASKS[:2])
+    assert none is None
+    assert built is not None
+    assert built.tasks == tuple(TASKS[:2])
 
 
 def test_experiment_needs_a_recap_baseline(tmp_path: Path) -> None:

@@ -30,6 +30,7 @@ from __future__ import annotations
 import glob
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, NamedTuple
@@ -39,6 +40,7 @@ from harecap.config import RunConfig, config_from_data
 from harecap.core import Task
 from harecap.errors import ConfigError, DataNotFoundError
 from harecap.runs.components import Components
+from harecap.runs.executors import ComponentFactory
 from harecap.runs.layout import EpisodeResult, RunDir
 from harecap.runs.progress import Progress
 from harecap.runs.runner import run_suite
@@ -221,7 +223,7 @@ def run_experiment(
     ) -> Stage:
         cfg, label, name, shown = _plans_stage(plan_reflexes, library, cfg, label, name, shown)
         run_dir = out / name
-        parts = _parts(cfg, build, tasks)
+        parts, factory = _parts(cfg, build, tasks)
         results = run_suite(
             cfg,
             RunDir(run_dir),
@@ -229,6 +231,7 @@ def run_experiment(
             retry_errors=retry_errors,
             progress=show(shown or label),
             components=parts,
+            factory=factory,
         )
         return Stage(
             label=label,
@@ -302,16 +305,20 @@ def _check(supports: Sequence[int], heldout: Sequence[int], library_from: str) -
 
 def _parts(
     cfg: RunConfig, build: Callable[[RunConfig], Components] | None, tasks: Sequence[Task] | None
-) -> Components | None:
-    """A stage's parts: ``build``'s (or none: the runner builds them), with ``tasks`` if given."""
-    parts = build(cfg) if build is not None else None
-    if tasks is None:
-        return parts
-    if parts is None:
+) -> tuple[Components | None, ComponentFactory | None]:
+    """A stage's parts (``build``'s, with ``tasks`` if given), or the factory that builds them.
+
+    Without ``build`` the runner builds the parts: with ``tasks``, through a factory that
+    selects them, which the ``process`` and ``ray`` executors can call in every worker.
+    """
+    if build is None:
+        if tasks is None:
+            return None, None
         from harecap.runs.compose import build_components  # imports every component package
 
-        return build_components(cfg, tasks=tasks)
-    return replace(parts, tasks=tuple(tasks))
+        return None, partial(build_components, tasks=tuple(tasks))
+    parts = build(cfg)
+    return (parts if tasks is None else replace(parts, tasks=tuple(tasks))), None
 
 
 def _source_config(baseline: RunConfig, source: str, tasks: Sequence[Task]) -> RunConfig:
