@@ -84,6 +84,31 @@ def problems(name: str, figure: Figure) -> list[str]:
         for a, b in itertools.pairwise(xs):
             if overlap(a, b):
                 found.append(f"{name}: neighbouring x labels overlap")
+    found += axis_label_problems(name, figure, page, legends)
+    return found
+
+
+def axis_label_problems(name: str, figure: Figure, page: Bbox, legends: list[Bbox]) -> list[str]:
+    """Axis labels lie inside the image and clear of the legend and of other panels' text."""
+    found = []
+    panels = []
+    for axes in figure.axes:
+        (x0, x1), (y0, y1) = sorted(axes.get_xlim()), sorted(axes.get_ylim())
+        texts = [axes.xaxis.label, axes.yaxis.label]
+        texts += [t for t in axes.get_xticklabels() if x0 <= t.get_position()[0] <= x1]
+        texts += [t for t in axes.get_yticklabels() if y0 <= t.get_position()[1] <= y1]
+        panels.append([extent(t, figure) for t in texts if t.get_text()])
+        for label in (axes.xaxis.label, axes.yaxis.label):
+            if not label.get_text():
+                continue
+            box = extent(label, figure)
+            if not page.contains(box.x0, box.y0) or not page.contains(box.x1, box.y1):
+                found.append(f"{name}: axis label {label.get_text()!r} is cut off")
+            if any(overlap(box, leg) for leg in legends):
+                found.append(f"{name}: the legend covers axis label {label.get_text()!r}")
+    for a, b in itertools.combinations(panels, 2):
+        if any(overlap(x, y) for x in a for y in b):
+            found.append(f"{name}: the text of two panels overlaps")
     return found
 
 
@@ -96,3 +121,45 @@ def test_every_plot_is_readable(tmp_path: Path, size: tuple[list[str], list[str]
     assert [p for name, figure in drawn.items() for p in problems(name, figure)] == []
     for path in write_plots(report, tmp_path):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_risk_coverage_plot_is_readable_and_shows_every_curve(tmp_path: Path) -> None:
+    from harecap.report.risk_table import with_risk
+    from harecap.rules.calibrate import RiskPoint, ShadowTally
+    from harecap.runs.risk import RiskCurve
+
+    def curve(label: str, pool: str, fired: list[int]) -> RiskCurve:
+        sweep = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+        points = tuple(
+            RiskPoint(max_error=e, leaf_calls=331, fired=f, agree=f - (f > 100) - (f > 250),
+                      certified_rules=f // 20)
+            for e, f in zip(sweep, fired, strict=True)
+        )  # fmt: skip
+        return RiskCurve(label=label, suite="robotouille/synchronous", library="lib.json",
+                         confidence=0.95, pool=pool, episodes=50, points=points,
+                         live=ShadowTally(checks=40, verdicts=38, agree=38))  # fmt: skip
+
+    report = build_report(write_runs(tmp_path, *DEMO))
+    seeds, train = "harecap s=2 seeds-library certified", "harecap s=2 train-library, a long label"
+    curves = [
+        curve(seeds, "rule", [0, 0, 0, 0, 259, 288, 290, 290, 290]),
+        curve(seeds, "library", [0, 0, 0, 290, 290, 290, 290, 290, 290]),
+        curve(train, "action_key", [0, 0, 0, 0, 50, 91, 108, 115, 115]),
+    ]
+    report = with_risk(report, curves, ["'x' on s: no risk-coverage curve (missing)"])
+    drawn = figures(report)
+    assert "risk_coverage" in drawn
+    figure = drawn["risk_coverage"]
+    assert problems("risk_coverage", figure) == []
+    left, middle, _ = figure.axes
+    assert len(left.get_lines()) == 3
+    assert len(middle.get_lines()) == 4  # one per curve and the line disagreement = max_error
+    coverage = [list(line.get_ydata()) for line in left.get_lines()]  # type: ignore[arg-type]
+    assert coverage[1][3] == pytest.approx(100 * 290 / 331)
+    table = report.table("risk_coverage")
+    assert len(table.rows) == 27
+    assert table.rows[4][7] == pytest.approx(259 / 331)
+    assert table.rows[4][8] == pytest.approx(2 / 259)
+    assert any("live shadow checks: 40" in note for note in table.notes)
+    assert "no risk-coverage curve (missing)" in report.to_markdown()
+    assert (tmp_path / "risk_coverage.png") in write_plots(report, tmp_path)

@@ -146,3 +146,69 @@ def test_cli_calibrates_and_sweeps(write_episode: WriteEpisode, tmp_path: Path) 
     assert "| 0.5 | 0 | 4 | 0 | 0.0% | n/a |" in result.output
     assert "| 0.9 | 1 | 4 | 4 | 100.0% | 0.00% |" in result.output
     assert [p["fired"] for p in json.loads(curve.read_text())] == [0, 4]
+
+
+def _pair(picks: int, grabs: int) -> RuleLibrary:
+    """Two rules writing one action template, calibrated on ``picks`` and ``grabs`` checks."""
+    rules = [
+        Rule(task_key="pick up bread#", action_key=PICK, support=3, checks=picks, agree=picks),
+        Rule(task_key="grab bread#", action_key=PICK, support=3, checks=grabs, agree=grabs),
+    ]
+    return RuleLibrary(rules, settings=LibrarySettings(env="robotouille", id_pattern=RT.pattern))
+
+
+def test_a_pooled_bound_sums_the_rules_of_one_action_template() -> None:
+    # 200 and 150 agreeing checks: neither reaches 299 alone, their pool of 350 does.
+    per_rule = RuleGrounder(_pair(200, 150), RT, certify=(0.01, 0.95))
+    assert per_rule.ground("grab bread1", VALID).reason == "uncertified"
+    for pool in ("action_key", "library"):
+        pooled = RuleGrounder(_pair(200, 150), RT, certify=(0.01, 0.95), certify_pool=pool)
+        decision = pooled.ground("grab bread1", VALID)
+        assert decision.action == VALID[0]
+        assert decision.details["error_bound"] == pytest.approx(1 - 0.05 ** (1 / 350))
+    # A rule the calibration never saw does not fire on its pool's counts.
+    unseen = RuleGrounder(_pair(400, 0), RT, certify=(0.01, 0.95), certify_pool="action_key")
+    assert unseen.ground("pick up bread1", VALID).fired
+    assert unseen.ground("grab bread1", VALID).reason == "uncertified"
+    with pytest.raises(ConfigError, match="certify pool"):
+        RuleGrounder(_pair(1, 1), RT, certify=(0.01, 0.95), certify_pool="task")  # type: ignore[arg-type]
+    points = risk_coverage(_pair(200, 150), [], max_errors=(0.01,), pool="action_key")
+    assert points[0].certified_rules == 2
+    assert risk_coverage(_pair(200, 150), [], max_errors=(0.01,))[0].certified_rules == 0
+
+
+def test_a_shadow_check_gives_a_verdict_only_against_a_valid_model_action(tmp_path: Path) -> None:
+    from harecap.rules.calibrate import shadow_tally, shadow_verdicts
+    from harecap.trajectory import Action, EpisodeStart, JsonlRecorder, ShadowCheck, read_episode
+
+    path = tmp_path / "ep.jsonl"
+    recorder = JsonlRecorder(path)
+    recorder.record(
+        EpisodeStart(
+            episode_id="e", task_id="e", env="robotouille", suite="robotouille/test", goal="g",
+            max_steps=9, method="harecap", model="m", id_pattern=RT.pattern, id_type_group=1,
+        )
+    )  # fmt: skip
+    rule = _library(0, 0).rules[0].id
+    replies = [VALID[1], "pick up bread1 from table2", VALID[0]]  # wrong, inexact, same
+    for t, reply in enumerate(replies, start=1):
+        recorder.record(
+            ShadowCheck(
+                node_id=f"n{t}", task="pick up bread1", rule_id=rule, rule_action=VALID[0],
+                model_action=reply, agree=reply == VALID[0], call_id=t,
+            )
+        )  # fmt: skip
+        recorder.record(
+            Action(
+                t=t, action=VALID[0], source="rule", node_id=f"n{t}", rule_id=rule,
+                valid_actions=VALID, observation="ok",
+            )
+        )  # fmt: skip
+    recorder.close()
+    episode = read_episode(path)
+    assert [valid for _, valid in shadow_verdicts(episode)] == [True, False, True]
+    tally = shadow_tally([episode])
+    assert (tally.checks, tally.verdicts, tally.agree) == (3, 2, 1)
+    assert tally.disagreement == 0.5
+    calibrated = next(iter(calibrate(_library(0, 0), [episode])))
+    assert (calibrated.checks, calibrated.agree) == (2, 1)  # the inexact reply is no verdict

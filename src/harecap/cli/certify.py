@@ -15,6 +15,7 @@ import typer
 from harecap.cli.rules import Margin, MinSupport, OrderAware, app
 from harecap.rules import load_library
 from harecap.rules.calibrate import DEFAULT_SWEEP, RiskPoint, calibrate, risk_coverage
+from harecap.rules.certify import CERTIFY_POOLS
 from harecap.trajectory import read_episodes
 
 Runs = Annotated[
@@ -74,6 +75,14 @@ def risk_command(
     min_support: MinSupport = 2,
     margin: Margin = 1.0,
     order_aware: OrderAware = False,
+    pool: Annotated[
+        str,
+        typer.Option(
+            help="Whose counts bound a rule: rule (its own), action_key (every rule writing "
+            "its action template) or library (all); a pooled bound holds for the pool's "
+            "firings as a whole."
+        ),
+    ] = "rule",
     json_out: Annotated[
         Path | None, typer.Option("--json", help="Also write the curve as JSON.")
     ] = None,
@@ -86,6 +95,10 @@ def risk_command(
 
     Example: harecap rules risk rules/sync-cal.json runs/recap-test --max-error 0.01
     """
+    if pool not in CERTIFY_POOLS:
+        raise typer.BadParameter(
+            f"{pool!r}: choose one of {', '.join(CERTIFY_POOLS)}", param_hint="--pool"
+        )
     points = risk_coverage(
         load_library(library_file),
         read_episodes(runs),
@@ -94,8 +107,9 @@ def risk_command(
         min_support=min_support,
         margin=margin,
         order_aware=order_aware,
+        pool=pool,
     )
-    typer.echo("\n".join(risk_lines(points, confidence)))
+    typer.echo("\n".join(risk_lines(points, confidence, pool)))
     if json_out is not None:
         data = [
             {
@@ -113,10 +127,11 @@ def risk_command(
         json_out.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
 
-def risk_lines(points: list[RiskPoint], confidence: float) -> list[str]:
+def risk_lines(points: list[RiskPoint], confidence: float, pool: str = "rule") -> list[str]:
     """The curve as a Markdown table."""
+    pooled = "" if pool == "rule" else f", counts pooled by {pool}"
     lines = [
-        f"Risk-coverage (Clopper-Pearson upper bound at {confidence:g} confidence)",
+        f"Risk-coverage (Clopper-Pearson upper bound at {confidence:g} confidence{pooled})",
         "",
         "| max_error | certified rules | leaf calls | fired | coverage | measured disagreement |",
         "| ---: | ---: | ---: | ---: | ---: | ---: |",

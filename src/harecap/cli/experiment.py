@@ -40,6 +40,7 @@ from harecap.runs.experiment import demo_parts, run_experiment
 from harecap.runs.library_audit import audit_experiment, audit_markdown
 from harecap.runs.progress import Progress
 from harecap.runs.protocol import library_rows
+from harecap.runs.risk import risk_curves
 from harecap.runs.training import LIBRARY_SOURCES, LibrarySource
 
 DEMO_OUT = Path("harecap-out/demo")
@@ -235,7 +236,7 @@ def experiment(
         type_words=type_words,
         plan_reflexes=plan_reflexes,
     )
-    report = build_report(done.run_dirs, seed=seed, prices=price_table)
+    report = build_report(done.run_dirs, seed=seed, prices=price_table, risk=risk_curves)
     used = {s.library: s.library.stem for s in done.stages if s.library is not None}
     thresholds = support or [1, 2, 4]
     rows = library_rows([(n, p) for p, n in used.items()], thresholds)

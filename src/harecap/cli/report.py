@@ -12,6 +12,7 @@ from harecap.cli.common import err_console
 from harecap.report.billing import parse_prices
 from harecap.report.build import build_report, write_report
 from harecap.runs.outputs import check_output_folder
+from harecap.runs.risk import risk_curves
 
 DEFAULT_OUT = Path("harecap-out/report")
 
@@ -54,7 +55,10 @@ def report(
 
     Episodes are grouped by method, suite and model, as their trajectories
     say. Each group is compared with the ReCAP run of its suite and model
-    (or with --baseline).
+    (or with --baseline). A HaReCAP run whose library carries calibration
+    counts (harecap rules calibrate) or that was played with grounder.certify
+    adds the risk-coverage table and plot: its library replayed on the
+    baseline's leaf grounding calls over a sweep of max_error.
 
     Example:
         harecap report runs/recap-robotouille-sync-* runs/harecap-* -o out
@@ -66,7 +70,13 @@ def report(
     table = parse_prices(prices) if prices is not None else None
     link = os.path.relpath(view.resolve() / "index.html", out.resolve()) if view else None
     built = build_report(
-        runs, baselines=baseline or [], seed=seed, resamples=resamples, prices=table, view=link
+        runs,
+        baselines=baseline or [],
+        seed=seed,
+        resamples=resamples,
+        prices=table,
+        view=link,
+        risk=risk_curves,
     )
     files = write_report(built, out, plots=plots)
     typer.echo(built.to_markdown(), nl=False)

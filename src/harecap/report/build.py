@@ -28,8 +28,13 @@ from harecap.report.group_tables import (
 from harecap.report.links import episodes_table
 from harecap.report.metrics import bootstrap_reduction
 from harecap.report.paired_tables import Pairs, cost_table, paired_tests_table
+from harecap.report.risk_curve import RiskCurveView
+from harecap.report.risk_table import with_risk
 from harecap.report.tables import Cell, Table
-from harecap.trajectory import read_episodes
+from harecap.trajectory import Episode, read_episodes
+
+RiskHook = Callable[[Sequence[Episode]], tuple[Sequence[RiskCurveView], Sequence[str]]]
+"""Risk-coverage curves (and notes on runs left out) from a report's episodes."""
 
 
 def build_report(
@@ -40,6 +45,7 @@ def build_report(
     resamples: int = 2000,
     prices: Prices | None = None,
     view: str | None = None,
+    risk: RiskHook | None = None,
 ) -> Report:
     """Read the episodes under ``paths`` (and ``baselines``) and compute every table.
 
@@ -52,6 +58,9 @@ def build_report(
         prices: A price table; adds cost columns to the billable-tokens table.
         view: The ``index.html`` of a ``harecap view`` site, as the report folder links to it
             (e.g. ``../view/index.html``); adds a table of episodes linking into it.
+        risk: Computes risk-coverage curves from the episodes read
+            (:func:`harecap.runs.risk.risk_curves`: it replays libraries, which a report
+            does not read itself); adds their table and plot.
     """
     episodes = read_episodes(run_dirs([*paths, *baselines]))
     groups = group_episodes(episodes, baseline_paths=baselines)
@@ -82,7 +91,7 @@ def build_report(
     if simulated:
         tables = tuple(_with_note(t, SIMULATED_BANNER) for t in tables)
     notes = _notes(groups, comparisons, seed=seed, resamples=resamples)
-    return Report(
+    report = Report(
         tables=tables,
         groups=tuple(groups),
         comparisons=tuple(comparisons),
@@ -91,6 +100,7 @@ def build_report(
         seed=seed,
         resamples=resamples,
     )
+    return report if risk is None else with_risk(report, *risk(episodes))
 
 
 def run_dirs(paths: Sequence[Path]) -> list[Path]:

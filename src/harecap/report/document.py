@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from harecap.report.episodes import Comparison, Group
+from harecap.report.risk_curve import RiskCurveView
 from harecap.report.tables import Table
 
 SIMULATED_BANNER = (
@@ -28,6 +29,8 @@ class Report:
     notes: tuple[str, ...] = ()
     seed: int = 0
     resamples: int = 2000
+    risk: tuple[RiskCurveView, ...] = ()
+    """Risk-coverage curves of certified reflexes (:mod:`harecap.report.risk_table`)."""
 
     def table(self, key: str) -> Table:
         """The table with this key."""

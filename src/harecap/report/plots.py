@@ -28,10 +28,16 @@ def write_plots(report: Report, out_dir: Path) -> list[Path]:
 
 
 def figures(report: Report) -> dict[str, Figure]:
-    """The plots of ``report`` by file stem (``success``, ``call_composition``, ``reductions``)."""
+    """The plots of ``report`` by file stem.
+
+    ``success``, ``call_composition``, ``reductions`` (with comparisons) and ``risk_coverage``
+    (with risk-coverage curves).
+    """
     drawn = {"success": _success(report), "call_composition": _composition(report)}
     if report.comparisons:
         drawn["reductions"] = _reductions(report)
+    if report.risk:
+        drawn["risk_coverage"] = _risk_coverage(report)
     return drawn
 
 
@@ -164,6 +170,54 @@ def _reductions(report: Report) -> Figure:
             axes.set_ylabel("reduction vs baseline (%)")
     _title(figure, report, "Cost reduction on both-success tasks (95% CI)")
     _legend(figure, 2)
+    return figure
+
+
+def _risk_coverage(report: Report) -> Figure:
+    """Certified reflexes over the sweep of ``max_error``, one line per run.
+
+    Left: coverage against ``max_error``; middle: measured disagreement against ``max_error``,
+    under the dashed line ``disagreement = max_error``; right: the risk-coverage curve itself
+    (measured disagreement against coverage). Points where nothing fired have no disagreement.
+    """
+    figure = Figure(figsize=(12.0, 4.6), layout="constrained")
+    left, middle, right = (figure.add_subplot(1, 3, k) for k in (1, 2, 3))
+    suites = {c.suite for c in report.risk}
+    for c in report.risk:
+        name = c.label if c.pool == "rule" else f"{c.label} (pool {c.pool})"
+        if len(suites) > 1:
+            name = f"{c.suite} · {name}"
+        xs = [p.max_error for p in c.points]
+        (line,) = left.plot(xs, [100 * (p.coverage or 0.0) for p in c.points], marker="o",
+                            markersize=4, label=textwrap.fill(name, 40))  # fmt: skip
+        fired = [p for p in c.points if p.disagreement is not None]
+        risk = [100 * (p.disagreement or 0.0) for p in fired]
+        middle.plot([p.max_error for p in fired], risk, marker="o", markersize=4,
+                    color=line.get_color())  # fmt: skip
+        right.plot([100 * (p.coverage or 0.0) for p in fired], risk, marker="o", markersize=4,
+                   color=line.get_color())  # fmt: skip
+    sweep = sorted({p.max_error for c in report.risk for p in c.points if p.max_error > 0})
+    for axes in (left, middle):
+        axes.set_xscale("log")
+        axes.set_xlabel("max_error (log scale)")
+    if sweep:
+        middle.plot(sweep, [100 * e for e in sweep], linestyle="--", color="grey", linewidth=0.8,
+                    label="disagreement = max_error")  # fmt: skip
+    top = max([3.0] + [100 * (p.disagreement or 0.0) * 1.2 for c in report.risk for p in c.points])
+    middle.set_ylim(0, top)
+    right.set_ylim(0, top)
+    left.set_ylim(0, 100)
+    right.set_xlim(0, 100)
+    left.set_ylabel("coverage of leaf grounding calls (%)")
+    middle.set_ylabel("measured disagreement (%)")
+    right.set_xlabel("coverage of leaf grounding calls (%)")
+    right.set_ylabel("measured disagreement (%)")
+    left.set_title("Coverage", fontsize="small")
+    middle.set_title("Disagreement of fired rules", fontsize="small")
+    right.set_title("Risk-coverage", fontsize="small")
+    confidence = sorted({f"{c.confidence:g}" for c in report.risk})
+    _title(figure, report, f"Certified reflexes (Clopper-Pearson at {', '.join(confidence)})")
+    _legend(figure, len(report.risk) + 1)
     return figure
 
 

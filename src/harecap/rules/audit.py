@@ -18,6 +18,7 @@ from typing import Any
 
 from harecap.core import GroundDecision, IdSyntax
 from harecap.errors import ConfigError
+from harecap.rules.certify import CertifyPool
 from harecap.rules.ground import RuleGrounder
 from harecap.rules.library import RuleLibrary
 from harecap.trajectory import Action, Episode, GroundFire, LLMCall, NodePush, ShadowCheck
@@ -138,6 +139,7 @@ def audit_library(
     order_aware: bool = False,
     held_out_only: bool = False,
     certify: tuple[float, float] | None = None,
+    certify_pool: CertifyPool = "rule",
 ) -> AuditReport:
     """Replay every strict leaf grounding call of ``episodes`` through the rule grounder.
 
@@ -150,6 +152,7 @@ def audit_library(
         order_aware: Order-aware binding in the replayed grounder.
         held_out_only: Skip episodes that the library was learned from.
         certify: ``(max_error, confidence)`` of the replayed grounder (certified rules only).
+        certify_pool: Whose counts bound a rule (see :mod:`harecap.rules.certify`).
 
     Raises:
         ConfigError: neither ``ids`` nor the library gives an id syntax.
@@ -164,6 +167,7 @@ def audit_library(
         margin=margin,
         order_aware=order_aware,
         certify=certify,
+        certify_pool=certify_pool,
     )
     learned_from = {_COPY_SUFFIX.sub("", e) for rule in library for e in rule.episodes}
     tally = _Tally()

@@ -7,6 +7,12 @@ counterfactual replay of :func:`~harecap.rules.audit.audit_library`, which is sh
 ``shadow_rate > 0``. Counts are replaced, not added, so calibrating twice on the same runs gives
 the same library.
 
+Both sources judge a rule the same way: against a model reply that was a valid action of that
+step. The replay only sees calls whose reply was executed; a shadow check whose model reply was
+not one of the step's valid actions (an inexact action string, a plan instead of one action)
+gives no verdict (:func:`shadow_verdicts`), since that reply would have failed, whatever the
+rule chose.
+
 :func:`risk_coverage` replays a calibrated library on *other* runs with ``certify`` at each
 ``max_error`` of a sweep: coverage (fired / leaf grounding calls) against the measured
 disagreement of the rules that fired.
@@ -19,8 +25,9 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 
 from harecap.rules.audit import audit_library
+from harecap.rules.certify import CertifyPool, error_bounds
 from harecap.rules.library import RuleLibrary
-from harecap.trajectory import Episode, ShadowCheck
+from harecap.trajectory import Action, Episode, ShadowCheck
 
 DEFAULT_SWEEP: tuple[float, ...] = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 """The ``max_error`` values of ``harecap rules risk`` (1.0: every rule, as without certify)."""
@@ -42,13 +49,59 @@ def calibrate(
     checks: Counter[str] = Counter({r.rule_id: r.fired for r in report.per_rule})
     agree: Counter[str] = Counter({r.rule_id: r.agreed for r in report.per_rule})
     for episode in episodes:
-        for check in episode.of_kind(ShadowCheck):
-            if check.rule_id is not None:
+        for check, valid in shadow_verdicts(episode):
+            if check.rule_id is not None and valid:
                 checks[check.rule_id] += 1
                 agree[check.rule_id] += check.agree
     rules = [replace(r, checks=checks[r.id], agree=agree[r.id]) for r in library]
     stats = {**library.stats, "calibration_checks": sum(checks.values())}
     return RuleLibrary(rules, settings=library.settings, stats=stats)
+
+
+def shadow_verdicts(episode: Episode) -> list[tuple[ShadowCheck, bool]]:
+    """Each shadow check with whether it gives a verdict on the rule.
+
+    It does when the model's reply was one of the valid actions of the step (those of the
+    ``action`` event that executed the rule's choice at the check's node, the next one after
+    it). A reply that was no valid action, or several subtasks, gives none.
+    """
+    found: list[tuple[ShadowCheck, bool]] = []
+    pending: dict[str | None, list[ShadowCheck]] = {}
+    for event in episode.events:
+        if isinstance(event, ShadowCheck):
+            pending.setdefault(event.node_id, []).append(event)
+        elif isinstance(event, Action) and event.node_id in pending:
+            valid = set(event.valid_actions)
+            for check in pending.pop(event.node_id):
+                found.append((check, check.model_action in valid))
+    found += [(check, False) for checks in pending.values() for check in checks]
+    return found
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ShadowTally:
+    """The live shadow checks of runs: verdicts and agreements of the rules that fired."""
+
+    checks: int
+    verdicts: int
+    """Checks whose model reply was a valid action of the step."""
+    agree: int
+    """Verdicts where the rule chose the model's action."""
+
+    @property
+    def disagreement(self) -> float | None:
+        return (self.verdicts - self.agree) / self.verdicts if self.verdicts else None
+
+
+def shadow_tally(episodes: Iterable[Episode]) -> ShadowTally:
+    """Count the shadow checks of ``episodes`` (:func:`shadow_verdicts`)."""
+    checks = verdicts = agree = 0
+    for episode in episodes:
+        for check, valid in shadow_verdicts(episode):
+            checks += 1
+            verdicts += valid
+            agree += valid and check.agree
+    return ShadowTally(checks=checks, verdicts=verdicts, agree=agree)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -80,12 +133,11 @@ def risk_coverage(
     min_support: int = 2,
     margin: float = 1.0,
     order_aware: bool = False,
+    pool: CertifyPool = "rule",
 ) -> list[RiskPoint]:
     """Coverage and measured disagreement of ``library`` certified at each ``max_error``."""
-    from harecap.rules.certify import clopper_pearson_upper
-
     episodes = list(episodes)
-    bounds = [clopper_pearson_upper(r.checks - r.agree, r.checks, confidence) for r in library]
+    bounds = error_bounds(library, confidence=confidence, pool=pool).values()
     points = []
     for max_error in max_errors:
         report = audit_library(
@@ -95,6 +147,7 @@ def risk_coverage(
             margin=margin,
             order_aware=order_aware,
             certify=(max_error, confidence),
+            certify_pool=pool,
         )
         points.append(
             RiskPoint(

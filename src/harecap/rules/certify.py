@@ -10,11 +10,29 @@ rules whose one-sided Clopper-Pearson upper confidence bound on the disagreement
 The bound is exact (no normal approximation) and computed here without scipy: the upper limit
 ``p`` solves ``P(X <= k | n, p) = 1 - confidence`` for ``X ~ Binomial(n, p)``, ``k``
 disagreements in ``n`` checks, which is the ``confidence`` quantile of ``Beta(k + 1, n - k)``.
+
+**Pooled bounds** (``pool``, its own setting; the per-rule bound is the default). A 1 % bound at
+95 % needs 299 agreeing checks and no disagreement, more than most rules ever get. With
+``pool="action_key"`` the counts of all rules that write the same action template (``move # from
+# to #``: "go to #", "head to #", ...) are summed, and each of them is judged by the bound of the
+sum; ``pool="library"`` sums every rule. A pooled bound bounds the disagreement rate of the
+pool's firings *as a whole*, weighted as the calibration saw them, not each member's: a rare
+member may be worse than the bound, and the guarantee holds for the pool's mix of firings
+(exchangeable calibration and test calls). A rule with no checks of its own never fires, pooled
+or not, since the calibration never saw it.
 """
 
 from __future__ import annotations
 
 import math
+from collections import Counter
+from collections.abc import Iterable
+from typing import Literal, Protocol
+
+CertifyPool = Literal["rule", "action_key", "library"]
+"""Whose calibration counts bound a rule: its own (default), its action template's, or all."""
+
+CERTIFY_POOLS: tuple[CertifyPool, ...] = ("rule", "action_key", "library")
 
 
 def binomial_cdf(k: int, n: int, p: float) -> float:
@@ -92,3 +110,65 @@ def certified(agree: int, checks: int, *, max_error: float, confidence: float) -
     False
     """
     return clopper_pearson_upper(checks - agree, checks, confidence) <= max_error
+
+
+class Calibrated(Protocol):
+    """What a bound reads of a rule (:class:`~harecap.rules.library.Rule` has it)."""
+
+    @property
+    def id(self) -> str: ...
+    @property
+    def action_key(self) -> str: ...
+    @property
+    def checks(self) -> int: ...
+    @property
+    def agree(self) -> int: ...
+
+
+def pool_key(rule: Calibrated, pool: CertifyPool) -> str:
+    """The pool a rule's counts go to.
+
+    Raises:
+        ValueError: an unknown pool.
+    """
+    if pool == "rule":
+        return f"rule\0{rule.id}"
+    if pool == "action_key":
+        return f"action\0{rule.action_key}"
+    if pool == "library":
+        return "library"
+    raise ValueError(f"unknown certify pool {pool!r}; choose {', '.join(CERTIFY_POOLS)}")
+
+
+def error_bounds(
+    rules: Iterable[Calibrated], *, confidence: float, pool: CertifyPool = "rule"
+) -> dict[str, float]:
+    """Rule id -> the upper bound on its disagreement rate that ``certify`` compares.
+
+    A rule without checks of its own gets 1 (never fires), whatever its pool.
+
+    >>> from harecap.rules.library import Rule
+    >>> def rule(task: str, n: int) -> Rule:
+    ...     return Rule(task_key=task, action_key="move # to #", support=2, checks=n, agree=n)
+    >>> rules = [rule("go to #", 200), rule("head to #", 200), rule("walk to #", 0)]
+    >>> [round(b, 4) for b in error_bounds(rules, confidence=0.95).values()]
+    [0.0149, 0.0149, 1.0]
+    >>> [round(b, 4) for b in error_bounds(rules, confidence=0.95, pool="action_key").values()]
+    [0.0075, 0.0075, 1.0]
+    """
+    rules = list(rules)
+    checks: Counter[str] = Counter()
+    agree: Counter[str] = Counter()
+    for rule in rules:
+        key = pool_key(rule, pool)
+        checks[key] += rule.checks
+        agree[key] += rule.agree
+    bounds: dict[str, float] = {}
+    for rule in rules:
+        key = pool_key(rule, pool)
+        bounds[rule.id] = (
+            clopper_pearson_upper(checks[key] - agree[key], checks[key], confidence)
+            if rule.checks
+            else 1.0
+        )
+    return bounds

@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from harecap.core import Grounder, IdSyntax, Planner
 from harecap.errors import ConfigError
+from harecap.rules.certify import CertifyPool
 from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
 from harecap.rules.ground import RuleGrounder
 from harecap.rules.library import RuleLibrary, load_library
@@ -33,6 +34,11 @@ class CertifyConfig(BaseModel):
     """The largest allowed upper bound on a rule's disagreement rate."""
     confidence: float = Field(default=0.95, gt=0.0, lt=1.0)
     """The one-sided confidence of the Clopper-Pearson bound."""
+    pool: CertifyPool = "rule"
+    """Whose calibration counts bound a rule: its own (``rule``), those of every rule writing
+    the same action template (``action_key``), or the whole library's (``library``). A pooled
+    bound holds for the pool's firings as a whole, not for each rule
+    (:mod:`harecap.rules.certify`)."""
 
 
 class GrounderConfig(BaseModel):
@@ -110,6 +116,7 @@ def make_grounder(
         certify=None
         if config.certify is None
         else (config.certify.max_error, config.certify.confidence),
+        certify_pool="rule" if config.certify is None else config.certify.pool,
     )
     if config.kind == "rules":
         return rules

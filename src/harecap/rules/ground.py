@@ -22,7 +22,7 @@ from typing import Any
 from harecap.core import GroundDecision, IdSyntax
 from harecap.errors import ConfigError
 from harecap.rules.canonical import Canonical, IdMatcher
-from harecap.rules.certify import clopper_pearson_upper
+from harecap.rules.certify import CERTIFY_POOLS, CertifyPool, error_bounds
 from harecap.rules.library import Rule, RuleLibrary
 
 _MAX_TRACE = 20
@@ -87,6 +87,9 @@ class RuleGrounder:
         certify: ``(max_error, confidence)``: fire the chosen rule only when the one-sided
             Clopper-Pearson upper bound on its calibrated disagreement rate (the library's
             ``checks`` and ``agree``) is at most ``max_error``; else abstain ``uncertified``.
+        certify_pool: Whose counts bound a rule (:mod:`harecap.rules.certify`): its own
+            (``rule``, the default), those of the rules sharing its action template
+            (``action_key``) or of the whole library (``library``).
 
     Raises:
         ConfigError: a setting is out of range, or the id syntax differs from the library's.
@@ -105,6 +108,7 @@ class RuleGrounder:
         shadow_rate: float = 0.0,
         shadow_seed: int = 0,
         certify: tuple[float, float] | None = None,
+        certify_pool: CertifyPool = "rule",
     ) -> None:
         if min_support < 1:
             raise ConfigError(f"min_support must be >= 1, got {min_support}")
@@ -115,6 +119,10 @@ class RuleGrounder:
         if certify is not None and not (0.0 <= certify[0] <= 1.0 and 0.0 < certify[1] < 1.0):
             raise ConfigError(
                 f"certify needs max_error in [0, 1] and confidence in (0, 1), got {certify}"
+            )
+        if certify_pool not in CERTIFY_POOLS:
+            raise ConfigError(
+                f"certify pool must be one of {', '.join(CERTIFY_POOLS)}, got {certify_pool!r}"
             )
         recorded = library.settings.id_syntax
         if recorded is not None and recorded != ids:
@@ -131,6 +139,12 @@ class RuleGrounder:
         self.shadow_rate = shadow_rate
         self.shadow_seed = shadow_seed
         self.certify = certify
+        self.certify_pool = certify_pool
+        self._bounds = (
+            {}
+            if certify is None
+            else error_bounds(library, confidence=certify[1], pool=certify_pool)
+        )
         self._matcher = IdMatcher(ids, typed=library.settings.typed_ids)
         self._scanned: dict[str, Canonical] = {}
         """Canonical forms of valid actions seen lately (they repeat across calls)."""
@@ -183,10 +197,9 @@ class RuleGrounder:
         """True without ``certify``; else whether the rule's error bound is within it."""
         if self.certify is None:
             return True
-        max_error, confidence = self.certify
-        bound = clopper_pearson_upper(rule.checks - rule.agree, rule.checks, confidence)
+        bound = self._bounds.get(rule.id, 1.0)
         details["error_bound"] = bound
-        return bound <= max_error
+        return bound <= self.certify[0]
 
     def _candidates(
         self,

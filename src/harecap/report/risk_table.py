@@ -1,0 +1,93 @@
+"""The report's risk-coverage table: certified reflexes over a sweep of ``max_error``.
+
+For a HaReCAP run whose library carries calibration counts (``harecap rules calibrate``) or that
+was played with ``grounder.certify``, its library is replayed with ``certify`` at each
+``max_error`` of a sweep on the baseline's leaf grounding calls of the same tasks
+(:func:`harecap.runs.risk.risk_curves` computes the points; the report only reads trajectories).
+*Coverage* is fired / leaf grounding calls; *measured disagreement* is the share of firings that
+did not choose the model's action, with a 95% Wilson interval. The live figures of the run itself
+(its shadow checks, when played with ``shadow_rate > 0``) go in the table's notes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+from harecap.report.document import SIMULATED_BANNER, Report
+from harecap.report.metrics import Interval
+from harecap.report.risk_curve import RiskCurveView
+from harecap.report.tables import Cell, Column, Table
+
+_Z95 = 1.959963984540054
+
+
+def wilson(successes: int, trials: int) -> tuple[float, float] | None:
+    """The 95% Wilson score interval of a proportion; ``None`` without trials.
+
+    >>> [round(x, 4) for x in wilson(1, 100)]
+    [0.0018, 0.0545]
+    """
+    if trials <= 0:
+        return None
+    p, z2 = successes / trials, _Z95 * _Z95
+    centre = (p + z2 / (2 * trials)) / (1 + z2 / trials)
+    half = _Z95 / (1 + z2 / trials) * math.sqrt(p * (1 - p) / trials + z2 / (4 * trials**2))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def risk_table(curves: Sequence[RiskCurveView]) -> Table:
+    """One row per (curve, ``max_error``)."""
+    rows: list[tuple[Cell, ...]] = []
+    notes = [
+        "Each HaReCAP run's library replayed with certify at each max_error on the baseline's "
+        "strict leaf grounding calls of the same tasks. Coverage: fired / leaf calls. Measured "
+        "disagreement: firings that did not choose the model's action (95% Wilson CI). "
+        "Pool: whose calibration counts bound a rule (rule: its own; action_key or library: "
+        "summed, a bound for the pool's firings as a whole).",
+    ]
+    for c in curves:
+        for p in c.points:
+            ci = wilson(p.fired - p.agree, p.fired)
+            rows.append(
+                (c.label, c.suite, c.pool, p.max_error, p.certified_rules, p.leaf_calls, p.fired,
+                 p.coverage, p.disagreement, None if ci is None else Interval(*ci))
+            )  # fmt: skip
+        if c.live is not None:
+            live = c.live
+            rate = f"{(live.verdicts - live.agree) / live.verdicts:.2%}" if live.verdicts else "n/a"
+            notes.append(
+                f"'{c.label}' on {c.suite}, live shadow checks: {live.checks}, with a verdict "
+                f"(the model's reply a valid action) {live.verdicts}, agreed {live.agree}: "
+                f"measured disagreement {rate}."
+            )
+    return Table(
+        key="risk_coverage",
+        title="Certified reflexes: risk-coverage over max_error",
+        columns=(
+            Column("Run"),
+            Column("Suite"),
+            Column("Pool"),
+            Column("max_error"),
+            Column("Certified rules", "int"),
+            Column("Leaf calls", "int"),
+            Column("Fired", "int"),
+            Column("Coverage", "pct"),
+            Column("Measured disagreement", "pct"),
+            Column("Disagreement 95% CI", "pct"),
+        ),
+        rows=tuple(rows),
+        notes=tuple(notes),
+    )
+
+
+def with_risk(report: Report, curves: Sequence[RiskCurveView], notes: Sequence[str] = ()) -> Report:
+    """``report`` with the risk-coverage table, its curves and ``notes`` (on runs left out)."""
+    report = dataclasses.replace(report, notes=(*report.notes, *notes))
+    if not curves:
+        return report
+    table = risk_table(curves)
+    if report.simulated:
+        table = dataclasses.replace(table, notes=(*table.notes, SIMULATED_BANNER))
+    return dataclasses.replace(report, tables=(*report.tables, table), risk=tuple(curves))
