@@ -9,7 +9,7 @@ from harecap.report.build import build_report
 from harecap.rules import LibrarySettings, Rule, RuleLibrary
 from harecap.runs.risk import risk_curves
 from harecap.trajectory import read_episodes
-from tests.rules.conftest import RT, write_episode_file
+from tests.rules.conftest import RT, Leaf, write_episode_file
 
 PICK = "pick up bread# from table# using robot#"
 VALID = ["Pick up bread1 from table2 using robot1", "Move robot1 from table2 to table1"]
@@ -24,8 +24,8 @@ def _library(path: Path, checks: int, agree: int) -> Path:
 
 def _runs(tmp_path: Path, library: Path, certify: dict[str, object] | None) -> list[Path]:
     """Ten ReCAP episodes (one disagreeing leaf) and the HaReCAP run of the same tasks."""
-    agree = ("pick up bread1", VALID[0], "llm", VALID)
-    wrong = ("pick up bread1", VALID[1], "llm", VALID)
+    agree: Leaf = ("pick up bread1", VALID[0], "llm", VALID)
+    wrong: Leaf = ("pick up bread1", VALID[1], "llm", VALID)
     for i in range(10):
         write_episode_file(tmp_path / "recap" / "episodes" / f"t{i}.jsonl", episode_id=f"t{i}",
                            success=True, leaves=[agree, wrong if i == 0 else agree])  # fmt: skip

@@ -12,29 +12,12 @@ did not choose the model's action, with a 95% Wilson interval. The live figures 
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 
 from harecap.report.document import SIMULATED_BANNER, Report
 from harecap.report.metrics import Interval
 from harecap.report.risk_curve import RiskCurveView
 from harecap.report.tables import Cell, Column, Table
-
-_Z95 = 1.959963984540054
-
-
-def wilson(successes: int, trials: int) -> tuple[float, float] | None:
-    """The 95% Wilson score interval of a proportion; ``None`` without trials.
-
-    >>> [round(x, 4) for x in wilson(1, 100)]
-    [0.0018, 0.0545]
-    """
-    if trials <= 0:
-        return None
-    p, z2 = successes / trials, _Z95 * _Z95
-    centre = (p + z2 / (2 * trials)) / (1 + z2 / trials)
-    half = _Z95 / (1 + z2 / trials) * math.sqrt(p * (1 - p) / trials + z2 / (4 * trials**2))
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def risk_table(curves: Sequence[RiskCurveView]) -> Table:
@@ -49,7 +32,7 @@ def risk_table(curves: Sequence[RiskCurveView]) -> Table:
     ]
     for c in curves:
         for p in c.points:
-            ci = wilson(p.fired - p.agree, p.fired)
+            ci = p.disagreement_ci
             rows.append(
                 (c.label, c.suite, c.pool, p.max_error, p.certified_rules, p.leaf_calls, p.fired,
                  p.coverage, p.disagreement, None if ci is None else Interval(*ci))

@@ -24,7 +24,7 @@ from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 
-from harecap.rules.audit import audit_library
+from harecap.rules.audit import audit_library, wilson_interval
 from harecap.rules.certify import CertifyPool, error_bounds
 from harecap.rules.library import RuleLibrary
 from harecap.trajectory import Action, Episode, ShadowCheck
@@ -122,6 +122,11 @@ class RiskPoint:
     @property
     def disagreement(self) -> float | None:
         return (self.fired - self.agree) / self.fired if self.fired else None
+
+    @property
+    def disagreement_ci(self) -> tuple[float, float] | None:
+        """95% Wilson interval of the measured disagreement (``None`` when nothing fired)."""
+        return wilson_interval(self.fired - self.agree, self.fired)
 
 
 def risk_coverage(
