@@ -20,6 +20,7 @@ from harecap.report.build import build_report, episodes_csv
 from harecap.report.plots import figures
 from harecap.report.summary import summary_lines
 from harecap.trajectory import PlanReflex, read_episode
+from tests.report.test_plots import problems
 from tests.report.test_report_build import HARECAP, write_episode, write_runs
 
 REFLEXES = {"t1": 2, "t2": 1, "t3": 0, "t4": 3}
@@ -87,6 +88,7 @@ def test_call_composition_plot_draws_the_saved_calls(tmp_path: Path) -> None:
     grounding = bars[3:6]
     assert grounding[2].get_width() == pytest.approx(100 * 2 / 14)  # 2 grounding of 8 calls
     assert "plans 42.9%" in " ".join(t.get_text() for t in axes.texts)
+    assert problems("call_composition", figure) == []
     plain = figures(build_report([recap, harecap]))["call_composition"]
     assert len(plain.axes[0].patches) == 4  # no plan reflex anywhere: the paper's two series
 

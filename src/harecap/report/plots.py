@@ -104,7 +104,8 @@ def _composition(report: Report) -> Figure:
     """
     groups = list(report.groups)
     planned = any(r.n_plan_reflexes for g in groups for r in g.rows)
-    figure = Figure(figsize=(7.5, 0.4 * len(groups) + 2.0), layout="constrained")
+    figure = Figure(figsize=(9.0 if planned else 7.5, 0.4 * len(groups) + 2.0),
+                    layout="constrained")  # fmt: skip
     axes = figure.add_subplot()
     names, shares, plans, texts = [], [], [], []
     for g in groups:
@@ -127,7 +128,7 @@ def _composition(report: Report) -> Figure:
     axes.set_yticks(list(ys), names)
     axes.invert_yaxis()
     axes.set_xlim(0, 135 if planned else 115)
-    what = "LLM calls and plan reflexes" if planned else "LLM calls"
+    what = "LLM calls + plan reflexes" if planned else "LLM calls"
     axes.set_xlabel(f"share of {what} in successful episodes (%)")
     _title(figure, report, "Call composition")
     _legend(figure, 3 if planned else 2)
