@@ -128,7 +128,7 @@ def test_the_risk_coverage_plot_is_readable_and_shows_every_curve(tmp_path: Path
     from harecap.rules.calibrate import RiskPoint, ShadowTally
     from harecap.runs.risk import RiskCurve
 
-    def curve(label: str, pool: str, fired: list[int]) -> RiskCurve:
+    def curve(label: str, pool: str, fired: list[int], run_at: float | None = None) -> RiskCurve:
         sweep = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
         points = tuple(
             RiskPoint(max_error=e, leaf_calls=331, fired=f, agree=f - (f > 100) - (f > 250),
@@ -137,12 +137,13 @@ def test_the_risk_coverage_plot_is_readable_and_shows_every_curve(tmp_path: Path
         )  # fmt: skip
         return RiskCurve(label=label, suite="robotouille/synchronous", library="lib.json",
                          confidence=0.95, pool=pool, episodes=50, points=points,
-                         live=ShadowTally(checks=40, verdicts=38, agree=38))  # fmt: skip
+                         live=ShadowTally(checks=40, verdicts=38, agree=37),
+                         max_error=run_at)  # fmt: skip
 
     report = build_report(write_runs(tmp_path, *DEMO))
     seeds, train = "harecap s=2 seeds-library certified", "harecap s=2 train-library, a long label"
     curves = [
-        curve(seeds, "rule", [0, 0, 0, 0, 259, 288, 290, 290, 290]),
+        curve(seeds, "rule", [0, 0, 0, 0, 259, 288, 290, 290, 290], run_at=0.05),
         curve(seeds, "library", [0, 0, 0, 290, 290, 290, 290, 290, 290]),
         curve(train, "action_key", [0, 0, 0, 0, 50, 91, 108, 115, 115]),
     ]
@@ -153,7 +154,10 @@ def test_the_risk_coverage_plot_is_readable_and_shows_every_curve(tmp_path: Path
     assert problems("risk_coverage", figure) == []
     left, middle, _ = figure.axes
     assert len(left.get_lines()) == 3
-    assert len(middle.get_lines()) == 4  # one per curve and the line disagreement = max_error
+    # One line per curve, the line disagreement = max_error, the live star of the certified run.
+    assert len(middle.get_lines()) == 5
+    star = middle.get_lines()[1]
+    assert (list(star.get_xdata()), list(star.get_ydata())) == ([0.05], [100 / 38])  # type: ignore[arg-type]
     coverage = [list(line.get_ydata()) for line in left.get_lines()]  # type: ignore[arg-type]
     assert coverage[1][3] == pytest.approx(100 * 290 / 331)
     table = report.table("risk_coverage")

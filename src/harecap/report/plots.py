@@ -178,14 +178,16 @@ def _risk_coverage(report: Report) -> Figure:
     """Certified reflexes over the sweep of ``max_error``, one line per run.
 
     Left: coverage against ``max_error``; middle: measured disagreement against ``max_error``,
-    under the dashed line ``disagreement = max_error``; right: the risk-coverage curve itself
+    under the dashed line ``disagreement = max_error``, and a star for the live shadow checks of a
+    run played with ``certify`` at its own ``max_error``; right: the risk-coverage curve itself
     (measured disagreement against coverage). Points where nothing fired have no disagreement.
     """
     figure = Figure(figsize=(12.0, 4.6), layout="constrained")
     left, middle, right = (figure.add_subplot(1, 3, k) for k in (1, 2, 3))
     suites = {c.suite for c in report.risk}
+    starred = False
     for c in report.risk:
-        name = c.label if c.pool == "rule" else f"{c.label} (pool {c.pool})"
+        name = c.label if c.pool == "rule" or c.pool in c.label else f"{c.label} (pool {c.pool})"
         if len(suites) > 1:
             name = f"{c.suite} · {name}"
         xs = [p.max_error for p in c.points]
@@ -197,6 +199,12 @@ def _risk_coverage(report: Report) -> Figure:
                     color=line.get_color())  # fmt: skip
         right.plot([100 * (p.coverage or 0.0) for p in fired], risk, marker="o", markersize=4,
                    color=line.get_color())  # fmt: skip
+        live = c.live
+        if c.max_error is not None and live is not None and live.verdicts:
+            middle.plot([c.max_error], [100 * (live.verdicts - live.agree) / live.verdicts],
+                        marker="*", markersize=11, linestyle="none", color=line.get_color(),
+                        label=None if starred else "live shadow checks of the run")  # fmt: skip
+            starred = True
     sweep = sorted({p.max_error for c in report.risk for p in c.points if p.max_error > 0})
     for axes in (left, middle):
         axes.set_xscale("log")
@@ -204,7 +212,9 @@ def _risk_coverage(report: Report) -> Figure:
     if sweep:
         middle.plot(sweep, [100 * e for e in sweep], linestyle="--", color="grey", linewidth=0.8,
                     label="disagreement = max_error")  # fmt: skip
-    top = max([3.0] + [100 * (p.disagreement or 0.0) * 1.2 for c in report.risk for p in c.points])
+    top = max([3.0] + [100 * (p.disagreement or 0.0) * 1.2 for c in report.risk for p in c.points]
+              + [120 * (c.live.verdicts - c.live.agree) / c.live.verdicts for c in report.risk
+                 if c.live is not None and c.live.verdicts])  # fmt: skip
     middle.set_ylim(0, top)
     right.set_ylim(0, top)
     left.set_ylim(0, 100)
@@ -218,7 +228,7 @@ def _risk_coverage(report: Report) -> Figure:
     right.set_title("Risk-coverage", fontsize="small")
     confidence = sorted({f"{c.confidence:g}" for c in report.risk})
     _title(figure, report, f"Certified reflexes (Clopper-Pearson at {', '.join(confidence)})")
-    _legend(figure, len(report.risk) + 1)
+    _legend(figure, len(report.risk) + 1 + starred)
     return figure
 
 

@@ -57,3 +57,6 @@ class RiskCurveView(Protocol):
     def points(self) -> Sequence[RiskPointView]: ...
     @property
     def live(self) -> ShadowView | None: ...
+    @property
+    def max_error(self) -> float | None:
+        """The run's own ``certify.max_error`` (``None``: played without certify)."""

@@ -45,6 +45,8 @@ class RiskCurve:
     points: tuple[RiskPoint, ...]
     live: ShadowTally | None = None
     """The run's own shadow checks (``None`` when it made none)."""
+    max_error: float | None = None
+    """The run's own ``certify.max_error`` (``None``: played without certify)."""
 
 
 def risk_curves(
@@ -112,6 +114,7 @@ def risk_curves(
                 episodes=len(baseline),
                 points=tuple(points),
                 live=tally if tally.checks else None,
+                max_error=float(certify["max_error"]) if "max_error" in certify else None,
             )
         )
     return curves, notes
