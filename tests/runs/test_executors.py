@@ -282,3 +282,49 @@ def test_ctrl_c_stops_worker_processes_at_once_and_a_resume_finishes_the_run(
     assert [r.status for r in results] == ["done"] * 7
     assert all(results[i] == row for i, row in enumerate(results) if row.key in finished)
     assert_one_whole_episode_per_row(run_dir)
+
+
+def _children(pid: int) -> set[int]:
+    """The processes whose parent is ``pid`` (read from /proc)."""
+    found = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.add(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGKILL])
+def test_worker_processes_end_when_the_driver_is_killed(tmp_path: Path, how: int) -> None:
+    import subprocess
+    import sys
+
+    run_dir = RunDir(tmp_path / "run")
+    proc = subprocess.Popen([sys.executable, "-c", INTERRUPTED_RUN, str(run_dir.root)])
+    deadline = time.monotonic() + 120
+    while not (run_dir.results_path.exists() and run_dir.read_results()):
+        assert proc.poll() is None, "the run ended before it could be killed"
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    workers = {
+        p for p in _children(proc.pid) if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text()
+    }
+    assert workers, "no worker process was found"
+    proc.send_signal(how)
+    proc.wait(timeout=30)
+    deadline = time.monotonic() + 20
+    while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [p for p in workers if _alive(p)], "worker processes outlived their driver"

@@ -243,6 +243,7 @@ def _worker_main(
 ) -> None:
     """A worker process: build the parts, then play jobs from ``inbox`` in ``threads`` threads."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the driver's to handle
+    _end_with_driver()
     try:
         components = factory(cfg)
     except Exception as e:  # the driver raises it: a worker that cannot start is a run error
@@ -273,6 +274,23 @@ def _worker_main(
         thread.join()
     envs.close()
     _close(components.model)
+
+
+def _end_with_driver() -> None:
+    """End this worker as soon as the driver process is gone.
+
+    A driver killed by a signal (SIGTERM, SIGKILL) or leaving through ``os._exit`` cannot stop
+    its workers; without this they would wait on their job queues for ever.
+    """
+    driver = multiprocessing.parent_process()
+    if driver is None:
+        return
+
+    def watch() -> None:
+        driver.join()
+        os._exit(1)
+
+    threading.Thread(target=watch, name="harecap-driver-watch", daemon=True).start()
 
 
 def _picklable(error: Exception) -> BaseException:
