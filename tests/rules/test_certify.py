@@ -212,3 +212,29 @@ def test_a_shadow_check_gives_a_verdict_only_against_a_valid_model_action(tmp_pa
     assert tally.disagreement == 0.5
     calibrated = next(iter(calibrate(_library(0, 0), [episode])))
     assert (calibrated.checks, calibrated.agree) == (2, 1)  # the inexact reply is no verdict
+
+
+def test_cli_sweeps_a_pooled_bound_and_refuses_an_unknown_pool(
+    write_episode: WriteEpisode, tmp_path: Path
+) -> None:
+    from typer.testing import CliRunner
+
+    from harecap.cli import app
+
+    pick = ("pick up bread1", VALID[0], "llm", VALID)
+    grab = ("grab bread1", VALID[0], "llm", VALID)
+    write_episode("e0", episode_id="e0", success=True, leaves=[pick, grab])
+    run, calibrated = tmp_path / "run", tmp_path / "cal.json"
+    _pair(200, 150).save(calibrated)
+    runner = CliRunner()
+    args = ["rules", "risk", str(calibrated), str(run), "--max-error", "0.01"]
+    alone = runner.invoke(app, args)
+    assert alone.exit_code == 0, alone.output
+    assert "| 0.01 | 0 | 2 | 0 | 0.0% | n/a |" in alone.output
+    pooled = runner.invoke(app, [*args, "--pool", "action_key"])
+    assert pooled.exit_code == 0, pooled.output
+    assert "counts pooled by action_key" in pooled.output
+    assert "| 0.01 | 2 | 2 | 2 | 100.0% | 0.00% |" in pooled.output
+    wrong = runner.invoke(app, [*args, "--pool", "task"])
+    assert wrong.exit_code == 2
+    assert "choose one of rule, action_key, library" in wrong.output

@@ -79,6 +79,8 @@ def serve(
     model name is the simulated LLM's (sim:<profile>); its replies are a stand-in, never a
     model's results: its model list and replies say so ("harecap_simulated": true), and
     `harecap run --base-url` records such runs as simulated and labels them [SIMULATED].
+    Its usage reports cached_tokens as a shared prefix cache would: the longest common
+    prefix, in tokens, with the last 64 requests it served (accounting only).
 
     Example:
         harecap serve --script replies.yaml --port 8765
