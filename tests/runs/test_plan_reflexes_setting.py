@@ -72,12 +72,14 @@ def test_make_planner_builds_the_plan_grounder_at_the_support_gate(tmp_path: Pat
     assert gated.plan("bring tomato1 to sink1", seen).reason == "below_support"
 
 
-def test_make_planner_refuses_a_library_without_plans_or_of_another_env(tmp_path: Path) -> None:
+def test_make_planner_without_plans_abstains_and_refuses_another_env(tmp_path: Path) -> None:
     empty = GrounderConfig(
         kind="rules", library=library(tmp_path / "old.json", ()), plan_reflexes=True
     )
-    with pytest.raises(ConfigError, match="holds no plan rules; learn it again"):
-        make_planner(empty, ROBOTOUILLE_IDS, env="robotouille")
+    planner = make_planner(empty, ROBOTOUILLE_IDS, env="robotouille")
+    assert planner is not None
+    seen = Observation(text="robot1 is at table1\ntomato1 is at table1\nsink1 is a sink")
+    assert planner.plan("bring tomato1 to sink1", seen).reason == "no_plan"
     other = GrounderConfig(kind="rules", library=library(tmp_path / "l.json"), plan_reflexes=True)
     with pytest.raises(ConfigError, match="alfworld"):
         make_planner(other, ROBOTOUILLE_IDS, env="alfworld")

@@ -129,25 +129,19 @@ def make_planner(
     """The plan reflexes a config asks for: ``None`` when ``plan_reflexes`` is off.
 
     The planner reads the plan rules of the grounder's library and fires at the grounder's
-    ``min_support``. Arguments as for :func:`make_grounder`.
+    ``min_support``. A library without plan rules (older files, or runs whose non-leaf tasks name
+    no ids, as in ALFWorld) gives a planner that abstains ``no_plan`` everywhere, which the run
+    summary shows. Arguments as for :func:`make_grounder`.
 
     >>> make_planner(GrounderConfig(kind="exact"), IdSyntax(pattern="x")) is None
     True
 
     Raises:
-        ConfigError: the library is missing or invalid, was learned for another id syntax, or
-            holds no plan rules.
+        ConfigError: the library is missing or invalid, or was learned for another id syntax.
     """
     if not config.plan_reflexes:
         return None
-    library = _library(config, base_dir, env)
-    if not library.plans:
-        raise ConfigError(
-            f"grounder.plan_reflexes: the library {config.library} holds no plan rules; learn it "
-            "again with `harecap rules learn` (it learns plans by default) or turn "
-            "plan_reflexes off"
-        )
-    return PlanGrounder(library, ids, min_support=config.min_support)
+    return PlanGrounder(_library(config, base_dir, env), ids, min_support=config.min_support)
 
 
 def _library(config: GrounderConfig, base_dir: Path | None, env: str) -> RuleLibrary:
