@@ -314,3 +314,43 @@ def test_a_group_without_finished_episodes_says_so(tmp_path: Path) -> None:
         "figure and no paired table." in report.notes
     )
     assert not any("no baseline run" in note for note in report.notes)
+
+
+def test_a_write_that_fails_half_way_leaves_every_report_file_whole(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A full disk while rewriting a report keeps the previous files as they were."""
+    report = build_report(list(write_runs(tmp_path)))
+    out = tmp_path / "out"
+    before = {p.name: p.read_bytes() for p in write_report(report, out)}
+    real_open = Path.open
+
+    class HalfWriter:
+        def __init__(self, f: Any) -> None:
+            self.f = f
+
+        def __enter__(self) -> HalfWriter:
+            return self
+
+        def __exit__(self, *exc: object) -> None:
+            self.f.close()
+
+        def write(self, data: Any) -> int:
+            self.f.write(data[: len(data) // 2])
+            self.f.flush()
+            raise OSError(28, "No space left on device")
+
+    def failing_on(name: str) -> Any:
+        def failing_open(self: Path, mode: str = "r", *args: Any, **kwargs: Any) -> Any:
+            f = real_open(self, mode, *args, **kwargs)
+            return HalfWriter(f) if "w" in mode and name in self.name else f
+
+        return failing_open
+
+    for name in ("report.md", "success.csv", "success.png"):
+        monkeypatch.setattr(Path, "open", failing_on(name))
+        with pytest.raises(OSError, match="No space"):
+            write_report(report, out)
+        monkeypatch.setattr(Path, "open", real_open)
+        after = {p.name: p.read_bytes() for p in out.iterdir()}
+        assert after == before, name

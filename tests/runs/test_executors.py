@@ -59,9 +59,11 @@ def walk_cfg(**sections: Any) -> RunConfig:
     return config_from_data(data)
 
 
-def table(results: list[EpisodeResult]) -> list[tuple[object, ...]]:
-    """The results table without wall times (they differ from run to run)."""
-    return [tuple(r.model_dump(exclude={"wall_s"}).values()) for r in results]
+def table(
+    results: list[EpisodeResult], *, exclude: frozenset[str] = frozenset()
+) -> list[tuple[object, ...]]:
+    """The results table without wall times (they differ from run to run) and ``exclude``."""
+    return [tuple(r.model_dump(exclude={"wall_s", *exclude}).values()) for r in results]
 
 
 def assert_one_whole_episode_per_row(run_dir: RunDir) -> None:
@@ -176,7 +178,11 @@ def test_eight_workers_play_the_same_alfworld_episodes_as_one(
     cfg = alfworld_cfg(fast_server, alfworld_data, eight_games, executor=executor)
     eight = run_suite(cfg, run_dir, workers=8)
     assert played(run_dir) == episodes
-    assert table(eight) == table(results)
+    # The served sim reports cached tokens as a prefix-caching server does, from the requests it
+    # served last: how many it finds cached depends on the order concurrent requests arrive in.
+    assert all(r.cached_tokens is not None for r in eight)
+    timing = frozenset({"cached_tokens"})
+    assert table(eight, exclude=timing) == table(results, exclude=timing)
 
 
 # -- Ray: a worker killed mid-run ---------------------------------------------------------

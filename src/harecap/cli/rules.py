@@ -17,6 +17,7 @@ import typer
 from harecap.cli import plans as plan_text
 from harecap.core import IdSyntax
 from harecap.errors import ConfigError
+from harecap.files import write_atomic
 from harecap.rules import (
     DEFAULT_SOURCES,
     AuditReport,
@@ -33,7 +34,6 @@ from harecap.rules import (
 from harecap.rules.learn import with_plans
 from harecap.rules.library import FORMAT as LIBRARY_FORMAT
 from harecap.rules.plan_audit import audit_plans
-from harecap.runs.layout import write_atomic
 from harecap.runs.outputs import check_output_file, json_with_key
 from harecap.trajectory import read_episodes
 

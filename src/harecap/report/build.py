@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from harecap.errors import HarecapError
+from harecap.files import write_atomic
 from harecap.report.billing import Prices, billing_table
 from harecap.report.document import SIMULATED_BANNER, Report
 from harecap.report.episodes import Comparison, Group, Metric, compare, group_episodes
@@ -212,7 +213,7 @@ def write_report(report: Report, out_dir: Path, *, plots: bool = True) -> list[P
 
     def put(name: str, text: str) -> None:
         path = out_dir / name
-        path.write_text(text, encoding="utf-8")
+        write_atomic(path, text)
         written.append(path)
 
     put("report.md", report.to_markdown())

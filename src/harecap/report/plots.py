@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import textwrap
 from pathlib import Path
 
@@ -9,6 +10,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from harecap.files import write_atomic_bytes
 from harecap.report.document import Report
 from harecap.report.episodes import Comparison, Metric, calls, tokens
 from harecap.report.group_tables import grounding_share, plan_reflex_share
@@ -55,7 +57,9 @@ def _legend(figure: Figure, entries: int) -> None:
 
 def _save(figure: Figure, path: Path) -> Path:
     FigureCanvasAgg(figure)
-    figure.savefig(path, dpi=120)
+    png = io.BytesIO()
+    figure.savefig(png, format="png", dpi=120)
+    write_atomic_bytes(path, png.getvalue())
     return path
 
 

@@ -28,6 +28,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from harecap.errors import ConfigError, TrajectoryError
+from harecap.files import write_atomic
 from harecap.trajectory import EpisodeEnd, EpisodeStart, Termination, read_text
 
 ResultStatus = Literal["done", "error", "not_run"]
@@ -252,17 +253,6 @@ class RunDir:
             n += 1
         path.replace(target)
         return target
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that readers see the old or the new file, never a mix."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    with tmp.open("w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    tmp.replace(path)
 
 
 def _parse_result(line: str, *, where: str) -> EpisodeResult:

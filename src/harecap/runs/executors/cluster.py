@@ -25,9 +25,10 @@ from typing import Any
 from harecap.config import RunConfig
 from harecap.core import Task
 from harecap.errors import ConfigError
+from harecap.files import write_atomic
 from harecap.runs.executors import ComponentFactory, Setup
 from harecap.runs.executors.episodes import BoundedModel, EnvPool, play_one, record_error
-from harecap.runs.layout import EpisodeResult, write_atomic
+from harecap.runs.layout import EpisodeResult
 from harecap.trajectory import Recorder, to_line
 
 INSTALL_HINT = "pip install 'harecap[ray]'"
