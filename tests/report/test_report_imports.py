@@ -7,10 +7,16 @@ from pathlib import Path
 
 import harecap.report
 
-ALLOWED = ("harecap.report", "harecap.trajectory", "harecap.core", "harecap.errors")
+ALLOWED = (
+    "harecap.report",
+    "harecap.trajectory",
+    "harecap.core",
+    "harecap.errors",
+    "harecap.files",
+)
 
 
-def test_report_imports_only_trajectory_core_and_errors() -> None:
+def test_report_imports_only_trajectory_core_errors_and_files() -> None:
     package = Path(harecap.report.__file__).parent
     found: list[tuple[str, str]] = []
     for path in sorted(package.glob("*.py")):
