@@ -65,7 +65,8 @@ class LLMError(HarecapError):
 class ContextLengthExceeded(LLMError):
     """The server refused a request as longer than its context window (an HTTP 400).
 
-    ReCAP answers it as the official code does: it drops old messages and asks again.
+    Every agent (ReCAP, ReAct, CoT) answers it as the official ReCAP code does: it drops old
+    messages (never the pinned ones) and asks again.
     """
 
 

@@ -126,3 +126,52 @@ def test_a_published_context_size_sets_the_budget(
     assert "token_budget" in reasons
     assert "server_context" not in reasons
     assert f"context limit: {size:,} tokens" in fidelity_notes(results, run_dir)[0]
+
+
+def test_a_context_refusal_trims_a_react_history_and_keeps_the_system_message(
+    tmp_path: Path, robotouille_data: Path, sim: SimModel
+) -> None:
+    with OpenAICompatServer(responder=sim.responder, model=sim.name) as server:
+        results, run_dir = _run(tmp_path, robotouille_data, server, kind="react", history="full")
+    calls = read_episode(run_dir.root / results[0].episode_file).of_kind(LLMCall)
+    prompts = [c.usage.prompt_tokens for c in calls]
+    assert len(prompts) > 6
+    assert prompts[5] > prompts[0]  # the full history grows
+    size = prompts[5] - 1  # the sixth call is one token too long for this server
+    with OpenAICompatServer(
+        responder=sim.responder, model=sim.name, context_size=size, publish_context=False
+    ) as server:
+        results, run_dir = _run(tmp_path, robotouille_data, server, kind="react", history="full")
+    assert results[0].status == "done", results[0].error
+    assert results[0].termination != "error"
+    episode = read_episode(run_dir.root / results[0].episode_file)
+    trims = [t for t in episode.of_kind(WindowTrim) if t.reason == "server_context"]
+    assert trims
+    assert trims[0].n_dropped > 0
+    calls = episode.of_kind(LLMCall)
+    assert len(calls) > 6  # calls went on after the refusal
+    assert all(c.usage.prompt_tokens <= size for c in calls)
+    sent = [b["messages"] for b in _agent_bodies(server)]
+    assert len(sent) > len(calls)  # the refused requests, sent again shorter
+    system = sent[0][0]
+    assert system["role"] == "system"
+    assert "Your current task" not in system["content"]
+    assert all(messages[0] == system for messages in sent)  # pinned through every trim
+    refused = next(i for i, m in enumerate(sent) if len(sent[i + 1]) < len(m))
+    assert sent[refused + 1][-1] == sent[refused][-1]  # the step being asked is kept
+
+
+def test_a_refused_cot_request_with_nothing_to_drop_ends_with_max_tokens(
+    tmp_path: Path, robotouille_data: Path, sim: SimModel
+) -> None:
+    with OpenAICompatServer(responder=sim.responder, model=sim.name) as server:
+        results, run_dir = _run(tmp_path, robotouille_data, server, kind="cot")
+    calls = read_episode(run_dir.root / results[0].episode_file).of_kind(LLMCall)
+    size = calls[0].usage.prompt_tokens - 1  # the system message and one step: nothing to drop
+    with OpenAICompatServer(
+        responder=sim.responder, model=sim.name, context_size=size, publish_context=False
+    ) as server:
+        results, _ = _run(tmp_path, robotouille_data, server, kind="cot")
+    assert results[0].termination == "max_tokens"
+    assert "refused the request as longer than its context" in (results[0].error or "")
+    assert "only the 1 pinned message(s) and the prompt" in (results[0].error or "")

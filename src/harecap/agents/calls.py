@@ -3,17 +3,21 @@
 Every agent (ReCAP, ReAct, CoT) sends its requests through one :class:`ModelCalls`, so the call
 numbering, the per-episode call cap and its ``call_cap`` deviation are the same for all of them;
 each reply becomes an ``llm_call`` event through :meth:`harecap.trajectory.LLMCall.of`, and each
-call that gets no reply (an :class:`~harecap.errors.LLMError`) an ``llm_error`` event.
+call that gets no reply (an :class:`~harecap.errors.LLMError`) an ``llm_error`` event. A server's
+context-length refusal is answered the same way for all of them too
+(:meth:`ModelCalls.complete_within`): the oldest unpinned messages are dropped and the request
+sent again.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
+from harecap.agents.context import drop_oldest
 from harecap.core import CallContext, ChatModel, Completion, Message
-from harecap.errors import BudgetExceeded, LLMError
-from harecap.trajectory import Deviation, FailedCall, Recorder
+from harecap.errors import BudgetExceeded, ContextLengthExceeded, LLMError
+from harecap.trajectory import Deviation, FailedCall, Recorder, WindowTrim
 
 
 class ModelCalls:
@@ -98,3 +102,54 @@ class ModelCalls:
                 )
             )
             raise
+
+    def complete_within(
+        self,
+        messages: Sequence[Message],
+        kind: str,
+        *,
+        pinned: int,
+        drop: int,
+        on_trim: Callable[[int], None] | None = None,
+        node_id: str | None = None,
+        depth: int | None = None,
+    ) -> tuple[Completion, int, list[Message]]:
+        """Send one request; while the server refuses it as too long, drop old messages.
+
+        Each refusal (an ``llm_error`` event, not counted as a call) drops the ``drop`` oldest
+        messages after the first ``pinned``, never the last one (the prompt), records a
+        ``window_trim`` event with ``reason="server_context"``, calls ``on_trim`` with the number
+        dropped, and sends the shorter request again.
+
+        Returns the reply, the call's id and the messages that were sent.
+
+        Raises:
+            ContextLengthExceeded: the server refused the request and ``drop`` is 0.
+            BudgetExceeded: (``limit="max_tokens"``) the server refused a request holding only
+                the pinned messages and the prompt.
+        """
+        sent = list(messages)
+        while True:
+            try:
+                completion, call_id = self.complete(sent, kind, node_id=node_id, depth=depth)
+            except ContextLengthExceeded as e:
+                if not drop:
+                    raise
+                trimmed = drop_oldest(sent, pinned=pinned, count=drop)
+                if not trimmed.dropped:
+                    raise BudgetExceeded(
+                        f"the server refused the request as longer than its context, even with "
+                        f"only the {pinned} pinned message(s) and the prompt ({e}); serve "
+                        "the model with a longer context or shorten the demo",
+                        limit="max_tokens",
+                    ) from e
+                sent = trimmed.messages
+                self.recorder.record(
+                    WindowTrim(
+                        reason="server_context", n_dropped=trimmed.dropped, n_messages=len(sent)
+                    )
+                )
+                if on_trim is not None:
+                    on_trim(trimmed.dropped)
+                continue
+            return completion, call_id, sent

@@ -95,6 +95,10 @@ class _FlatConfig(_Config):
     """Token budget of one request (messages plus ``max_generation_tokens``); ``None`` disables."""
     max_generation_tokens: int = Field(default=2048, ge=0)
     """Tokens reserved for the reply in the token budget."""
+    server_context_drop: int = Field(default=32, ge=0)
+    """When the server refuses a request as longer than its context, drop this many of the
+    oldest messages after the system message and ask again (see :class:`RecapConfig`); 0 ends
+    the episode with the server's error instead."""
     extra_rules: bool = False
     """Add the Robotouille rules the official prompts do not state (see :class:`RecapConfig`)."""
 

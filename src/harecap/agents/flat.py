@@ -8,6 +8,9 @@ action that is not exactly a valid one (or a reply with no ``Action:`` line) is 
 (the episode ends with ``invalid_action``; the Robotouille paper's ReAct conventions). An
 ALFWorld-style ``think: ...`` reply is answered with ``OK.`` and costs one try instead of one env
 step. The subclasses decide what the request holds.
+
+The system message (rules, demo, goal) is pinned: the token budget and a server's context-length
+refusal drop the oldest messages after it, as for ReCAP (:meth:`ModelCalls.complete_within`).
 """
 
 from __future__ import annotations
@@ -76,7 +79,13 @@ class FlatAgent:
         while True:
             request = self._fit([self.system, *self._request(observation), *tries])
             kind = "retry" if tries else "step"
-            completion, call_id = self.calls.complete(request, kind)
+            completion, call_id, request = self.calls.complete_within(
+                request,
+                kind,
+                pinned=1,
+                drop=self.config.server_context_drop,
+                on_trim=self._dropped,
+            )
             reply = parse_step_reply(completion.text)
             self._record(call_id, kind, request, completion, reply)
             if reply.action == "Finish":
@@ -139,7 +148,7 @@ class FlatAgent:
         return fitted.messages
 
     def _dropped(self, n: int) -> None:
-        """The oldest ``n`` messages after the system message did not fit the budget."""
+        """The oldest ``n`` messages after the system message were dropped (budget or refusal)."""
 
     def _record(
         self,

@@ -19,7 +19,6 @@ from harecap.agents.config import RecapConfig
 from harecap.agents.context import (
     TokenCounter,
     approx_tokens,
-    drop_oldest,
     fit_tokens,
     trim_window,
 )
@@ -39,7 +38,7 @@ from harecap.core import (
     Planner,
     Task,
 )
-from harecap.errors import BudgetExceeded, ContextLengthExceeded, HarecapError, ReplyParseError
+from harecap.errors import HarecapError, ReplyParseError
 from harecap.trajectory import (
     Deviation,
     GroundAbstain,
@@ -289,46 +288,31 @@ class RecapAgent:
 
         Returns the completion, its call id and the messages that were sent.
         """
-        while True:
-            try:
-                completion, call_id = self.calls.complete(
-                    messages, kind, node_id=node.id, depth=node.depth
-                )
-            except ContextLengthExceeded as e:  # recorded as an llm_error, not counted
-                drop = self.config.server_context_drop
-                if not drop:
-                    raise
-                trimmed = drop_oldest(messages, pinned=self._pinned, count=drop)
-                if not trimmed.dropped:
-                    raise BudgetExceeded(
-                        f"the server refused the request as longer than its context, even with "
-                        f"only the {self._pinned} pinned message(s) and the prompt ({e}); serve "
-                        "the model with a longer context or shorten the demo",
-                        limit="max_tokens",
-                    ) from e
-                messages = trimmed.messages
-                self.recorder.record(
-                    WindowTrim(
-                        reason="server_context",
-                        n_dropped=trimmed.dropped,
-                        n_messages=len(messages),
-                    )
-                )
-                if self.pack.info.env == "robotouille":
-                    self._deviation(
-                        "server_context_keeps_init",
-                        f"dropped {trimmed.dropped} old messages after a context refusal, "
-                        "keeping the initial prompt, which the original Robotouille code deletes",
-                    )
-                continue
-            if completion.json_mode_dropped and not self._json_dropped:
-                self._json_dropped = True
-                self._deviation(
-                    "json_mode_refused",
-                    "the server rejected response_format json_object; calls go without JSON "
-                    "mode, which the original always requests",
-                )
-            return completion, call_id, messages
+        completion, call_id, sent = self.calls.complete_within(
+            messages,
+            kind,
+            pinned=self._pinned,
+            drop=self.config.server_context_drop,
+            on_trim=self._server_trimmed,
+            node_id=node.id,
+            depth=node.depth,
+        )
+        if completion.json_mode_dropped and not self._json_dropped:
+            self._json_dropped = True
+            self._deviation(
+                "json_mode_refused",
+                "the server rejected response_format json_object; calls go without JSON "
+                "mode, which the original always requests",
+            )
+        return completion, call_id, sent
+
+    def _server_trimmed(self, dropped: int) -> None:
+        if self.pack.info.env == "robotouille":
+            self._deviation(
+                "server_context_keeps_init",
+                f"dropped {dropped} old messages after a context refusal, "
+                "keeping the initial prompt, which the original Robotouille code deletes",
+            )
 
     def _record_call(
         self,

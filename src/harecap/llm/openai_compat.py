@@ -8,11 +8,12 @@ an immediate retry for 200 answers whose body is not a chat completion, and turn
 failure into an :class:`~harecap.errors.LLMError` that says what to fix.
 
 Two refusals get their own handling. A 400 saying the prompt is longer than the server's
-context raises :class:`~harecap.errors.ContextLengthExceeded`, which ReCAP answers by dropping
-old messages (as the official code does). A 400 or 422 answer to a request that carries
-``response_format`` (JSON mode, which not every server supports) is retried once without the
-field; when that succeeds, the model stops sending it for the rest of its life and marks each
-completion ``json_mode_dropped`` (the agents record a deviation, the run summary says so).
+context raises :class:`~harecap.errors.ContextLengthExceeded`, which every agent (ReCAP, ReAct,
+CoT) answers by dropping old messages (as the official ReCAP code does). A 400 or 422 answer to
+a request that carries ``response_format`` (JSON mode, which not every server supports) is
+retried once without the field; when that succeeds, the model stops sending it for the rest
+of its life and marks each completion ``json_mode_dropped`` (the agents record a deviation,
+the run summary says so).
 
 Requests go through the SDK's raw route, ``client.post("/chat/completions", body=...,
 cast_to=httpx2.Response)``, which keeps its retries, timeouts and headers but skips the
