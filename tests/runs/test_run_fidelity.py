@@ -84,22 +84,30 @@ def test_a_server_without_json_mode_is_asked_again_without_it(
     assert any("JSON mode refused" in line for line in fidelity_notes(results, run_dir))
 
 
-def _first_prompts(tmp_path: Path, robotouille_data: Path, sim: SimModel) -> list[int]:
+def _first_prompts(
+    tmp_path: Path, robotouille_data: Path, sim: SimModel, **agent: Any
+) -> list[int]:
     with OpenAICompatServer(responder=sim.responder, model=sim.name) as server:
-        results, run_dir = _run(tmp_path, robotouille_data, server)
+        results, run_dir = _run(tmp_path, robotouille_data, server, **agent)
     calls = read_episode(run_dir.root / results[0].episode_file).of_kind(LLMCall)
     return [c.usage.prompt_tokens for c in calls]
 
 
-def test_a_context_refusal_trims_old_messages_and_the_episode_goes_on(
-    tmp_path: Path, robotouille_data: Path, sim: SimModel
-) -> None:
-    prompts = _first_prompts(tmp_path, robotouille_data, sim)
-    size = prompts[5] - 1  # the sixth call is one token too long for this server
+def _refused_run(
+    tmp_path: Path, robotouille_data: Path, sim: SimModel, size: int, **agent: Any
+) -> tuple[list[EpisodeResult], RunDir, OpenAICompatServer]:
+    """A run against a server that refuses prompts over ``size`` tokens without publishing it."""
     with OpenAICompatServer(
         responder=sim.responder, model=sim.name, context_size=size, publish_context=False
     ) as server:
-        results, run_dir = _run(tmp_path, robotouille_data, server)
+        results, run_dir = _run(tmp_path, robotouille_data, server, **agent)
+    return results, run_dir, server
+
+
+def _went_on_after_refusals(
+    results: list[EpisodeResult], run_dir: RunDir, size: int
+) -> list[WindowTrim]:
+    """Check the episode finished with its calls within ``size``; return its refusal trims."""
     assert results[0].status == "done", results[0].error
     episode = read_episode(run_dir.root / results[0].episode_file)
     trims = [t for t in episode.of_kind(WindowTrim) if t.reason == "server_context"]
@@ -108,6 +116,15 @@ def test_a_context_refusal_trims_old_messages_and_the_episode_goes_on(
     calls = episode.of_kind(LLMCall)
     assert len(calls) > 6  # calls went on after the refusal
     assert all(c.usage.prompt_tokens <= size for c in calls)
+    return trims
+
+
+def test_a_context_refusal_trims_old_messages_and_the_episode_goes_on(
+    tmp_path: Path, robotouille_data: Path, sim: SimModel
+) -> None:
+    size = _first_prompts(tmp_path, robotouille_data, sim)[5] - 1  # the sixth call is too long
+    results, run_dir, _ = _refused_run(tmp_path, robotouille_data, sim, size)
+    trims = _went_on_after_refusals(results, run_dir, size)
     assert results[0].deviations["server_context_keeps_init"] == len(trims)
     notes = fidelity_notes(results, run_dir)
     assert "context limit: 30,000 tokens (agent.max_context_tokens)" in notes
@@ -131,28 +148,15 @@ def test_a_published_context_size_sets_the_budget(
 def test_a_context_refusal_trims_a_react_history_and_keeps_the_system_message(
     tmp_path: Path, robotouille_data: Path, sim: SimModel
 ) -> None:
-    with OpenAICompatServer(responder=sim.responder, model=sim.name) as server:
-        results, run_dir = _run(tmp_path, robotouille_data, server, kind="react", history="full")
-    calls = read_episode(run_dir.root / results[0].episode_file).of_kind(LLMCall)
-    prompts = [c.usage.prompt_tokens for c in calls]
-    assert len(prompts) > 6
+    prompts = _first_prompts(tmp_path, robotouille_data, sim, kind="react", history="full")
     assert prompts[5] > prompts[0]  # the full history grows
     size = prompts[5] - 1  # the sixth call is one token too long for this server
-    with OpenAICompatServer(
-        responder=sim.responder, model=sim.name, context_size=size, publish_context=False
-    ) as server:
-        results, run_dir = _run(tmp_path, robotouille_data, server, kind="react", history="full")
-    assert results[0].status == "done", results[0].error
-    assert results[0].termination != "error"
-    episode = read_episode(run_dir.root / results[0].episode_file)
-    trims = [t for t in episode.of_kind(WindowTrim) if t.reason == "server_context"]
-    assert trims
-    assert trims[0].n_dropped > 0
-    calls = episode.of_kind(LLMCall)
-    assert len(calls) > 6  # calls went on after the refusal
-    assert all(c.usage.prompt_tokens <= size for c in calls)
+    results, run_dir, server = _refused_run(
+        tmp_path, robotouille_data, sim, size, kind="react", history="full"
+    )
+    _went_on_after_refusals(results, run_dir, size)
     sent = [b["messages"] for b in _agent_bodies(server)]
-    assert len(sent) > len(calls)  # the refused requests, sent again shorter
+    assert len(sent) > results[0].n_calls  # the refused requests, sent again shorter
     system = sent[0][0]
     assert system["role"] == "system"
     assert "Your current task" not in system["content"]
@@ -164,14 +168,9 @@ def test_a_context_refusal_trims_a_react_history_and_keeps_the_system_message(
 def test_a_refused_cot_request_with_nothing_to_drop_ends_with_max_tokens(
     tmp_path: Path, robotouille_data: Path, sim: SimModel
 ) -> None:
-    with OpenAICompatServer(responder=sim.responder, model=sim.name) as server:
-        results, run_dir = _run(tmp_path, robotouille_data, server, kind="cot")
-    calls = read_episode(run_dir.root / results[0].episode_file).of_kind(LLMCall)
-    size = calls[0].usage.prompt_tokens - 1  # the system message and one step: nothing to drop
-    with OpenAICompatServer(
-        responder=sim.responder, model=sim.name, context_size=size, publish_context=False
-    ) as server:
-        results, _ = _run(tmp_path, robotouille_data, server, kind="cot")
+    # the system message and one step message: nothing that may be dropped
+    size = _first_prompts(tmp_path, robotouille_data, sim, kind="cot")[0] - 1
+    results, _, _ = _refused_run(tmp_path, robotouille_data, sim, size, kind="cot")
     assert results[0].termination == "max_tokens"
     assert "refused the request as longer than its context" in (results[0].error or "")
     assert "only the 1 pinned message(s) and the prompt" in (results[0].error or "")
