@@ -3,18 +3,26 @@
 from __future__ import annotations
 
 import json
+import sys
 from collections import Counter
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
+from harecap.cli import app, main
 from harecap.config import RunConfig, config_from_data
+from harecap.core import Task
 from harecap.errors import ConfigError
 from harecap.rules import load_library
-from harecap.runs.experiment import run_experiment
+from harecap.runs.experiment import certify_plan, run_experiment
 from harecap.runs.library_audit import audit_experiment, audit_markdown
 from harecap.runs.tasks import suite_tasks
-from harecap.runs.training import source_tasks
+from harecap.runs.training import calibration_tasks, source_tasks
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+runner = CliRunner()
 
 
 def _robotouille(data: Path, tasks: list[str], seeds: list[int] | None = None) -> RunConfig:
@@ -120,3 +128,113 @@ def test_experiment_learns_a_library_on_other_seeds_and_plays_with_it(
     assert in_sample.leaf_calls == audits["harecap s=1 seeds-library"].leaf_calls > 0
     assert in_sample.fired > 0
     assert "| harecap s=1 seeds-library | 1 |" in audit_markdown(list(audits.values()))
+
+
+def _evaluated(seeds: list[int]) -> list[Task]:
+    return [
+        Task(
+            id=f"synchronous/{name}/{seed}",
+            env="robotouille",
+            suite="robotouille/synchronous",
+            goal="g",
+            seed=seed,
+            meta={"task_name": f"synchronous/{name}"},
+        )
+        for name in ("0_cheese_sandwich", "1_lettuce_sandwich")
+        for seed in seeds
+    ]
+
+
+def test_calibration_seeds_avoid_the_evaluation_and_the_library_source(tmp_path: Path) -> None:
+    cfg = _robotouille(tmp_path, ["synchronous/[0-1]_*"])
+    evaluation = _evaluated([42, 27])  # 27: an evaluation seed given by the user
+    sources = [replace(t, seed=s, id=f"x/{s}") for t in evaluation[:1] for s in (26, 28)]
+    tasks = calibration_tasks(cfg, 3, evaluation=evaluation, source=sources)
+    assert [t.id for t in tasks] == [
+        f"synchronous/{name}/{seed}"
+        for name in ("0_cheese_sandwich", "1_lettuce_sandwich")
+        for seed in (29, 30, 31)
+    ]
+    assert {t.suite for t in tasks} == {"robotouille/synchronous@calibration"}
+    played = {t.seed for t in (*evaluation, *sources)}
+    assert not played & {t.seed for t in tasks}
+    with pytest.raises(ConfigError, match="calibration-size must be >= 1"):
+        calibration_tasks(cfg, 0, evaluation=evaluation)
+
+
+def test_certify_is_refused_on_alfworld() -> None:
+    with pytest.raises(ConfigError, match="ALFWorld games have none"):
+        calibration_tasks(_alfworld("alfworld/tiny"), 3, evaluation=[])
+
+
+def test_certify_plan_names_one_certified_stage_per_threshold() -> None:
+    plan = certify_plan("seeds", [1, 2], 0.01, "action_key")
+    assert [(s.name, s.label, s.library, s.calibrated, s.min_support) for s in plan] == [
+        ("harecap-s1-seeds-certified", "harecap s=1 seeds-library certified 0.01", "seeds",
+         "seeds-cal-s1", 1),
+        ("harecap-s2-seeds-certified", "harecap s=2 seeds-library certified 0.01", "seeds",
+         "seeds-cal-s2", 2),
+    ]  # fmt: skip
+    assert plan[0].certify == {"max_error": 0.01, "pool": "action_key"}
+    (in_sample,) = certify_plan("eval", [2], 0.05)
+    assert (in_sample.name, in_sample.library) == ("harecap-s2-certified", "all")
+
+
+def test_experiment_refuses_certify_before_playing_anything(
+    alfworld_engine: None, tmp_path: Path
+) -> None:
+    with pytest.raises(ConfigError, match="ALFWorld games have none"):
+        run_experiment(_alfworld("alfworld/tiny"), tmp_path, certify=0.01)
+    assert not list(tmp_path.iterdir())
+
+
+def test_experiment_certify_calibrates_away_from_the_evaluation_and_reports_risk(
+    robotouille_data: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "exp"
+    args = [
+        "experiment", str(CONFIGS / "recap-robotouille-sync.yaml"), "--model", "sim",
+        "--set", f"env.data_dir={robotouille_data}",
+        "--set", f"model.robotouille_dir={robotouille_data}",
+        "--tasks", "synchronous/0_*", "--limit", "1", "--support", "1", "--no-heldout",
+        "--library-from", "seeds", "--library-size", "1",
+        "--certify", "0.5", "--certify-pool", "library", "--calibration-size", "2",
+        "-w", "2", "-o", str(out), "-q",
+    ]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    calibration = sorted(p.name for p in (out / "recap-calibration" / "episodes").iterdir())
+    assert calibration == [  # neither the evaluation seed (42) nor the source seed (26)
+        "synchronous__0_cheese_sandwich__27.jsonl",
+        "synchronous__0_cheese_sandwich__28.jsonl",
+    ]
+    calibrated = load_library(out / "rules" / "seeds-cal-s1.json")
+    assert sum(r.checks for r in calibrated) > 0
+    (head,) = [
+        json.loads(p.read_text().splitlines()[0])
+        for p in (out / "harecap-s1-seeds-certified" / "episodes").glob("*.jsonl")
+    ]
+    assert head["task_id"] == "synchronous/0_cheese_sandwich/42"
+    grounder = head["settings"]["grounder"]
+    assert grounder["certify"]["max_error"] == 0.5
+    assert grounder["certify"]["pool"] == "library"
+    assert grounder["library"].endswith("seeds-cal-s1.json")
+    report = (out / "report" / "report.md").read_text()
+    assert "risk-coverage" in report
+    assert "harecap s=1 seeds-library certified 0.5" in report
+
+
+def test_experiment_certify_on_alfworld_exits_2(
+    tmp_path: Path,
+    alfworld_engine: None,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    args = ["experiment", str(CONFIGS / "demo-alfworld.yaml"),
+            "--certify", "0.01", "-o", str(tmp_path / "exp"), "-q"]  # fmt: skip
+    monkeypatch.setattr(sys, "argv", ["harecap", *args])
+    with pytest.raises(SystemExit) as exit_info:
+        main()
+    assert exit_info.value.code == 2
+    assert "ALFWorld games have none" in " ".join(capsys.readouterr().err.split())
+    assert not (tmp_path / "exp").exists()

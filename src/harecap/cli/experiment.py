@@ -36,6 +36,7 @@ from harecap.report.billing import parse_prices
 from harecap.report.build import build_report, plot_writer, write_report
 from harecap.report.library_table import with_libraries
 from harecap.report.summary import summary_lines
+from harecap.rules.certify import CERTIFY_POOLS, CertifyPool
 from harecap.runs.experiment import demo_parts, run_experiment
 from harecap.runs.library_audit import audit_experiment, audit_markdown
 from harecap.runs.progress import Progress
@@ -109,6 +110,25 @@ def experiment(
             "*-plans, labels '+plans').",
         ),
     ] = False,
+    certify: Annotated[
+        float | None,
+        typer.Option(
+            "--certify",
+            metavar="MAX_ERROR",
+            help="Also calibrate the library (the --library-from one, else the in-sample one) "
+            "on a ReCAP run of the evaluated recipes at other seeds (recap-calibration) and "
+            "play HaReCAP with grounder.certify at this max_error (stages *-certified; "
+            "Robotouille only).",
+        ),
+    ] = None,
+    certify_pool: Annotated[
+        str,
+        typer.Option(help="Whose calibration counts bound a rule: rule, action_key or library."),
+    ] = "rule",
+    calibration_size: Annotated[
+        int,
+        typer.Option(help="Seeds per evaluated recipe of the --certify calibration run."),
+    ] = 10,
     protocol: Annotated[
         str,
         typer.Option(
@@ -151,7 +171,11 @@ def experiment(
     --library-from train, ReCAP also plays tasks disjoint from the
     evaluation, learns a library there and HaReCAP is played with it;
     report/libraries.md gives every library's coverage and precision on
-    the baseline's leaf grounding calls. Rerunning the same command resumes
+    the baseline's leaf grounding calls. With --certify MAX_ERROR, ReCAP
+    also plays the evaluated recipes at seeds neither evaluated nor used
+    by the library source, the library is calibrated there and HaReCAP is
+    played with grounder.certify; the report adds its risk-coverage
+    table and plot. Rerunning the same command resumes
     every stage. Exit codes as for `harecap run` (1 when an episode of any
     stage errored).
 
@@ -166,6 +190,9 @@ def experiment(
 
         harecap experiment configs/recap-robotouille-sync.yaml --model sim
             --support 2 --plan-reflexes
+
+        harecap experiment configs/recap-robotouille-sync.yaml --model sim
+            --library-from seeds --support 2 --certify 0.01 --certify-pool library
 
         harecap experiment --protocol paper configs/ --model sim --limit 2
     """
@@ -184,8 +211,10 @@ def experiment(
     if protocol not in ("single", "paper"):
         raise ConfigError(f"--protocol {protocol}: choose single or paper")
     if protocol == "paper":
-        if library_from != "eval" or pool:
-            raise ConfigError("--protocol paper learns the paper's libraries: drop --library-from")
+        if library_from != "eval" or pool or certify is not None:
+            raise ConfigError(
+                "--protocol paper learns the paper's libraries: drop --library-from and --certify"
+            )
         if plan_reflexes:
             raise ConfigError(
                 "--protocol paper plays the paper's HaReCAP: drop --plan-reflexes, or use "
@@ -212,6 +241,11 @@ def experiment(
     if library_from not in LIBRARY_SOURCES:
         raise ConfigError(f"--library-from {library_from}: choose {', '.join(LIBRARY_SOURCES)}")
     source: LibrarySource = library_from
+    if certify_pool not in CERTIFY_POOLS:
+        raise ConfigError(f"--certify-pool {certify_pool}: choose {', '.join(CERTIFY_POOLS)}")
+    if certify is not None and not 0.0 <= certify <= 1.0:
+        raise ConfigError(f"--certify {certify:g}: a max_error between 0 and 1, e.g. 0.01")
+    pool_name: CertifyPool = certify_pool
     price_table = parse_prices(prices) if prices is not None else None
     folder = out or DEFAULT_ROOT / f"experiment-{config.stem}-{config_hash(cfg)[:8]}"
     plot_writer()  # the report at the end draws plots: fail now if it cannot
@@ -235,6 +269,9 @@ def experiment(
         pool=pool or (),
         type_words=type_words,
         plan_reflexes=plan_reflexes,
+        certify=certify,
+        certify_pool=pool_name,
+        calibration_size=calibration_size,
     )
     report = build_report(done.run_dirs, seed=seed, prices=price_table, risk=risk_curves)
     used = {s.library: s.library.stem for s in done.stages if s.library is not None}

@@ -15,7 +15,14 @@
 5. with ``library_from`` ``train`` or ``seeds``: plays ReCAP on tasks disjoint from the
    evaluation (:mod:`harecap.runs.training`) into ``out/recap-<source>``, learns
    ``out/rules/<source>.json`` there and plays HaReCAP on the evaluation tasks with it
-   (``out/harecap-s<m>-<source>``, label ``harecap s=<m> <source>-library``).
+   (``out/harecap-s<m>-<source>``, label ``harecap s=<m> <source>-library``);
+6. with ``certify`` (a ``max_error``): plays ReCAP on the evaluated recipes at seeds that are
+   neither evaluated nor the library source's (:func:`harecap.runs.training.calibration_tasks`)
+   into ``out/recap-calibration``, calibrates the library of step 5 (of step 2 without one) on
+   it at each ``m`` (``out/rules/<name>-cal-s<m>.json``, :func:`harecap.rules.calibrate.calibrate`)
+   and plays HaReCAP with ``grounder.certify`` on the evaluation tasks
+   (``out/harecap-s<m>[-<source>]-certified``, label ``... certified <max_error>``), so the
+   report's risk-coverage table covers it (the plan: :func:`certify_plan`).
 
 With ``plan_reflexes`` every HaReCAP stage also reuses its library's decompositions at non-leaf
 nodes; its run directory ends in ``-plans`` and its label in ``+plans``, so an experiment folder
@@ -39,13 +46,15 @@ from harecap import rules
 from harecap.config import RunConfig, config_from_data
 from harecap.core import Task
 from harecap.errors import ConfigError, DataNotFoundError
+from harecap.rules.calibrate import calibrate
+from harecap.rules.certify import CertifyPool
 from harecap.runs.components import Components
 from harecap.runs.executors import ComponentFactory
 from harecap.runs.layout import EpisodeResult, RunDir
 from harecap.runs.progress import Progress
 from harecap.runs.runner import run_suite
 from harecap.runs.tasks import suite_tasks
-from harecap.runs.training import LibrarySource, source_tasks
+from harecap.runs.training import LibrarySource, calibration_tasks, source_tasks
 from harecap.trajectory import read_episodes
 
 DEMO_CONFIGS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
@@ -170,6 +179,9 @@ def run_experiment(
     pool: Sequence[Path] = (),
     type_words: bool = False,
     plan_reflexes: bool = False,
+    certify: float | None = None,
+    certify_pool: CertifyPool = "rule",
+    calibration_size: int = 10,
 ) -> Experiment:
     """Play the ReCAP baseline, learn libraries, play HaReCAP at each support threshold.
 
@@ -196,9 +208,15 @@ def run_experiment(
             episodes also go into the library (the paper pools Robotouille's two splits).
         plan_reflexes: Every HaReCAP stage reuses learned decompositions at non-leaf nodes
             (``grounder.plan_reflexes``; beyond the paper).
+        certify: ``max_error`` of a calibrated, certified HaReCAP stage at each ``m`` (step 6;
+            ``None``: none).
+        certify_pool: Whose calibration counts bound a rule (``grounder.certify.pool``).
+        calibration_size: Seeds per evaluated recipe of the calibration run.
 
     Raises:
-        ConfigError: ``baseline`` is not a ReCAP config, or a threshold is below 1.
+        ConfigError: ``baseline`` is not a ReCAP config, a threshold is below 1, or a library
+            source or calibration set cannot be chosen away from the evaluation (checked
+            before anything is played).
     """
     if baseline.method != "recap":
         raise ConfigError(
@@ -206,12 +224,10 @@ def run_experiment(
         )
     _check(supports, heldout_supports, library_from)
     show = progress or (lambda label: None)
-    if tasks is not None:
-        selected = list(tasks)
-    elif build is not None:
-        selected = list(build(baseline).tasks)
-    else:
-        selected = suite_tasks(baseline)
+    selected = _selected(baseline, tasks, build)
+    sources, calibration = _away_tasks(
+        baseline, selected, library_from, library_size, calibration_size if certify else None
+    )
 
     def play(
         label: str,
@@ -269,9 +285,118 @@ def run_experiment(
                 stages.append(play(label, cfg, f"harecap-s{m}-heldout-{f + 1}", other, shown))
 
     if library_from != "eval":
-        sources = source_tasks(baseline, library_from, library_size, evaluation=selected)
         stages += _from_source(play, baseline, out, library_from, sources, supports, keys)
+    if certify is not None:
+        stages += _certified(play, baseline, out, calibration, certify_plan(
+            library_from, supports, certify, certify_pool))  # fmt: skip
     return Experiment(out=out, stages=tuple(stages))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CertifiedStage:
+    """One certified HaReCAP stage of an experiment: its library, calibration and run."""
+
+    label: str
+    name: str
+    """The run directory's name in the experiment folder."""
+    library: str
+    """The calibrated library's source, ``rules/<library>.json``."""
+    calibrated: str
+    """The calibrated copy, ``rules/<calibrated>.json``."""
+    min_support: int
+    certify: Mapping[str, Any]
+    """The stage's ``grounder.certify`` setting."""
+
+
+def certify_plan(
+    source: LibrarySource, supports: Sequence[int], max_error: float, pool: CertifyPool = "rule"
+) -> list[CertifiedStage]:
+    """The certified stages of ``run_experiment(..., certify=max_error)``, one per ``m``.
+
+    The library certified is the library source's (``train``, ``seeds``), else the in-sample
+    one (``all``).
+
+    >>> [(s.name, s.label, s.calibrated) for s in certify_plan("seeds", [2], 0.01)]
+    [('harecap-s2-seeds-certified', 'harecap s=2 seeds-library certified 0.01', 'seeds-cal-s2')]
+    >>> certify_plan("eval", [1], 0.05, "library")[0].certify
+    {'max_error': 0.05, 'pool': 'library'}
+    """
+    library = "all" if source == "eval" else source
+    named = "" if source == "eval" else f"-{source}"
+    shown = "" if source == "eval" else f" {source}-library"
+    return [
+        CertifiedStage(
+            label=f"harecap s={m}{shown} certified {max_error:g}",
+            name=f"harecap-s{m}{named}-certified",
+            library=library,
+            calibrated=f"{library}-cal-s{m}",
+            min_support=m,
+            certify={"max_error": max_error, "pool": pool},
+        )
+        for m in supports
+    ]
+
+
+def _certified(
+    play: Callable[..., Stage],
+    baseline: RunConfig,
+    out: Path,
+    tasks: Sequence[Task],
+    plan: Sequence[CertifiedStage],
+) -> list[Stage]:
+    """ReCAP on the calibration tasks, each stage's library calibrated there, HaReCAP with it."""
+    cal_cfg = _source_config(baseline, "calibration", tasks)
+    stages = [play(cal_cfg.display_label, cal_cfg, "recap-calibration", tasks=tasks)]
+    played = [e for e in read_episodes([out / "recap-calibration"]) if e.finished]
+    grounder = baseline.grounder
+    for step in plan:
+        calibrated = out / "rules" / f"{step.calibrated}.json"
+        calibrate(
+            rules.load_library(out / "rules" / f"{step.library}.json"),
+            played,
+            min_support=step.min_support,
+            margin=grounder.margin,
+            order_aware=grounder.order_aware,
+        ).save(calibrated)
+        cfg = harecap_config(
+            baseline,
+            library=calibrated,
+            min_support=step.min_support,
+            label=step.label,
+            certify=step.certify,
+        )
+        stages.append(play(step.label, cfg, step.name, calibrated))
+    return stages
+
+
+def _selected(
+    baseline: RunConfig,
+    tasks: Sequence[Task] | None,
+    build: Callable[[RunConfig], Components] | None,
+) -> list[Task]:
+    """The baseline's evaluated tasks: ``tasks`` if given, else ``build``'s or the suite's."""
+    if tasks is not None:
+        return list(tasks)
+    return list(build(baseline).tasks) if build is not None else suite_tasks(baseline)
+
+
+def _away_tasks(
+    baseline: RunConfig,
+    selected: Sequence[Task],
+    library_from: LibrarySource,
+    library_size: int,
+    calibration_size: int | None,
+) -> tuple[list[Task], list[Task]]:
+    """The library-source tasks and the calibration tasks (empty lists: no such stage)."""
+    sources: list[Task] = []
+    if library_from != "eval":
+        sources = source_tasks(baseline, library_from, library_size, evaluation=selected)
+    calibration: list[Task] = []
+    if calibration_size is not None:
+        calibration = calibration_tasks(
+            baseline, calibration_size, evaluation=selected, source=sources
+        )
+    return sources, calibration
 
 
 def _from_source(
@@ -342,12 +467,13 @@ def harecap_config(
     min_support: int,
     label: str = "",
     task_ids: Sequence[str] | set[str] | None = None,
+    certify: Mapping[str, Any] | None = None,
 ) -> RunConfig:
     """The HaReCAP twin of a ReCAP config: the same everything plus a rule library.
 
     The library goes behind the baseline's grounder (``exact`` becomes ``exact+rules``,
     ``none`` becomes ``rules``). With ``task_ids`` the twin plays exactly those tasks (no
-    limit or shard).
+    limit or shard). ``certify``: its ``grounder.certify`` setting (default: off).
     """
     data: dict[str, Any] = baseline.model_dump(mode="json")
     kind = "exact+rules" if baseline.grounder.kind.startswith("exact") else "rules"
@@ -358,6 +484,7 @@ def harecap_config(
         "kind": kind,
         "library": str(library),
         "min_support": min_support,
+        **({"certify": dict(certify)} if certify else {}),
     }
     if task_ids is not None:
         data["suite"] = {

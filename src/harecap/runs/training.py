@@ -12,6 +12,10 @@ suite and learns the library there, so no evaluated task ever contributed a rule
 
 The tasks keep their env and budget; their suite is renamed (``..._train``, ``...@seeds``) so a
 report never mixes them with the evaluation episodes.
+
+:func:`calibration_tasks` chooses the tasks of ``harecap experiment --certify``'s calibration run
+the same way: the evaluated recipes (suite ``...@calibration``) at seeds that are neither
+evaluation seeds nor the library source's.
 """
 
 from __future__ import annotations
@@ -65,14 +69,57 @@ def source_tasks(
         tasks = _alfworld_train(cfg, size)
     else:
         raise ConfigError(f"--library-from {source}: ALFWorld has no seeds; use train")
-    evaluated = {_instance(t) for t in evaluation}
-    clash = next((t for t in tasks if _instance(t) in evaluated), None)
+    clash = _clash(tasks, evaluation)
     if clash is not None:
         raise ConfigError(
             f"library source task {clash.id} is also evaluated; the library would see the "
             "test tasks (for ALFWorld's tiny games, give ALFWorld's data for the train games)"
         )
     return tasks
+
+
+def calibration_tasks(
+    cfg: RunConfig,
+    size: int,
+    *,
+    evaluation: Sequence[Task],
+    source: Sequence[Task] = (),
+) -> list[Task]:
+    """The calibration run of ``cfg``: the evaluated recipes at ``size`` other seeds each.
+
+    The seeds count up from the in-context example's seed, skipping every evaluation seed and
+    every seed of ``source`` (the library-source run's tasks), so the calibration shares no
+    episode with the evaluation and none with the episodes the library was learned from.
+
+    Raises:
+        ConfigError: ``size`` < 1, an ALFWorld config (its games have no seeds), or a
+            calibration task that is evaluated or a library-source task.
+    """
+    if size < 1:
+        raise ConfigError(f"--calibration-size must be >= 1, got {size}")
+    if not isinstance(cfg.env, envs.RobotouilleEnvConfig):
+        raise ConfigError(
+            "--certify calibrates on the evaluated recipes at other seeds, and ALFWorld games "
+            "have none: calibrate by hand on other games (harecap rules calibrate LIB RUN_DIR)"
+        )
+    from harecap.envs.robotouille.suites import EVAL_SEEDS, TRAIN_SEED
+
+    avoid = {*EVAL_SEEDS, *(t.seed for t in (*evaluation, *source))}
+    seeds = other_seeds(size, start=TRAIN_SEED, avoid=sorted(avoid))
+    tasks = _at_seeds(_recipes(evaluation), seeds, suite=f"{cfg.suite.name}@calibration")
+    clash = _clash(tasks, evaluation) or _clash(tasks, source)
+    if clash is not None:
+        raise ConfigError(
+            f"no calibration seeds disjoint from the evaluation and the library source: "
+            f"{clash.id} is played by both; give other suite seeds"
+        )
+    return tasks
+
+
+def _clash(tasks: Sequence[Task], others: Sequence[Task]) -> Task | None:
+    """The first of ``tasks`` that is also one of ``others`` (the same game), if any."""
+    seen = {_instance(t) for t in others}
+    return next((t for t in tasks if _instance(t) in seen), None)
 
 
 def _instance(task: Task) -> tuple[str, str, int]:
@@ -93,19 +140,32 @@ def _robotouille(
         )
         suite = base[0].suite if base else name
     elif source == "seeds":
-        names: dict[str, Task] = {}
-        for task in evaluation:
-            names.setdefault(str(task.meta.get("task_name", task.id.rsplit("/", 1)[0])), task)
-        base = list(names.values())
+        base = _recipes(evaluation)
         suite = f"{name}@seeds"
     else:
         raise ConfigError(f"unknown library source {source!r}; choose train or seeds")
-    tasks = []
-    for task in base:
-        task_name = str(task.meta.get("task_name", task.id.rsplit("/", 1)[0]))
-        for seed in seeds:
-            tasks.append(replace(task, id=f"{task_name}/{seed}", seed=seed, suite=suite))
-    return tasks
+    return _at_seeds(base, seeds, suite=suite)
+
+
+def _task_name(task: Task) -> str:
+    return str(task.meta.get("task_name", task.id.rsplit("/", 1)[0]))
+
+
+def _recipes(evaluation: Sequence[Task]) -> list[Task]:
+    """One task per evaluated recipe, in suite order."""
+    names: dict[str, Task] = {}
+    for task in evaluation:
+        names.setdefault(_task_name(task), task)
+    return list(names.values())
+
+
+def _at_seeds(base: Sequence[Task], seeds: Sequence[int], *, suite: str) -> list[Task]:
+    """Every task of ``base`` at every seed, renamed into ``suite``."""
+    return [
+        replace(task, id=f"{_task_name(task)}/{seed}", seed=seed, suite=suite)
+        for task in base
+        for seed in seeds
+    ]
 
 
 def _alfworld_train(cfg: RunConfig, size: int) -> list[Task]:
