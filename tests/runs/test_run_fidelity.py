@@ -154,15 +154,27 @@ def test_a_context_refusal_trims_a_react_history_and_keeps_the_system_message(
     results, run_dir, server = _refused_run(
         tmp_path, robotouille_data, sim, size, kind="react", history="full"
     )
-    _went_on_after_refusals(results, run_dir, size)
+    trims = _went_on_after_refusals(results, run_dir, size)
+    assert len(trims) == 1  # the kept history is trimmed too: later steps are not refused again
     sent = [b["messages"] for b in _agent_bodies(server)]
-    assert len(sent) > results[0].n_calls  # the refused requests, sent again shorter
+    assert len(sent) == results[0].n_calls + 1  # the refused request, sent again shorter
     system = sent[0][0]
     assert system["role"] == "system"
     assert "Your current task" not in system["content"]
     assert all(messages[0] == system for messages in sent)  # pinned through every trim
     refused = next(i for i, m in enumerate(sent) if len(sent[i + 1]) < len(m))
     assert sent[refused + 1][-1] == sent[refused][-1]  # the step being asked is kept
+
+
+def test_server_context_drop_0_ends_a_react_episode_with_the_servers_error(
+    tmp_path: Path, robotouille_data: Path, sim: SimModel
+) -> None:
+    size = _first_prompts(tmp_path, robotouille_data, sim, kind="react", history="full")[5] - 1
+    results, _, _ = _refused_run(
+        tmp_path, robotouille_data, sim, size, kind="react", history="full", server_context_drop=0
+    )
+    assert results[0].status == "error"
+    assert (results[0].error or "").startswith("ContextLengthExceeded:")
 
 
 def test_a_refused_cot_request_with_nothing_to_drop_ends_with_max_tokens(
