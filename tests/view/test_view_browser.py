@@ -115,6 +115,7 @@ def test_episode_page_shows_the_plan_tree_and_timeline(
     before = [e for e in episode.events[:first_action] if isinstance(e, LLMCall)]
     fold = page.page.locator("#timeline .step").first.locator("details.step-calls")
     fold.locator("summary").click()
+    fold.locator(".call").first.wait_for()  # drawn by the fold's toggle event, after the click
     assert fold.locator(".call").count() == len(before)
     root = pushes[0].node_id
     page.page.click(f"li[data-node={root}] > .row")
