@@ -88,3 +88,23 @@ def test_report_on_a_missing_directory_is_an_error(
     assert exit_info.value.code == 2
     err = " ".join(capsys.readouterr().err.split())  # the error line may wrap
     assert "nope: no such file or directory" in err
+
+
+def test_a_report_that_fails_leaves_no_empty_output_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "new" / "report"
+    argv = ["harecap", "report", str(tmp_path / "nope"), "-o", str(out)]
+    monkeypatch.setattr(sys, "argv", argv)
+    with pytest.raises(SystemExit) as exit_info:
+        main()
+    assert exit_info.value.code == 2
+    assert not out.exists()
+    existing = tmp_path / "kept"
+    existing.mkdir()
+    monkeypatch.setattr(
+        sys, "argv", ["harecap", "report", str(tmp_path / "nope"), "-o", str(existing)]
+    )
+    with pytest.raises(SystemExit):
+        main()
+    assert existing.is_dir()  # a folder the user had is never removed

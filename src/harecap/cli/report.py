@@ -66,19 +66,25 @@ def report(
         harecap report runs/exp-sync --prices input=0.5,cached=0.05,output=1.5
         harecap report runs/recap-sync runs/harecap-sync -o out --view harecap-out/view
     """
-    check_output_folder(out, what="report")
     table = parse_prices(prices) if prices is not None else None
-    link = os.path.relpath(view.resolve() / "index.html", out.resolve()) if view else None
-    built = build_report(
-        runs,
-        baselines=baseline or [],
-        seed=seed,
-        resamples=resamples,
-        prices=table,
-        view=link,
-        risk=risk_curves,
-    )
-    files = write_report(built, out, plots=plots)
+    created = not out.exists()
+    check_output_folder(out, what="report")
+    try:
+        link = os.path.relpath(view.resolve() / "index.html", out.resolve()) if view else None
+        built = build_report(
+            runs,
+            baselines=baseline or [],
+            seed=seed,
+            resamples=resamples,
+            prices=table,
+            view=link,
+            risk=risk_curves,
+        )
+        files = write_report(built, out, plots=plots)
+    except BaseException:
+        if created and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # a report that failed leaves no empty folder behind
+        raise
     typer.echo(built.to_markdown(), nl=False)
     err_console.print(
         f"wrote {len(files)} files to {out}", markup=False, highlight=False, soft_wrap=True
