@@ -208,7 +208,7 @@ class _Scene:
             return set(self.by_type.get(body, ()))
         if kind != "fact":
             return set()
-        slots = [f"{m.group(1)}{m.group(2)}" for m in _SLOT.finditer(body)]
+        slots = _slots(body)
         found: set[str] = set()
         for ids in self.facts.get(_SLOT.sub("#", body), ()):
             if all(s == slot or bound.get(s) == i for s, i in zip(slots, ids, strict=True)):
@@ -219,8 +219,7 @@ class _Scene:
 
     def holds(self, condition: str, bound: Mapping[str, str]) -> bool:
         """True when a fact of the observation reads ``condition`` with the bound ids."""
-        slots = [f"{m.group(1)}{m.group(2)}" for m in _SLOT.finditer(condition)]
-        wanted = tuple(bound.get(s) for s in slots)
+        wanted = tuple(bound.get(s) for s in _slots(condition))
         return wanted in self.facts.get(_SLOT.sub("#", condition), ())
 
     def conditions(self, bound: Mapping[str, str]) -> set[str]:
@@ -259,6 +258,11 @@ def _template(untyped: IdMatcher, text: str, slots: Mapping[str, str]) -> tuple[
     if seen != names:
         return None
     return "".join(parts), _fill(scanned.key, names)
+
+
+def _slots(template: str) -> list[str]:
+    """The slot names of ``template``, left to right: ``{F0} is at {P1}`` gives ``F0, P1``."""
+    return [f"{m.group(1)}{m.group(2)}" for m in _SLOT.finditer(template)]
 
 
 def _fill(key: str, slots: Sequence[str]) -> str:
