@@ -19,9 +19,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from harecap.report.billing import billable_tokens
-from harecap.report.build import build_report
-from harecap.report.episodes import Comparison, EpisodeRow, calls, tokens
+from harecap.report.build import run_dirs
+from harecap.report.episodes import Comparison, EpisodeRow, calls, compare, group_episodes, tokens
 from harecap.report.metrics import mcnemar_exact, paired_reduction
+from harecap.trajectory import read_episodes
 
 HEADER = (
     "suite",
@@ -84,15 +85,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--min-reduction", type=float, default=23.0, help="token goal in percent (default 23)"
     )
     args = parser.parse_args(argv)
-    report = build_report(args.folders, resamples=10)
-    rows = [goal_row(c, min_reduction=args.min_reduction) for c in report.comparisons]
+    groups = group_episodes(read_episodes(run_dirs(args.folders)))
+    rows = [goal_row(c, min_reduction=args.min_reduction) for c in compare(groups)]
     if not rows:
         parser.error("no method with a baseline found under the folders given")
     print("| " + " | ".join(HEADER) + " |")
     print("|" + "---|" * len(HEADER))
     for row in rows:
         print("| " + " | ".join(row) + " |")
-    if report.simulated:
+    if any(g.key.simulated for g in groups):
         print("\nSIMULATED: rows come from harecap's simulated LLM, not from a language model.")
     return 0
 
