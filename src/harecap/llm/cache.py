@@ -35,6 +35,7 @@ from typing import Any
 from pydantic import TypeAdapter, ValidationError
 
 from harecap.core import CallContext, ChatModel, Completion, Message
+from harecap.files import write_atomic
 from harecap.llm.wrappers import ModelWrapper, identity_of
 
 CACHE_FORMAT = 1
@@ -109,16 +110,14 @@ class ResponseCache:
     def put(self, key: str, request: Mapping[str, Any], completion: Completion) -> Path:
         """Store ``completion`` for ``key`` atomically (temporary file, then rename)."""
         path = self.path(key)
-        path.parent.mkdir(parents=True, exist_ok=True)
         entry = {
             "v": CACHE_FORMAT,
             "key": key,
             "request": request,
             "completion": _COMPLETION.dump_python(completion, mode="json"),
         }
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-        tmp.write_text(json.dumps(entry, ensure_ascii=False, default=str), encoding="utf-8")
-        tmp.replace(path)  # atomic: readers see the old entry or the new one
+        # atomic: readers see the old entry or the new one
+        write_atomic(path, json.dumps(entry, ensure_ascii=False, default=str))
         return path
 
 

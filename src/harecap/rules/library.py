@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from harecap.core import IdSyntax
 from harecap.errors import ConfigError
+from harecap.files import write_atomic
 
 FORMAT = "harecap-rule-library"
 """The ``format`` tag of every library file."""
@@ -295,17 +294,8 @@ class RuleLibrary:
         return tuple(sorted(self.rules, key=lambda r: (-r.support, r.task_key, r.action_key))[:n])
 
     def save(self, path: Path) -> None:
-        """Write the library file atomically (a temp file in the same folder, then a rename)."""
-        path.parent.mkdir(parents=True, exist_ok=True)
-        text = to_json(self)
-        fd, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(text)
-            Path(temp).replace(path)
-        except BaseException:
-            Path(temp).unlink(missing_ok=True)
-            raise
+        """Write the library file atomically (:func:`harecap.files.write_atomic`)."""
+        write_atomic(path, to_json(self))
 
 
 class _RuleRecord(BaseModel):

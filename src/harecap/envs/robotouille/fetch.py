@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 import urllib.error
 import urllib.request
 from collections.abc import Mapping
@@ -20,6 +19,7 @@ from pathlib import Path
 from harecap.envs.datadir import user_cache_dir
 from harecap.envs.robotouille.datafiles import BASE_URL_ENV, DEFAULT_BASE_URL, FILES
 from harecap.errors import DataNotFoundError, HarecapError
+from harecap.files import write_atomic_bytes
 
 TIMEOUT_S = 30.0
 
@@ -117,17 +117,6 @@ def _download(url: str, timeout_s: float) -> bytes:
 def _write_atomic(dest: Path, data: bytes) -> None:
     try:
         dest.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".part")
     except OSError as e:
         raise DataNotFoundError(f"{dest.parent}: cannot create the data folder ({e})") from None
-    done = False
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        Path(tmp).replace(dest)
-        done = True
-    finally:
-        if not done:
-            Path(tmp).unlink(missing_ok=True)
+    write_atomic_bytes(dest, data)
