@@ -78,3 +78,20 @@ class RunStopped(HarecapError):
 
 class TrajectoryError(HarecapError):
     """A trajectory file is corrupt or of an unknown version."""
+
+
+def validation_summary(error: Exception, *, limit: int = 5) -> str:
+    """One line naming the first problems of a pydantic ``ValidationError``: ``loc: msg; ...``.
+
+    Values are never echoed (a hostile file's text stays out of the message); the location is
+    the path of keys and indexes, ``(top)`` for the value itself.
+    """
+    errors = getattr(error, "errors", None)
+    if errors is None:
+        return str(error).splitlines()[0] if str(error) else type(error).__name__
+    problems = [
+        f"{'.'.join(str(p) for p in err['loc']) or '(top)'}: {err['msg']}"
+        for err in errors(include_input=False)[:limit]
+    ]
+    more = error.error_count() - limit if hasattr(error, "error_count") else 0
+    return "; ".join(problems) + (f" (and {more} more)" if more > 0 else "")

@@ -1,10 +1,60 @@
-"""Atomic file writes: a reader, or a crash, sees the old file or the new one, never a mix."""
+"""Safe file I/O: atomic writes and JSON decoding of text nobody here controls.
+
+An atomic write leaves a reader, or a crash, the old file or the new one, never a mix; the
+decoder turns every way a hostile text can fail into one error type.
+"""
 
 from __future__ import annotations
 
+import json
 import os
 import threading
 from pathlib import Path
+from typing import Any
+
+
+class JSONTextError(ValueError):
+    """Text that :func:`loads_json` rejects: ``msg`` says why, ``lineno``/``colno`` where."""
+
+    def __init__(self, msg: str, lineno: int | None = None, colno: int | None = None) -> None:
+        where = "" if lineno is None else f" at line {lineno} column {colno}"
+        super().__init__(f"{msg}{where}")
+        self.msg = msg
+        self.lineno = lineno
+        self.colno = colno
+
+
+def loads_json(text: str | bytes) -> Any:
+    """``json.loads`` for text nobody here controls: every rejection is a :class:`JSONTextError`.
+
+    Besides syntax errors this covers nesting too deep for the decoder (``RecursionError``) and
+    integer literals past Python's digit limit (``ValueError``), which ``json.loads`` raises as
+    other exceptions.
+
+    >>> loads_json('{"a": [1]}')
+    {'a': [1]}
+    >>> loads_json("[" * 100_000)
+    Traceback (most recent call last):
+    ...
+    harecap.files.JSONTextError: nested too deeply
+    >>> loads_json("9" * 5000)
+    Traceback (most recent call last):
+    ...
+    harecap.files.JSONTextError: an integer literal has too many digits
+    """
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise JSONTextError(e.msg, e.lineno, e.colno) from None
+    except RecursionError:
+        raise JSONTextError("nested too deeply") from None
+    except UnicodeDecodeError as e:
+        raise JSONTextError(f"not UTF-8 text (byte {e.start})") from None
+    except ValueError as e:
+        digits = "integer string conversion" in str(e)
+        raise JSONTextError(
+            "an integer literal has too many digits" if digits else str(e)
+        ) from None
 
 
 def write_atomic(path: Path, text: str) -> None:

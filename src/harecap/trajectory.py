@@ -8,7 +8,6 @@ these files and nothing else. See ``docs/trajectory.md`` for the field reference
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -19,7 +18,8 @@ from typing import IO, Annotated, Any, Literal, TypeVar
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from harecap.core import ActionSource, Completion, Message, Usage
-from harecap.errors import TrajectoryError
+from harecap.errors import TrajectoryError, validation_summary
+from harecap.files import JSONTextError, loads_json
 
 _log = logging.getLogger(__name__)
 
@@ -542,8 +542,8 @@ published format, so the table is empty; a format change adds an entry here."""
 def parse_line(line: str, *, where: str = "<line>") -> Event:
     """Validate one JSON line, upgrading older versions to the current one."""
     try:
-        data = json.loads(line)
-    except json.JSONDecodeError as e:
+        data = loads_json(line)
+    except JSONTextError as e:
         raise TrajectoryError(f"{where}: not valid JSON ({e.msg})") from None
     if not isinstance(data, dict) or not isinstance(data.get("v"), int):
         raise TrajectoryError(f"{where}: an event must be an object with an integer 'v'")
@@ -559,7 +559,9 @@ def parse_line(line: str, *, where: str = "<line>") -> Event:
     try:
         return EVENT.validate_python(data)
     except ValidationError as e:
-        raise TrajectoryError(f"{where}: invalid {data.get('kind')!r} event: {e}") from None
+        kind = data.get("kind")
+        what = f"{kind!r} event" if isinstance(kind, str) and len(kind) <= 40 else "event"
+        raise TrajectoryError(f"{where}: invalid {what}: {validation_summary(e)}") from None
 
 
 def iter_events(path: Path) -> Iterator[Event]:

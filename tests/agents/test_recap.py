@@ -241,6 +241,22 @@ def test_json_retry_resends_the_same_prompt(tiny: Any, drive: Any) -> None:
     assert deviations(recorder) == []
 
 
+@pytest.mark.parametrize(
+    "hostile",
+    ["[" * 5000 + "]" * 5000, '{"think": ' + "9" * 5001 + "}", "{" * 100_000],
+    ids=["deep_nesting", "huge_integer", "deep_unclosed"],
+)
+def test_a_reply_json_rejects_in_any_way_is_answered_with_the_json_error(
+    tiny: Any, drive: Any, hostile: str
+) -> None:
+    agent, model, recorder = make([hostile, plan(WAIT)])
+    played = drive(agent, tiny(ACTIONS))
+    assert [a.action for a in played.acts] == [WAIT]
+    assert model.calls[1][-2].content.startswith("Your reply could not be parsed as JSON")
+    assert model.calls[1][-1] == model.calls[0][-1]  # the same prompt again
+    assert calls(recorder)[0].parse_error is not None
+
+
 def test_schema_error_is_a_deviation_with_a_clear_message(tiny: Any, drive: Any) -> None:
     agent, model, recorder = make(['{"subtasks": ["Do nothing"]}', plan(WAIT)])
     drive(agent, tiny(ACTIONS))

@@ -126,3 +126,29 @@ def test_invalid_files_fail_clearly(tmp_path: Path, change: object, message: str
 def test_not_an_object(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="not a harecap rule library"):
         load_library(_write(tmp_path / "lib.json", [1, 2]))
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda t: t.replace('"support": 5', '"support": ' + "9" * 5001), "too many digits"),
+        (lambda t: t.replace('"support": 5', '"support": ' + "[" * 100_000), "nested too deeply"),
+        (lambda t: t.replace('"support": 5', f'"support": {10**400}'), r"rules\.\d+\.support"),
+        (lambda t: t.replace('"support": 5', f'"support": 5, "checks": {10**30}'), "checks"),
+        (lambda t: t.replace('"episodes": 3', f'"episodes": {10**400}'), r"stats\.episodes"),
+        (lambda t: t.replace('"binding": [0]', f'"binding": [{10**40}]'), r"binding"),
+    ],
+    ids=["5001_digits", "deep_nesting", "support_10e400", "checks", "stats", "binding"],
+)
+def test_hostile_numbers_and_nesting_are_one_clear_error(
+    tmp_path: Path, edit: object, message: str
+) -> None:
+    path, _ = _saved(tmp_path)
+    text = path.read_text(encoding="utf-8")
+    hostile = edit(text)  # type: ignore[operator]
+    assert hostile != text
+    path.write_text(hostile, encoding="utf-8")
+    with pytest.raises(ConfigError, match=message) as error:
+        load_library(path)
+    assert "\n" not in str(error.value)
+    assert "9" * 50 not in str(error.value)  # the hostile value is not echoed

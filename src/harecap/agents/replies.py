@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from harecap.errors import ReplyParseError
+from harecap.files import JSONTextError, loads_json
 
 _FENCE = re.compile(r"`+(?:json)?", re.IGNORECASE)
 
@@ -46,7 +47,10 @@ def parse_plan_reply(text: str) -> PlanReply:
     """Decode a reply into a :class:`PlanReply`, or raise :class:`PlanParseError`.
 
     The reply must be a JSON object with a string ``think`` and a list of strings ``subtasks``
-    (extra keys are ignored). The original code checks no schema; the agent logs a deviation when
+    (extra keys are ignored). Anything ``json.loads`` rejects, including nesting too deep for
+    the decoder and integer literals past Python's digit limit, is a ``"json"`` failure, so the
+    agent answers it as the official code does: the JSON error message and the same prompt.
+    The original code checks no schema; the agent logs a deviation when
     this check rejects a reply that is valid JSON.
 
     >>> parse_plan_reply('```json {"think": "t", "subtasks": ["a", "b"]} ```')
@@ -57,8 +61,8 @@ def parse_plan_reply(text: str) -> PlanReply:
     harecap.agents.replies.PlanParseError: the reply lacks the key "think" (a string)
     """
     try:
-        data = json.loads(strip_fences(text))
-    except json.JSONDecodeError as e:
+        data = loads_json(strip_fences(text))
+    except JSONTextError as e:
         raise PlanParseError(f"the reply is not valid JSON ({e.msg})", failure="json") from None
     return plan_from_json(data)
 

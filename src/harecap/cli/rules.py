@@ -17,7 +17,7 @@ import typer
 from harecap.cli import plans as plan_text
 from harecap.core import IdSyntax
 from harecap.errors import ConfigError
-from harecap.files import write_atomic
+from harecap.files import JSONTextError, loads_json, write_atomic
 from harecap.rules import (
     DEFAULT_SOURCES,
     AuditReport,
@@ -249,8 +249,8 @@ def _read_valid_actions(path: Path) -> list[str]:
         raise ConfigError(f"{path}: no such valid-actions file") from None
     if text.lstrip().startswith("["):
         try:
-            data = json.loads(text)
-        except json.JSONDecodeError as e:
+            data = loads_json(text)
+        except JSONTextError as e:
             raise ConfigError(f"{path}: not a valid JSON list ({e.msg})") from None
         if not isinstance(data, list) or not all(isinstance(a, str) for a in data):
             raise ConfigError(f"{path}: a JSON valid-actions file must be a list of strings")

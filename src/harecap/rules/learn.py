@@ -11,7 +11,6 @@ the number of distinct successful episodes containing it: repeats inside one epi
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -22,7 +21,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from harecap import __version__
 from harecap.core import IdSyntax
-from harecap.errors import ConfigError
+from harecap.errors import ConfigError, validation_summary
+from harecap.files import JSONTextError, loads_json
 from harecap.rules.canonical import Canonical, IdMatcher
 from harecap.rules.library import LibrarySettings, Rule, RuleLibrary
 from harecap.rules.plans import episode_down_examples, learn_plans
@@ -107,15 +107,13 @@ def read_leaf_events(path: Path) -> list[LeafEvent]:
         if not line.strip():
             continue
         try:
-            events.append(LeafEvent.model_validate(json.loads(line)))
-        except json.JSONDecodeError as e:
+            events.append(LeafEvent.model_validate(loads_json(line)))
+        except JSONTextError as e:
             raise ConfigError(f"{path}:{number}: not valid JSON ({e.msg})") from None
         except ValidationError as e:
-            problems = "; ".join(
-                f"{'.'.join(str(p) for p in err['loc']) or 'line'}: {err['msg']}"
-                for err in e.errors()[:5]
-            )
-            raise ConfigError(f"{path}:{number}: invalid leaf event: {problems}") from None
+            raise ConfigError(
+                f"{path}:{number}: invalid leaf event: {validation_summary(e)}"
+            ) from None
     return events
 
 

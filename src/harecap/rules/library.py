@@ -16,13 +16,13 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Literal, NamedTuple
+from typing import Annotated, Any, Literal, NamedTuple
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from harecap.core import IdSyntax
-from harecap.errors import ConfigError
-from harecap.files import write_atomic
+from harecap.errors import ConfigError, validation_summary
+from harecap.files import JSONTextError, loads_json, write_atomic
 
 FORMAT = "harecap-rule-library"
 """The ``format`` tag of every library file."""
@@ -298,18 +298,25 @@ class RuleLibrary:
         write_atomic(path, to_json(self))
 
 
+MAX_COUNT = 10**12
+"""The largest support, check or agreement count a library file may hold: far above any real
+count, small enough that every score and bound stays a finite float."""
+
+Count = Annotated[int, Field(ge=0, le=MAX_COUNT)]
+
+
 class _RuleRecord(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     id: str
     task_key: str
     action_key: str
-    support: int = Field(ge=0)
+    support: int = Field(ge=0, le=MAX_COUNT)
     episodes: tuple[str, ...] = ()
     examples: tuple[tuple[str, str], ...] = ()
-    binding: tuple[int, ...] | None = None
-    checks: int = Field(default=0, ge=0)
-    agree: int = Field(default=0, ge=0)
+    binding: tuple[Count, ...] | None = None
+    checks: int = Field(default=0, ge=0, le=MAX_COUNT)
+    agree: int = Field(default=0, ge=0, le=MAX_COUNT)
 
 
 class _PlanExampleRecord(BaseModel):
@@ -325,12 +332,12 @@ class _PlanRecord(BaseModel):
 
     id: str
     task_key: str
-    parents: int = Field(ge=0)
+    parents: int = Field(ge=0, le=MAX_COUNT)
     subtasks: tuple[str, ...] = Field(min_length=1)
     keys: tuple[str, ...] = Field(min_length=1)
     binders: tuple[tuple[str, ...], ...] = ()
     conditions: tuple[str, ...] = ()
-    support: int = Field(ge=0)
+    support: int = Field(ge=0, le=MAX_COUNT)
     episodes: tuple[str, ...] = ()
     examples: tuple[_PlanExampleRecord, ...] = ()
 
@@ -341,7 +348,7 @@ class _LibraryFile(BaseModel):
     format: Literal["harecap-rule-library"]
     version: Literal[1]
     settings: LibrarySettings
-    stats: dict[str, int] = Field(default_factory=dict)
+    stats: dict[str, Count] = Field(default_factory=dict)
     rules: list[_RuleRecord]
     plans: list[_PlanRecord] = Field(default_factory=list)
 
@@ -420,10 +427,11 @@ def load_library(path: Path) -> RuleLibrary:
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(f"{path}: cannot read the rule library: {e}") from None
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
+        data = loads_json(text)
+    except JSONTextError as e:
+        at = "" if e.lineno is None else f" at line {e.lineno} column {e.colno}"
         raise ConfigError(
-            f"{path}: not valid JSON at line {e.lineno} column {e.colno} ({e.msg}); the rule "
+            f"{path}: not valid JSON{at} ({e.msg}); the rule "
             "library is corrupt: rebuild it with `harecap rules learn`"
         ) from None
     return from_data(data, where=str(path))
@@ -442,10 +450,7 @@ def from_data(data: Any, *, where: str = "<library>") -> RuleLibrary:
     try:
         parsed = _LibraryFile.model_validate(data)
     except ValidationError as e:
-        problems = "; ".join(
-            f"{'.'.join(str(p) for p in err['loc'])}: {err['msg']}" for err in e.errors()[:5]
-        )
-        raise ConfigError(f"{where}: invalid rule library: {problems}") from None
+        raise ConfigError(f"{where}: invalid rule library: {validation_summary(e)}") from None
     rules: list[Rule] = []
     for number, record in enumerate(parsed.rules):
         rule = Rule(
