@@ -13,10 +13,11 @@ ALLOWED = (
     "harecap.core",
     "harecap.errors",
     "harecap.files",
+    "harecap.escape",
 )
 
 
-def test_report_imports_only_trajectory_core_errors_and_files() -> None:
+def test_report_imports_only_trajectory_core_errors_files_and_escape() -> None:
     package = Path(harecap.report.__file__).parent
     found: list[tuple[str, str]] = []
     for path in sorted(package.glob("*.py")):

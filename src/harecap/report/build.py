@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from harecap.errors import HarecapError
+from harecap.escape import csv_cell
 from harecap.files import write_atomic
 from harecap.report.billing import Prices, billing_table
 from harecap.report.document import SIMULATED_BANNER, Report
@@ -167,7 +168,10 @@ def _notes(
 
 
 def episodes_csv(groups: Sequence[Group]) -> str:
-    """Every finished episode as one CSV row (for analyses of your own)."""
+    """Every finished episode as one CSV row (for analyses of your own).
+
+    Text cells a spreadsheet would evaluate are neutralised (:func:`harecap.escape.csv_cell`).
+    """
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(
@@ -178,13 +182,12 @@ def episodes_csv(groups: Sequence[Group]) -> str:
     )  # fmt: skip
     for g in groups:
         for r in g.rows:
-            writer.writerow(
-                [r.suite, r.model, r.simulated, r.method, r.label,
+            cells = [r.suite, r.model, r.simulated, r.method, r.label,
                  "" if r.support is None else r.support, r.task_id, r.sample_index, r.success,
                  r.termination, r.steps, r.n_calls, r.n_grounding_calls, r.n_rule_fires,
                  r.n_shortcuts, r.n_plan_reflexes, r.prompt_tokens, r.completion_tokens,
-                 "" if r.cached_tokens is None else r.cached_tokens, r.path]
-            )  # fmt: skip
+                 "" if r.cached_tokens is None else r.cached_tokens, str(r.path)]  # fmt: skip
+            writer.writerow(csv_cell(c) if isinstance(c, str) else c for c in cells)
     return out.getvalue()
 
 

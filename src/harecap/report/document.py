@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from harecap.escape import markdown_text
 from harecap.report.episodes import Comparison, Group
 from harecap.report.risk_curve import RiskCurveView
 from harecap.report.tables import Table
@@ -41,7 +42,7 @@ class Report:
         parts = ["# harecap report", ""]
         if self.simulated:
             parts += [f"> **{SIMULATED_BANNER}**", ""]
-        parts += [f"- {note}" for note in self.notes]
+        parts += [f"- {markdown_text(note)}" for note in self.notes]
         if self.notes:
             parts.append("")
         parts += [part for t in self.tables for part in (t.to_markdown(), "")]

@@ -9,16 +9,21 @@ from __future__ import annotations
 from collections.abc import Sequence
 from urllib.parse import quote
 
+from harecap.escape import markdown_text
 from harecap.report.episodes import Comparison, EpisodeRow
-from harecap.report.tables import Column, Table
+from harecap.report.tables import Column, MarkdownCell, Table
 
 PER_SIDE = 3
 """How many of the biggest savings and the biggest extra costs each comparison lists."""
 
 
-def episode_link(index: str, row: EpisodeRow, text: str) -> str:
-    """A Markdown link opening ``row``'s episode in the viewer whose page is ``index``."""
-    return f"[{text}]({index}#file/{quote(str(row.path.resolve()))})"
+def episode_link(index: str, row: EpisodeRow, text: str) -> MarkdownCell:
+    """A Markdown link opening ``row``'s episode in the viewer whose page is ``index``.
+
+    The text is escaped and the target percent-encoded, so neither can leave the link.
+    """
+    target = quote(f"{index}#file/{row.path.resolve()}", safe="/#:")
+    return MarkdownCell(f"[{markdown_text(text)}]({target})")
 
 
 def episodes_table(comparisons: Sequence[Comparison], index: str) -> Table:

@@ -29,14 +29,28 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+from harecap.escape import csv_cell, markdown_text
 from harecap.report.metrics import Interval, MeanSE
 
 Format = Literal["text", "int", "num", "pct", "p"]
 """How a column shows numbers: ``text`` as is, ``int`` with thousands separators, ``num`` with
 two decimals, ``pct`` as a percentage (values are fractions), ``p`` as a p-value."""
 
+
+class MarkdownCell(str):
+    """A cell already written as Markdown (a link, say), shown as it is in ``report.md``.
+
+    Whoever builds one escapes the text parts in it (:func:`harecap.escape.markdown_text`);
+    every other text cell, title and note is escaped by the table itself.
+    """
+
+    __slots__ = ()
+
+
 Cell = str | int | float | MeanSE | Interval | None
-"""A raw cell value; ``None`` shows as ``n/a``."""
+"""A raw cell value; ``None`` shows as ``n/a``. Text is shown literally in every format (escaped
+for Markdown and LaTeX, neutralised for spreadsheets in CSV) unless it is a
+:class:`MarkdownCell`."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,29 +81,37 @@ class Table:
                 )
 
     def to_markdown(self) -> str:
-        """A Markdown section: a ``###`` title, a pipe table, the notes in italics."""
-        header = "| " + " | ".join(c.name for c in self.columns) + " |"
+        """A Markdown section: a ``###`` title, a pipe table, the notes in italics.
+
+        Text is escaped (:func:`harecap.escape.markdown_text`), so a label or task id shows
+        literally and cannot carry HTML or a link; a :class:`MarkdownCell` is kept as written.
+        """
+        header = "| " + " | ".join(markdown_text(c.name) for c in self.columns) + " |"
         rule = "| " + " | ".join("---" if c.fmt == "text" else "---:" for c in self.columns) + " |"
         body = [
             "| "
-            + " | ".join(_show(v, c.fmt) for v, c in zip(row, self.columns, strict=True))
+            + " | ".join(_markdown_cell(v, c.fmt) for v, c in zip(row, self.columns, strict=True))
             + " |"
             for row in self.rows
         ]
-        lines = [f"### {self.title}", "", header, rule, *body]
+        lines = [f"### {markdown_text(self.title)}", "", header, rule, *body]
         if not self.rows:
             lines.append("| " + " | ".join("" for _ in self.columns) + " |")
         if self.notes:
             lines.append("")
-            lines.extend(f"*{note}*" for note in self.notes)
+            lines.extend(f"*{markdown_text(note)}*" for note in self.notes)
         return "\n".join(lines)
 
     def to_csv(self) -> str:
-        """CSV with raw numbers: ``x_se``, ``x_n``, ``x_low``, ``x_high`` for composite cells."""
+        """CSV with raw numbers: ``x_se``, ``x_n``, ``x_low``, ``x_high`` for composite cells.
+
+        Text cells a spreadsheet would evaluate as formulas are neutralised
+        (:func:`harecap.escape.csv_cell`).
+        """
         kinds = [_csv_kind(self.rows, i) for i in range(len(self.columns))]
         header: list[str] = []
         for column, kind in zip(self.columns, kinds, strict=True):
-            header.extend(_csv_names(column.name, kind))
+            header.extend(csv_cell(name) for name in _csv_names(column.name, kind))
         out = io.StringIO()
         writer = csv.writer(out, lineterminator="\n")
         writer.writerow(header)
@@ -121,6 +143,14 @@ class Table:
         lines.extend(f"\\par\\footnotesize {latex_escape(note)}" for note in self.notes)
         lines.append("\\end{table}")
         return "\n".join(lines) + "\n"
+
+
+def _markdown_cell(value: Cell, fmt: Format) -> str:
+    if isinstance(value, MarkdownCell):
+        return str(value)
+    if isinstance(value, str):
+        return markdown_text(value)
+    return _show(value, fmt)
 
 
 def _show(value: Cell, fmt: Format) -> str:
@@ -191,7 +221,7 @@ def _csv_values(value: Cell, kind: _CsvKind) -> list[str]:
         return ["", ""]
     if value is None:
         return [""]
-    return [value if isinstance(value, str) else repr(value)]
+    return [csv_cell(value) if isinstance(value, str) else repr(value)]
 
 
 _LATEX_SPECIAL = {

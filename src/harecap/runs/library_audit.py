@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from harecap import rules
+from harecap.escape import markdown_text
 from harecap.rules.audit import wilson_interval
 from harecap.runs.experiment import Experiment
 from harecap.trajectory import read_episodes
@@ -93,7 +94,7 @@ def audit_markdown(audits: Sequence[LibraryAudit]) -> str:
         if a.precision is not None and ci is not None:
             precision = f"{a.precision:.1%} ({100 * ci[0]:.1f}-{100 * ci[1]:.1f})"
         lines.append(
-            f"| {a.label} | {a.min_support} | {a.rules} | {a.episodes} | {a.leaf_calls} | "
-            f"{a.fired} | {coverage} | {precision} |"
+            f"| {markdown_text(a.label)} | {a.min_support} | {a.rules} | {a.episodes} | "
+            f"{a.leaf_calls} | {a.fired} | {coverage} | {precision} |"
         )
     return "\n".join(lines) + "\n"
