@@ -116,6 +116,25 @@ def test_retries_a_malformed_body(serve: StartServer, client: MakeClient, fault:
     assert len(server.chat_requests) == 2
 
 
+def test_one_retry_budget_covers_server_errors_and_malformed_bodies(
+    serve: StartServer, client: MakeClient
+) -> None:
+    server = serve([Step(status=500, retry_after_s=FAST), Step(fault="malformed")] * 5)
+    with pytest.raises(LLMError, match=r"HTTP 500 after 3 attempt\(s\)") as raised:
+        client(server, max_retries=2).complete(HI)
+    assert len(server.chat_requests) == 3  # not (2 + 1) ** 2 = 9
+    assert raised.value.retries == 2  # every request after the first is counted
+
+
+def test_retries_count_every_request_of_a_call(serve: StartServer, client: MakeClient) -> None:
+    server = serve(
+        [Step(status=500, retry_after_s=FAST), Step(fault="malformed"), Step(content="ok")]
+    )
+    completion = client(server, max_retries=2).complete(HI)
+    assert (completion.text, completion.retries) == ("ok", 2)
+    assert len(server.chat_requests) == 3
+
+
 def test_gives_up_on_malformed_bodies(serve: StartServer, client: MakeClient) -> None:
     server = serve([Step(fault="malformed")], repeat_last=True)
     with pytest.raises(LLMError, match=r"not a chat completion \(invalid JSON.*2 time\(s\)"):
@@ -385,13 +404,21 @@ def test_a_server_rejecting_json_mode_gets_the_call_again_without_it(
     serve: StartServer, client: MakeClient
 ) -> None:
     server = serve([Step(content="{}")], repeat_last=True, reject_fields=["response_format"])
-    model = client(server, json_mode=True, max_retries=0)
+    model = client(server, json_mode=True, max_retries=1)
     first, second = model.complete(HI), model.complete(HI)
     sent = [r.body.get("response_format") for r in server.chat_requests]
     assert sent == [{"type": "json_object"}, None, None]  # refused, retried, then never sent
     assert first.text == "{}"
+    assert (first.retries, second.retries) == (1, 0)  # the request without it was a retry
     assert first.json_mode_dropped
     assert second.json_mode_dropped
+
+
+def test_json_mode_fallback_needs_a_retry_left(serve: StartServer, client: MakeClient) -> None:
+    server = serve([Step(content="{}")], repeat_last=True, reject_fields=["response_format"])
+    with pytest.raises(LLMError, match="set model.json_mode: false or raise model.max_retries"):
+        client(server, json_mode=True, max_retries=0).complete(HI)
+    assert len(server.chat_requests) == 1
 
 
 def test_json_mode_is_kept_when_the_server_accepts_it(

@@ -197,29 +197,30 @@ class OpenAICompatModel:
         body = request_body(self.config, messages)
         if self._json_refused:
             body.pop("response_format", None)
-        retries = 0
-        with self._slots, _failure_facts(self.config):
+        budget = _Budget(self.config.max_retries)
+        with self._slots, _failure_facts(budget):
             started = time.perf_counter()
-            for attempt in range(self.config.max_retries + 1):
-                raw_body, retries_taken, dropped = self._post_with_fallback(body)
-                retries += retries_taken
+            while True:
+                raw_body, dropped = self._post_with_fallback(body, budget)
                 try:
                     parsed = parse_reply(raw_body)
                     if parsed.simulated:
                         self._simulated = True
                     break
                 except MalformedReply as e:
-                    if attempt == self.config.max_retries:
+                    if not budget.left:
                         raise LLMError(
                             f"{self.config.base_url}: the server answered 200 with a body that "
-                            f"is not a chat completion ({e}) {attempt + 1} time(s); body starts "
+                            f"is not a chat completion ({e}) {budget.sent} time(s) "
+                            f"(model.max_retries={self.config.max_retries}); body starts "
                             f"{_excerpt(raw_body)!r}. Check that model.base_url points at an "
                             f"OpenAI-compatible /v1 endpoint"
                         ) from e
                     _log.debug("malformed reply (%s); retrying at once", e)
-                    retries += 1
             latency_s = time.perf_counter() - started
-        completion = self._completion(messages, parsed, latency_s=latency_s, retries=retries)
+        completion = self._completion(
+            messages, parsed, latency_s=latency_s, retries=budget.sent - 1
+        )
         if dropped or (self._json_refused and self.config.json_mode):
             completion = replace(completion, json_mode_dropped=True)
         return completion
@@ -239,53 +240,72 @@ class OpenAICompatModel:
     ) -> None:
         self.close()
 
-    def _post_with_fallback(self, body: dict[str, Any]) -> tuple[bytes, int, bool]:
+    def _post_with_fallback(self, body: dict[str, Any], budget: _Budget) -> tuple[bytes, bool]:
         """POST ``body``; if the server refuses it and it asks for JSON mode, once more without.
 
-        Returns the body, the retries taken and whether JSON mode was dropped for this call.
+        The second request is one of the call's retries. Returns the body and whether JSON mode
+        was dropped for this call.
         """
         try:
-            raw, retries = self._post(body)
-        except _Refused:
+            return self._post(body, budget), False
+        except _Refused as refused:
+            if not budget.left:
+                raise LLMError(
+                    f"{refused} (the server may not support response_format; no retry left to "
+                    "send the request without it: set model.json_mode: false or raise "
+                    "model.max_retries)"
+                ) from refused.__cause__
             del body["response_format"]
-            raw, retries = self._post(body)
+            raw = self._post(body, budget)
             if not self._json_refused:
                 _log.warning(
                     "%s rejected response_format json_object; sending requests without it",
                     self.config.base_url,
                 )
             self._json_refused = True
-            return raw, retries + 1, True
-        return raw, retries, False
+            return raw, True
 
-    def _post(self, body: Mapping[str, Any]) -> tuple[bytes, int]:
-        """POST once through the SDK (which retries); return the body and the retries taken."""
+    def _post(self, body: Mapping[str, Any], budget: _Budget) -> bytes:
+        """POST through the SDK, which retries within what is left of ``budget``.
+
+        Every request the SDK sends is charged to ``budget``, so a call sends at most
+        ``model.max_retries + 1`` requests whichever layer retries.
+        """
         import httpx2  # both already imported by _build_client
         import openai
 
+        budget.start()
+        client = self._client
+        if budget.left != self.config.max_retries:
+            client = client.with_options(max_retries=budget.left)
         try:
-            response = self._client.post("/chat/completions", body=body, cast_to=httpx2.Response)
+            response = client.post("/chat/completions", body=body, cast_to=httpx2.Response)
         except openai.APIStatusError as e:
-            message = _status_message(self.config, e.status_code, e.response.text)
+            budget.charge(_retries_taken(e.response.request))
+            message = _status_message(self.config, e.status_code, e.response.text, budget.sent)
             if e.status_code == 400 and _CONTEXT_REFUSAL.search(e.response.text):
                 raise ContextLengthExceeded(message) from e
             if e.status_code in _FIELD_REJECTIONS and "response_format" in body:
                 raise _Refused(message) from e
             raise LLMError(message) from e
         except openai.APITimeoutError as e:
+            budget.charge(budget.left)  # the SDK spent every retry left
             raise LLMError(
                 f"{self.config.base_url}: no answer within model.timeout_s="
-                f"{self.config.timeout_s:g} s, {self.config.max_retries + 1} attempt(s). Raise "
+                f"{self.config.timeout_s:g} s, {budget.sent} attempt(s). Raise "
                 f"model.timeout_s or model.max_retries, or check the server's load"
             ) from e
         except openai.APIConnectionError as e:
+            budget.charge(budget.left)
             raise LLMError(
-                f"{self.config.base_url}: connection failed {self.config.max_retries + 1} "
+                f"{self.config.base_url}: connection failed {budget.sent} "
                 f"time(s) ({e.__cause__ or e}). Is the server running at model.base_url?"
             ) from e
         except openai.APIError as e:
+            budget.charge(0)
             raise LLMError(f"{self.config.base_url}: request failed: {e}") from e
-        return response.content, int(response.request.headers.get("x-stainless-retry-count", 0))
+        budget.charge(_retries_taken(response.request))
+        return response.content
 
     def _completion(
         self, messages: Sequence[Message], parsed: ParsedReply, *, latency_s: float, retries: int
@@ -318,8 +338,44 @@ class OpenAICompatModel:
         )
 
 
+class _Budget:
+    """The requests one call may still send: ``max_retries + 1`` in all, over every layer.
+
+    >>> budget = _Budget(2)
+    >>> budget.start(); budget.charge(1)  # the SDK retried once
+    >>> budget.start(); budget.charge(0)  # a retry of ours (a malformed body)
+    >>> budget.sent, budget.left
+    (3, 0)
+    """
+
+    def __init__(self, max_retries: int) -> None:
+        self.left = max_retries
+        """Retries still allowed."""
+        self.sent = 0
+        """Requests sent so far."""
+
+    def start(self) -> None:
+        """Before a request: every request after the first is a retry and takes one."""
+        if self.sent:
+            self.left -= 1
+
+    def charge(self, retries_taken: int) -> None:
+        """After a request: count it and the ``retries_taken`` the SDK made for it."""
+        taken = min(max(retries_taken, 0), self.left)
+        self.sent += 1 + taken
+        self.left -= taken
+
+
+def _retries_taken(request: Any) -> int:
+    """The SDK's retry count for the request it sent last (its ``x-stainless-retry-count``)."""
+    try:
+        return int(request.headers.get("x-stainless-retry-count", 0))
+    except (TypeError, ValueError):
+        return 0
+
+
 @contextlib.contextmanager
-def _failure_facts(config: ModelConfig) -> Iterator[None]:
+def _failure_facts(budget: _Budget) -> Iterator[None]:
     """On an :class:`LLMError` raised inside, note its HTTP status, retries and the time spent."""
     started = time.perf_counter()
     try:
@@ -331,9 +387,7 @@ def _failure_facts(config: ModelConfig) -> Iterator[None]:
         cause = e.__cause__
         if isinstance(cause, openai.APIStatusError):
             e.status = cause.status_code
-            e.retries = int(cause.response.request.headers.get("x-stainless-retry-count", 0))
-        else:  # timeouts, dropped connections, malformed bodies: every attempt was made
-            e.retries = config.max_retries
+        e.retries = max(budget.sent - 1, 0)
         raise
 
 
@@ -450,10 +504,10 @@ def _detail(usage: Mapping[str, Any], group: str, key: str) -> int | None:
     return value if isinstance(value, int) else None
 
 
-def _status_message(config: ModelConfig, status: int, body: str) -> str:
+def _status_message(config: ModelConfig, status: int, body: str, sent: int) -> str:
     retried = status in _RETRIED_STATUSES or status >= 500
     attempts = (
-        f"after {config.max_retries + 1} attempt(s) (model.max_retries={config.max_retries})"
+        f"after {sent} attempt(s) (model.max_retries={config.max_retries})"
         if retried
         else "(not retried: a retry cannot fix it)"
     )
