@@ -416,7 +416,7 @@ def test_a_server_rejecting_json_mode_gets_the_call_again_without_it(
 
 def test_json_mode_fallback_needs_a_retry_left(serve: StartServer, client: MakeClient) -> None:
     server = serve([Step(content="{}")], repeat_last=True, reject_fields=["response_format"])
-    with pytest.raises(LLMError, match="set model.json_mode: false or raise model.max_retries"):
+    with pytest.raises(LLMError, match=r"set model\.json_mode: false or raise model\.max_retries"):
         client(server, json_mode=True, max_retries=0).complete(HI)
     assert len(server.chat_requests) == 1
 
