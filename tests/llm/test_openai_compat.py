@@ -338,7 +338,7 @@ def test_bounded_concurrency_bounds_requests_in_flight(
 
 
 def test_many_threads_share_one_client(serve: StartServer, client: MakeClient) -> None:
-    server = serve([Step(content="x", delay_s=0.02)], repeat_last=True)
+    server = serve([Step(content="x", delay_s=0.1)], repeat_last=True)
     model = client(server, max_concurrency=32)
     errors: list[BaseException] = []
 

@@ -11,6 +11,7 @@ from urllib.parse import urlsplit
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from harecap.errors import ConfigError
+from harecap.llm.secrets import credential_params, looks_like_key, redact
 
 ModelKind = Literal["openai", "scripted", "sim"]
 """``openai``: any OpenAI-compatible HTTP server; ``scripted``: fixed replies (tests, demos);
@@ -36,7 +37,9 @@ class ModelConfig(BaseModel):
     (2048, False, 'none')
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid", use_attribute_docstrings=True)
+    model_config = ConfigDict(
+        frozen=True, extra="forbid", use_attribute_docstrings=True, hide_input_in_errors=True
+    )
 
     kind: ModelKind = "openai"
     """Which implementation: ``openai`` (HTTP), ``scripted`` (``replies`` in order) or ``sim``."""
@@ -94,10 +97,11 @@ class ModelConfig(BaseModel):
     @field_validator("api_key_env")
     @classmethod
     def _env_var_name(cls, value: str) -> str:
-        if not _ENV_VAR_NAME.match(value):
+        if not _ENV_VAR_NAME.match(value) or looks_like_key(value):
             raise ValueError(
                 f"api_key_env must name an environment variable (e.g. OPENAI_API_KEY), not hold "
-                f"the key itself; got a value of {len(value)} characters"
+                f"the key itself; got a value of {len(value)} characters that looks like a key "
+                "(not stored): export the key in a variable and give that variable's name"
             )
         return value
 
@@ -109,12 +113,19 @@ class ModelConfig(BaseModel):
         parts = urlsplit(value)
         if parts.scheme not in ("http", "https") or not parts.hostname:
             raise ValueError(
-                f"base_url must be an http(s) URL such as http://localhost:8000/v1, got {value!r}"
+                "base_url must be an http(s) URL such as http://localhost:8000/v1, got "
+                f"{redact(value)!r}"
             )
         if parts.username or parts.password:
             raise ValueError(
                 "base_url must not contain credentials; put the key in the "
                 "environment variable named by api_key_env"
+            )
+        if params := credential_params(value):
+            raise ValueError(
+                f"base_url must not carry a key in its query string (parameter "
+                f"{', '.join(sorted(set(params)))}; not stored): put the key in the environment "
+                "variable named by api_key_env"
             )
         return value.rstrip("/")
 

@@ -45,6 +45,7 @@ from harecap.llm.config import (
     resolve_api_key,
     thinking_for_count,
 )
+from harecap.llm.secrets import redact, redact_exact
 from harecap.llm.tokens import TokenCounter, get_counter
 
 if TYPE_CHECKING:
@@ -146,7 +147,10 @@ class OpenAICompatModel:
         self._slots = threading.BoundedSemaphore(config.max_concurrency)
         self._json_refused = False
         """Set once the server rejected ``response_format``; later requests go without it."""
-        self._client = _build_client(config, resolve_api_key(config))
+        api_key = resolve_api_key(config)
+        self._secrets = (api_key,) if api_key != "EMPTY" else ()
+        """Text never kept from a reply (redacted from errors and replies)."""
+        self._client = _build_client(config, api_key)
         self._simulated: bool | None = None
 
     @property
@@ -203,7 +207,7 @@ class OpenAICompatModel:
             while True:
                 raw_body, dropped = self._post_with_fallback(body, budget)
                 try:
-                    parsed = parse_reply(raw_body)
+                    parsed = _without(parse_reply(raw_body), self._secrets)
                     if parsed.simulated:
                         self._simulated = True
                     break
@@ -213,9 +217,10 @@ class OpenAICompatModel:
                             f"{self.config.base_url}: the server answered 200 with a body that "
                             f"is not a chat completion ({e}) {budget.sent} time(s) "
                             f"(model.max_retries={self.config.max_retries}); body starts "
-                            f"{_excerpt(raw_body)!r}. Check that model.base_url points at an "
+                            f"{redact(_excerpt(raw_body), self._secrets)!r}. Check that "
+                            "model.base_url points at an "
                             f"OpenAI-compatible /v1 endpoint"
-                        ) from e
+                        ) from None
                     _log.debug("malformed reply (%s); retrying at once", e)
             latency_s = time.perf_counter() - started
         completion = self._completion(
@@ -253,8 +258,9 @@ class OpenAICompatModel:
                 raise LLMError(
                     f"{refused} (the server may not support response_format; no retry left to "
                     "send the request without it: set model.json_mode: false or raise "
-                    "model.max_retries)"
-                ) from refused.__cause__
+                    "model.max_retries)",
+                    status=refused.status,
+                ) from None
             del body["response_format"]
             raw = self._post(body, budget)
             if not self._json_refused:
@@ -281,29 +287,35 @@ class OpenAICompatModel:
         try:
             response = client.post("/chat/completions", body=body, cast_to=httpx2.Response)
         except openai.APIStatusError as e:
+            # Raised "from None": the SDK's exception holds the raw body, which may echo the key.
             budget.charge(_retries_taken(e.response.request))
-            message = _status_message(self.config, e.status_code, e.response.text, budget.sent)
-            if e.status_code == 400 and _CONTEXT_REFUSAL.search(e.response.text):
-                raise ContextLengthExceeded(message) from e
-            if e.status_code in _FIELD_REJECTIONS and "response_format" in body:
-                raise _Refused(message) from e
-            raise LLMError(message) from e
-        except openai.APITimeoutError as e:
+            text = redact(e.response.text, self._secrets)
+            message = _status_message(self.config, e.status_code, text, budget.sent)
+            kind: type[LLMError] = LLMError
+            if e.status_code == 400 and _CONTEXT_REFUSAL.search(text):
+                kind = ContextLengthExceeded
+            elif e.status_code in _FIELD_REJECTIONS and "response_format" in body:
+                kind = _Refused
+            raise kind(message, status=e.status_code) from None
+        except openai.APITimeoutError:
             budget.charge(budget.left)  # the SDK spent every retry left
             raise LLMError(
                 f"{self.config.base_url}: no answer within model.timeout_s="
                 f"{self.config.timeout_s:g} s, {budget.sent} attempt(s). Raise "
                 f"model.timeout_s or model.max_retries, or check the server's load"
-            ) from e
+            ) from None
         except openai.APIConnectionError as e:
             budget.charge(budget.left)
             raise LLMError(
-                f"{self.config.base_url}: connection failed {budget.sent} "
-                f"time(s) ({e.__cause__ or e}). Is the server running at model.base_url?"
-            ) from e
+                f"{self.config.base_url}: connection failed {budget.sent} time(s) "
+                f"({redact(str(e.__cause__ or e), self._secrets)}). Is the server running at "
+                "model.base_url?"
+            ) from None
         except openai.APIError as e:
             budget.charge(0)
-            raise LLMError(f"{self.config.base_url}: request failed: {e}") from e
+            raise LLMError(
+                f"{self.config.base_url}: request failed: {redact(str(e), self._secrets)}"
+            ) from None
         budget.charge(_retries_taken(response.request))
         return response.content
 
@@ -381,12 +393,7 @@ def _failure_facts(budget: _Budget) -> Iterator[None]:
     try:
         yield
     except LLMError as e:
-        import openai
-
         e.latency_s = time.perf_counter() - started
-        cause = e.__cause__
-        if isinstance(cause, openai.APIStatusError):
-            e.status = cause.status_code
         e.retries = max(budget.sent - 1, 0)
         raise
 
@@ -473,6 +480,17 @@ def parse_reply(raw: bytes) -> ParsedReply:
         model=model if isinstance(model, str) else None,
         finish_reason=finish if isinstance(finish, str) else None,
         simulated=body.get(SIMULATED_FIELD) is True,
+    )
+
+
+def _without(parsed: ParsedReply, secrets: Sequence[str]) -> ParsedReply:
+    """``parsed`` with the API key removed from its text, should a server echo it there."""
+    if not any(secret in parsed.text or secret in (parsed.reasoning or "") for secret in secrets):
+        return parsed
+    return replace(
+        parsed,
+        text=redact_exact(parsed.text, secrets),
+        reasoning=None if parsed.reasoning is None else redact_exact(parsed.reasoning, secrets),
     )
 
 

@@ -117,6 +117,9 @@ class Step(BaseModel):
     """Model name in the reply (default: the server's ``model``)."""
     headers: dict[str, str] = Field(default_factory=dict)
     """Extra response headers."""
+    echo_headers: bool = False
+    """Append the request's headers (``Name: value`` lines, ``Authorization`` included) to the
+    error message, or to the reply's content on a 200: a server that echoes what it is sent."""
 
 
 class ServerScript(BaseModel):
@@ -471,7 +474,10 @@ class _Handler(BaseHTTPRequestHandler):
                 "invalid_request_error",
             )
         self.app._wait(step.delay_s - (time.perf_counter() - self._started))  # from arrival
-        return _scripted_reply(step, messages, body, index=request.index, model=self.app.model)
+        return _scripted_reply(
+            step, messages, body, index=request.index, model=self.app.model,
+            echo=request.headers if step.echo_headers else None,
+        )  # fmt: skip
 
     def _refusal(self, messages: list[Message], body: dict[str, Any]) -> _Reply | None:
         """The 400 a server with the configured limits answers, if any."""
@@ -549,16 +555,23 @@ def completion_body(
 
 
 def _scripted_reply(
-    step: Step, messages: list[Message], body: dict[str, Any], *, index: int, model: str
+    step: Step,
+    messages: list[Message],
+    body: dict[str, Any],
+    *,
+    index: int,
+    model: str,
+    echo: Mapping[str, str] | None = None,
 ) -> _Reply | None:
     if step.fault == "drop":
         return None
     headers = dict(step.headers)
+    echoed = "".join(f"\n{name}: {value}" for name, value in (echo or {}).items())
     if step.status != 200:
         if step.retry_after_s is not None:
             headers["Retry-After"] = f"{step.retry_after_s:g}"
         message = step.error if step.error is not None else f"scripted error {step.status}"
-        return _error(step.status, message, "server_error", headers)
+        return _error(step.status, message + echoed, "server_error", headers)
     if step.fault == "malformed":
         return _Reply(200, b'{"id": "chatcmpl-broken", "choices": [{"index": 0, "mess', headers)
     if step.fault == "no_choices":
@@ -567,7 +580,7 @@ def _scripted_reply(
         )
     usage = _scripted_usage(step, messages, body)
     completion = Completion(
-        text=step.content,
+        text=step.content + echoed,
         usage=usage,
         model=step.model or model,
         usage_source="server" if step.usage else "none",

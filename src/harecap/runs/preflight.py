@@ -20,6 +20,7 @@ from harecap.core import Message
 from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig, resolve_api_key
 from harecap.llm.openai_compat import request_body
+from harecap.llm.secrets import redact
 from harecap.runs.layout import EpisodeResult
 
 _log = logging.getLogger(__name__)
@@ -80,9 +81,10 @@ def check_server(config: ModelConfig) -> None:
     if status in (429, 408) or status >= 500:
         _log.warning("%s answered HTTP %d to a test request; starting anyway", url, status)
         return
+    body = _excerpt(redact(text, [key] if key != "EMPTY" else []))
     raise ServerCheckError(
         f"{url} rejected a one-token test request for model {config.model!r} (HTTP {status}: "
-        f"{_excerpt(text)}); check model.extra_body, model.json_mode and the other request "
+        f"{body}); check model.extra_body, model.json_mode and the other request "
         "settings of the config"
     )
 
