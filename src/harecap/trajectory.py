@@ -381,6 +381,12 @@ class EpisodeEnd(_Event):
     """``plan_reflex`` events: DOWN calls replaced by a reused decomposition."""
     usage: UsageRecord = Field(default_factory=UsageRecord)
     local_prompt_tokens: int | None = None
+    n_local_usage_calls: int = 0
+    """Calls whose server sent no ``usage``: their tokens in ``usage`` are the local count."""
+    local_usage_tokens: int = 0
+    """The tokens of those calls (prompt plus completion), part of ``usage``."""
+    n_unmetered_calls: int = 0
+    """Calls with neither server usage nor a local count: they add 0 tokens to ``usage``."""
     llm_latency_s: float = 0.0
     """Seconds spent in calls sent to the model; replies from the response cache are left out
     (older files counted their original latency)."""
@@ -432,6 +438,12 @@ class Totals:
     local_prompt_tokens: int | None
     llm_latency_s: float
     """Seconds spent in calls sent to the model (replies from the response cache left out)."""
+    n_local_usage_calls: int = 0
+    """Calls whose server sent no usage, so ``usage`` holds the local count for them."""
+    local_usage_tokens: int = 0
+    """The prompt plus completion tokens of those calls."""
+    n_unmetered_calls: int = 0
+    """Calls with no usage at all (no server usage, no local counter): 0 tokens each."""
 
 
 def totals(events: Iterable[Event]) -> Totals:
@@ -455,6 +467,7 @@ def totals(events: Iterable[Event]) -> Totals:
     cached = [c.usage.cached_tokens for c in calls if c.usage.cached_tokens is not None]
     reasoning = [c.usage.reasoning_tokens for c in calls if c.usage.reasoning_tokens is not None]
     local = [c.local_prompt_tokens for c in calls if c.local_prompt_tokens is not None]
+    counted = [c for c in calls if c.usage_source == "local"]
     return Totals(
         n_calls=len(calls),
         n_failed_calls=failed,
@@ -471,6 +484,9 @@ def totals(events: Iterable[Event]) -> Totals:
         calls_reporting_cache=len(cached),
         local_prompt_tokens=sum(local) if local else None,
         llm_latency_s=sum(c.latency_s for c in calls if not c.from_cache),
+        n_local_usage_calls=len(counted),
+        local_usage_tokens=sum(c.usage.prompt_tokens + c.usage.completion_tokens for c in counted),
+        n_unmetered_calls=sum(c.usage_source == "none" for c in calls),
     )
 
 

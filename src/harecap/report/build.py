@@ -133,6 +133,29 @@ def _with_note(table: Table, note: str) -> Table:
     )
 
 
+def _usage_notes(group: Group) -> list[str]:
+    """Notes on a group's calls whose tokens are not the server's own count."""
+    calls = sum(r.n_calls for r in group.rows)
+    tokens = sum(r.total_tokens for r in group.rows)
+    local_calls = sum(r.n_local_usage_calls for r in group.rows)
+    local_tokens = sum(r.local_usage_tokens for r in group.rows)
+    unmetered = sum(r.n_unmetered_calls for r in group.rows)
+    notes = []
+    if local_calls:
+        share = f"{100 * local_tokens / tokens:.1f}%" if tokens else "0%"
+        notes.append(
+            f"'{group.label}' on {group.key.suite}: {local_calls:,} of {calls:,} calls had no "
+            f"usage from the server; their {local_tokens:,} tokens ({share} of the group's "
+            "tokens) are the local tokenizer's count."
+        )
+    if unmetered:
+        notes.append(
+            f"'{group.label}' on {group.key.suite}: {unmetered:,} of {calls:,} calls had no "
+            "usage from the server and no local count; they add 0 tokens."
+        )
+    return notes
+
+
 def _notes(
     groups: Sequence[Group], comparisons: Sequence[Comparison], *, seed: int, resamples: int
 ) -> tuple[str, ...]:
@@ -147,6 +170,8 @@ def _notes(
                 f"'{group.label}' on {group.key.suite}: {group.unfinished} unfinished episodes "
                 "(killed before episode_end) are left out; resume the run to finish them."
             )
+    for group in groups:
+        notes.extend(_usage_notes(group))
     compared = {id(c.method) for c in comparisons}
     for group in groups:
         if not group.rows:

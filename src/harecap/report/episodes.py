@@ -49,6 +49,11 @@ class EpisodeRow:
     """Sum over the calls that report cached tokens; ``None`` when none does."""
     calls_reporting_cache: int
     path: Path
+    n_local_usage_calls: int = 0
+    """Calls whose server sent no usage: their tokens are the local tokenizer's count."""
+    local_usage_tokens: int = 0
+    n_unmetered_calls: int = 0
+    """Calls with no usage at all: they add 0 tokens."""
 
     @property
     def key(self) -> tuple[str, int]:
@@ -157,6 +162,9 @@ def episode_row(episode: Episode) -> EpisodeRow:
         completion_tokens=sums.usage.completion_tokens,
         cached_tokens=sums.usage.cached_tokens,
         calls_reporting_cache=sums.calls_reporting_cache,
+        n_local_usage_calls=sums.n_local_usage_calls,
+        local_usage_tokens=sums.local_usage_tokens,
+        n_unmetered_calls=sums.n_unmetered_calls,
         path=episode.path,
     )
 

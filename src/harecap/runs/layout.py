@@ -66,6 +66,12 @@ class EpisodeResult(BaseModel):
     """Cached prompt tokens as the server reported them; ``None``: not reported."""
     reasoning_tokens: int | None = None
     local_prompt_tokens: int | None = None
+    n_local_usage_calls: int = 0
+    """Calls whose server sent no usage: their tokens above are the local tokenizer's count."""
+    local_usage_tokens: int = 0
+    """The prompt plus completion tokens of those calls (part of the totals above)."""
+    n_unmetered_calls: int = 0
+    """Calls with no usage and no local count: they add 0 tokens to the totals."""
     wall_s: float = 0.0
     episode_file: str = ""
     """The trajectory, relative to the run directory (empty for ``not_run``)."""
@@ -116,6 +122,9 @@ class EpisodeResult(BaseModel):
             cached_tokens=end.usage.cached_tokens,
             reasoning_tokens=end.usage.reasoning_tokens,
             local_prompt_tokens=end.local_prompt_tokens,
+            n_local_usage_calls=end.n_local_usage_calls,
+            local_usage_tokens=end.local_usage_tokens,
+            n_unmetered_calls=end.n_unmetered_calls,
             wall_s=end.wall_s,
             episode_file=episode_file,
             error=end.error,

@@ -21,12 +21,44 @@ def fidelity_notes(results: Sequence[EpisodeResult], run_dir: RunDir) -> list[st
     limit = _recorded_limit(run_dir, finished)
     if limit is not None:
         lines.append(context_line(limit))
+    lines.extend(usage_notes(results))
     refused = sum(1 for r in finished if r.deviations.get("json_mode_refused"))
     if refused:
         lines.append(
             f"JSON mode refused: the server rejected response_format json_object, so {refused} "
             "episode(s) ran without it (deviation json_mode_refused; the official code always "
             "sends it)"
+        )
+    return lines
+
+
+def usage_notes(results: Sequence[EpisodeResult]) -> list[str]:
+    """Lines saying how many calls' tokens are not the server's own numbers (none if all are).
+
+    >>> row = EpisodeResult(task_id="t", status="done", termination="goal", n_calls=4,
+    ...     prompt_tokens=900, completion_tokens=100, n_local_usage_calls=1,
+    ...     local_usage_tokens=250)
+    >>> print(usage_notes([row])[0])  # doctest: +NORMALIZE_WHITESPACE
+    local token counts: 1 of 4 calls had no usage from the server; their 250 tokens (25.0% of
+    1,000) are the local tokenizer's count
+    """
+    finished = [r for r in results if r.finished]
+    calls = sum(r.n_calls for r in finished)
+    tokens = sum(r.total_tokens for r in finished)
+    local_calls = sum(r.n_local_usage_calls for r in finished)
+    local_tokens = sum(r.local_usage_tokens for r in finished)
+    unmetered = sum(r.n_unmetered_calls for r in finished)
+    lines = []
+    if local_calls:
+        share = f"{100 * local_tokens / tokens:.1f}% of {tokens:,}" if tokens else "of 0"
+        lines.append(
+            f"local token counts: {local_calls:,} of {calls:,} calls had no usage from the "
+            f"server; their {local_tokens:,} tokens ({share}) are the local tokenizer's count"
+        )
+    if unmetered:
+        lines.append(
+            f"unmetered calls: {unmetered:,} of {calls:,} calls had no usage from the server "
+            "and no local count (model.tokenizer: none), so they add 0 tokens to the totals"
         )
     return lines
 
