@@ -103,12 +103,16 @@ def test_an_unwritable_output_folder_is_a_one_line_error(
     assert snapshot(run) == before
 
 
-def test_serve_on_a_port_in_use_is_a_one_line_error(harecap: HarecapCommand) -> None:
+def test_serve_on_a_port_in_use_is_a_one_line_error(
+    harecap: HarecapCommand, robotouille_data: Path
+) -> None:
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        done = harecap("serve", "--sim", "--port", str(port))
+        done = harecap(
+            "serve", "--sim", "--port", str(port), "--robotouille-dir", str(robotouille_data)
+        )
     assert done.code == 2
     assert f"error: cannot listen on 127.0.0.1:{port}" in done.err_line
     assert "choose another with --port" in done.err_line

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from harecap.llm.testserver import OpenAICompatServer, Step
+from harecap.llm.testserver import OpenAICompatServer
 from tests.conftest import HarecapCommand
 from tests.test_cli_server_check import WAIT, args
 
@@ -18,8 +18,8 @@ def test_calls_without_usage_are_counted_locally_and_said_so(
     out = tmp_path / "run"
     # The server check, then one call with usage and the rest without.
     with OpenAICompatServer([WAIT, WAIT, NO_USAGE], repeat_last=True) as server:
-        done = harecap(*args(server.base_url, robotouille_data, out, "--limit", "1",
-                             "--set", "model.tokenizer=qwen3.5", model="scripted-model"))  # fmt: skip
+        done = harecap(*args(server.base_url, robotouille_data, out, "--limit", "1", "--set",
+                             "model.tokenizer=qwen3.5", model="scripted-model"))  # fmt: skip
     assert done.code == 0, done.err
     row = json.loads((out / "results.jsonl").read_text().splitlines()[0])
     assert row["n_calls"] == 2

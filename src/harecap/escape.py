@@ -18,8 +18,6 @@ _MARKDOWN_SPECIAL = {
     "<": "&lt;",
     ">": "&gt;",
     "\\": "\\\\",
-    "[": "\\[",
-    "]": "\\]",
     "|": "\\|",
     "`": "\\`",
     "\n": " ",
@@ -31,15 +29,17 @@ def markdown_text(text: str) -> str:
     r"""Text shown literally in Markdown: no HTML tag, entity, link, code span or cell break.
 
     ``<``, ``>`` and ``&`` become HTML entities (a renderer that allows raw HTML shows them as
-    characters); ``[``, ``]``, ``|``, backticks and backslashes are backslash-escaped; line
-    breaks become spaces (a table row is one line).
+    characters); ``|``, backticks, backslashes and the ``](`` that would open a link target
+    are backslash-escaped; line breaks become spaces (a table row is one line). Brackets
+    alone stay as they are (``qwen [SIMULATED]``): without ``](`` they make no link in a
+    table cell or note.
 
     >>> print(markdown_text('<img src=x onerror="alert(1)"> [a](javascript:x) | b'))
-    &lt;img src=x onerror="alert(1)"&gt; \[a\](javascript:x) \| b
-    >>> markdown_text("harecap s=2 held-out")
-    'harecap s=2 held-out'
+    &lt;img src=x onerror="alert(1)"&gt; [a\](javascript:x) \| b
+    >>> markdown_text("sim:default [SIMULATED]")
+    'sim:default [SIMULATED]'
     """
-    return "".join(_MARKDOWN_SPECIAL.get(ch, ch) for ch in text)
+    return "".join(_MARKDOWN_SPECIAL.get(ch, ch) for ch in text).replace("](", "\\](")
 
 
 _FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n")

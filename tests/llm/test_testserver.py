@@ -153,14 +153,15 @@ def test_responder_without_usage_sends_none(serve: StartServer, client: MakeClie
     assert client(server).complete(HI).usage_source == "none"
 
 
-def test_failing_responder_drops_the_connection_and_logs(
+def test_failing_responder_answers_500_with_its_reason_and_logs(
     serve: StartServer, client: MakeClient, caplog: pytest.LogCaptureFixture
 ) -> None:
     def responder(messages: list[Message], body: dict[str, Any]) -> Completion:
         raise ValueError("simulator broke")
 
     server = serve(responder=responder)
-    with pytest.raises(LLMError, match="connection failed"):
+    with pytest.raises(LLMError, match=r"HTTP 500 .*the reply could not be made: ValueError: "
+                       "simulator broke"):  # fmt: skip
         client(server, max_retries=0).complete(HI)
     assert "simulator broke" in caplog.text
 

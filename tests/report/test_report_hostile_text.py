@@ -50,7 +50,7 @@ def test_report_markdown_shows_hostile_labels_literally(tmp_path: Path) -> None:
     assert "<img" not in markdown
     assert "&lt;img src=x onerror=" in markdown
     assert "[open](javascript:" not in markdown
-    assert "\\[open\\](javascript:alert(1)) \\| x" in markdown
+    assert "[open\\](javascript:alert(1)) \\| x" in markdown
     cells = 0
     rows = 0
     for line in markdown.splitlines():  # the label's pipe splits no cell of any table

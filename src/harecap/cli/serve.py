@@ -17,7 +17,12 @@ from typing import Annotated
 import typer
 
 from harecap.cli.common import err_console
-from harecap.errors import ConfigError
+from harecap.envs.robotouille.datafiles import (
+    DATA_DIR_ENV,
+    DOMAIN_FILE,
+    resolve_robotouille_dir,
+)
+from harecap.errors import ConfigError, DataNotFoundError
 from harecap.llm.testserver import OpenAICompatServer, load_script
 from harecap.sim import PROFILE_NAMES, SimConfig, make_sim
 
@@ -100,6 +105,7 @@ def serve(
             )
         except ValueError as e:
             raise ConfigError(f"--sim options: {e}") from None
+        _check_sim_data(robotouille_dir)
         model = make_sim(config)
         server = _bind(
             lambda: OpenAICompatServer(
@@ -110,6 +116,7 @@ def serve(
                 reject_fields=rejected,
                 context_size=context_size,
                 simulated=True,
+                keep_requests=REQUEST_LOG,
             ),
             host=host,
             port=port,
@@ -128,11 +135,33 @@ def serve(
             context_size=context_size or spec.context_size,
             context_counter=spec.context_counter,
             publish_context=spec.publish_context,
+            keep_requests=REQUEST_LOG,
         ),
         host=host,
         port=port,
     )
     run_server(server, what=f"{len(spec.steps)} scripted replies from {script}")
+
+
+REQUEST_LOG = 100
+"""How many recent requests a served model keeps in memory (a server may run for days)."""
+
+
+def _check_sim_data(robotouille_dir: Path | None) -> None:
+    """The simulated LLM reads Robotouille's data files: refuse to start without them."""
+    try:
+        resolve_robotouille_dir(robotouille_dir)
+    except DataNotFoundError:
+        where = (
+            f"--robotouille-dir {robotouille_dir} holds no {DOMAIN_FILE}"
+            if robotouille_dir is not None
+            else "no Robotouille data found"
+        )
+        raise DataNotFoundError(
+            f"harecap serve --sim: {where}; the simulated LLM reads it to answer Robotouille "
+            "prompts. Run `harecap data fetch robotouille`, or pass --robotouille-dir DIR "
+            f"(or set {DATA_DIR_ENV}) to a folder holding {DOMAIN_FILE}"
+        ) from None
 
 
 def _bind(make: Callable[[], OpenAICompatServer], *, host: str, port: int) -> OpenAICompatServer:
@@ -157,6 +186,6 @@ def run_server(server: OpenAICompatServer, *, what: str) -> None:
     try:
         server.serve_forever()
     except KeyboardInterrupt:
-        err_console.print(f"stopped after {len(server.chat_requests)} chat request(s)")
+        err_console.print(f"stopped after {server.chat_count} chat request(s)")
     finally:
         server.close()

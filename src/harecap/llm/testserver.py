@@ -41,6 +41,7 @@ import json
 import logging
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -70,6 +71,8 @@ e.g. from another process when the server runs under ``harecap serve``."""
 
 _log = logging.getLogger(__name__)
 _POLL_S = 0.02
+MAX_BODY_BYTES = 64 * 2**20
+"""The largest request body read; a longer ``Content-Length`` is answered with a 413."""
 """How often the serving loop checks for shutdown (``close()`` waits at most this long)."""
 _ROLES: frozenset[str] = frozenset({"system", "user", "assistant"})
 
@@ -201,6 +204,9 @@ class OpenAICompatServer:
         publish_context: List ``context_size`` as ``max_model_len`` in ``GET /v1/models``.
         known_models: When given, ``/v1/models`` lists these and a chat request for any other
             model gets 404, as vLLM answers an unknown model.
+        keep_requests: Keep only the last this many requests (and handling times) in memory;
+            ``None`` keeps all (tests read them). A long-lived server (``harecap serve``)
+            passes a bound; :attr:`chat_count` still counts every chat request.
     """
 
     __test__ = False  # not a pytest test class
@@ -220,6 +226,7 @@ class OpenAICompatServer:
         context_counter: Family = "qwen3.5",
         publish_context: bool = True,
         known_models: Sequence[str] | None = None,
+        keep_requests: int | None = None,
     ) -> None:
         if (script is None) == (responder is None):
             raise ConfigError("OpenAICompatServer needs exactly one of script= or responder=")
@@ -235,8 +242,8 @@ class OpenAICompatServer:
         self.known_models = tuple(known_models) if known_models is not None else None
         self._lock = threading.Lock()
         self._closing = threading.Event()
-        self._requests: list[RecordedRequest] = []
-        self._handle_s: list[float] = []
+        self._requests: deque[RecordedRequest] = deque(maxlen=keep_requests)
+        self._handle_s: deque[float] = deque(maxlen=keep_requests)
         self._chat_count = 0
         self._in_flight = 0
         self._max_in_flight = 0
@@ -259,6 +266,12 @@ class OpenAICompatServer:
     def chat_requests(self) -> tuple[RecordedRequest, ...]:
         """The ``POST .../chat/completions`` requests received so far."""
         return tuple(r for r in self.requests if r.path.endswith("/chat/completions"))
+
+    @property
+    def chat_count(self) -> int:
+        """How many chat requests arrived, kept in :attr:`requests` or not."""
+        with self._lock:
+            return self._chat_count
 
     @property
     def max_in_flight(self) -> int:
@@ -422,7 +435,19 @@ class _Handler(BaseHTTPRequestHandler):
 
     def do_POST(self) -> None:
         started = self._started or time.perf_counter()
-        raw = self.rfile.read(int(self.headers.get("Content-Length") or 0))
+        try:
+            length = int(self.headers.get("Content-Length") or 0)
+        except ValueError:
+            length = -1
+        if not 0 <= length <= MAX_BODY_BYTES:
+            self.close_connection = True
+            self._send(_error(
+                413 if length > 0 else 400,
+                f"Content-Length must be a number of bytes up to {MAX_BODY_BYTES}",
+                "invalid_request_error",
+            ))  # fmt: skip
+            return
+        raw = self.rfile.read(length)
         body = _parse_body(raw)
         chat = self.path.rstrip("/").endswith("/chat/completions")
         request = self.app._record(
@@ -461,7 +486,12 @@ class _Handler(BaseHTTPRequestHandler):
         if refusal is not None:
             return refusal
         if self.app.responder is not None:
-            completion = self.app.responder(messages, body)
+            try:
+                completion = self.app.responder(messages, body)
+            except Exception as e:  # the reason goes to the client and the log, not a drop
+                _log.exception("the responder failed on chat request %d", request.index)
+                reason = " ".join(f"{type(e).__name__}: {e}".split())[:2000]
+                return _error(500, f"the reply could not be made: {reason}", "server_error")
             reply = completion_body(completion, index=request.index)
             if self.app.simulated:
                 reply[SIMULATED_FIELD] = True
