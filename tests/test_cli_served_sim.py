@@ -72,10 +72,10 @@ def test_serve_sim_without_robotouille_data_is_one_line_before_serving(
     assert done.out == ""  # no base URL: it never started serving
     assert "harecap serve --sim: no Robotouille data found" in done.err_line
     assert "harecap data fetch robotouille" in done.err_line
-    assert "--robotouille-dir DIR" in done.err_line
+    assert "--data-dir DIR" in done.err_line
     given = harecap("serve", "--sim", "--robotouille-dir", tmp_path)
     assert given.code == 2
-    assert f"--robotouille-dir {tmp_path} holds no domain/robotouille.json" in given.err_line
+    assert f"--data-dir {tmp_path} holds no domain/robotouille.json" in given.err_line
 
 
 def test_a_failing_responder_reaches_the_client_as_an_http_error_with_its_reason() -> None:

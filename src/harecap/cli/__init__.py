@@ -8,6 +8,7 @@ import sys
 
 import typer
 
+from harecap import __version__
 from harecap.cli import (
     certify,  # noqa: F401  (adds `rules calibrate` and `rules risk`)
     data,
@@ -28,12 +29,27 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
     help="Recursive LLM agents made cheaper: ReCAP, HaReCAP rule grounding, benchmarks, reports.",
+    epilog="Example: harecap demo --fetch (the offline demo); harecap run CONFIG --model sim "
+    "--limit 5; harecap COMMAND --help for each command's options and examples.",
 )
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"harecap {__version__}")
+        raise typer.Exit()
 
 
 @app.callback()
 def _main(
     debug: bool = typer.Option(False, "--debug", help="Show full tracebacks instead of one line."),
+    version: bool = typer.Option(
+        False,
+        "--version",
+        callback=_print_version,
+        is_eager=True,
+        help="Print harecap's version and exit.",
+    ),
 ) -> None:
     STATE.debug = debug
 

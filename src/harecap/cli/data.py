@@ -11,7 +11,11 @@ from harecap.envs.robotouille.datafiles import BASE_URL_ENV, COMMIT, REPOSITORY
 from harecap.envs.robotouille.fetch import default_target, fetch_robotouille
 from harecap.errors import ConfigError
 
-app = typer.Typer(no_args_is_help=True, help="Get benchmark data.")
+app = typer.Typer(
+    no_args_is_help=True,
+    help="Get benchmark data.",
+    epilog="Example: harecap data fetch robotouille",
+)
 
 DATASETS = ("robotouille", "alfworld")
 

@@ -15,7 +15,11 @@ from harecap.core import Message
 from harecap.demos import DEMO_NAMES, data_dir, read_record
 from harecap.errors import ConfigError
 
-app = typer.Typer(no_args_is_help=True, help="Build and show the agents' one-shot demos.")
+app = typer.Typer(
+    no_args_is_help=True,
+    help="Build and show the agents' one-shot demos.",
+    epilog="Example: harecap demos show robotouille_cheese_onion_sandwich",
+)
 
 
 def _env_dir(data: Path | None, env: str, explicit: Path | None) -> Path | None:

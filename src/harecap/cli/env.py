@@ -9,12 +9,26 @@ import typer
 
 from harecap.cli import env_alfworld, env_robotouille
 
-app = typer.Typer(no_args_is_help=True, help="Play, dump and list environments.")
-play_app = typer.Typer(no_args_is_help=True, help="Play an environment yourself, at a prompt.")
-dump_app = typer.Typer(
-    no_args_is_help=True, help="Print an episode as one JSON object (conformance output)."
+app = typer.Typer(
+    no_args_is_help=True,
+    help="Play, dump and list environments.",
+    epilog="Example: harecap env play robotouille --task synchronous/0_cheese_sandwich --seed 42",
 )
-list_app = typer.Typer(no_args_is_help=True, help="List the tasks or games of a split.")
+play_app = typer.Typer(
+    no_args_is_help=True,
+    help="Play an environment yourself, at a prompt.",
+    epilog="Example: harecap env play robotouille --task synchronous/0_cheese_sandwich --seed 42",
+)
+dump_app = typer.Typer(
+    no_args_is_help=True,
+    help="Print an episode as one JSON object (conformance output).",
+    epilog="Example: harecap env dump robotouille --task synchronous/0_cheese_sandwich --seed 42",
+)
+list_app = typer.Typer(
+    no_args_is_help=True,
+    help="List the tasks or games of a split.",
+    epilog="Example: harecap env list robotouille --split synchronous",
+)
 app.add_typer(play_app, name="play")
 app.add_typer(dump_app, name="dump")
 app.add_typer(list_app, name="list")

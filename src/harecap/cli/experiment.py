@@ -13,7 +13,10 @@ from harecap.cli.paper import paper_protocol
 from harecap.cli.report import Prices
 from harecap.cli.run import (
     DEFAULT_ROOT,
+    METHOD,
+    OUTPUT,
     BaseUrl,
+    DataDir,
     Executor,
     Limit,
     ModelName,
@@ -47,6 +50,9 @@ from harecap.runs.training import LIBRARY_SOURCES, LibrarySource
 DEMO_OUT = Path("harecap-out/demo")
 
 
+DESIGN = "Experiment design"
+
+
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the main app."""
     app.command("experiment")(experiment)
@@ -64,34 +70,56 @@ def experiment(
     overrides: Overrides = None,
     out: Annotated[
         Path | None,
-        typer.Option("-o", "--out", help="Experiment folder (default: runs/experiment-...)."),
+        typer.Option(
+            "-o",
+            "--out",
+            help="Experiment folder (default: runs/experiment-...).",
+            rich_help_panel=OUTPUT,
+        ),
     ] = None,
     support: Annotated[
         list[int] | None,
-        typer.Option("--support", help="Support threshold m (repeatable; default 1 2 4)."),
+        typer.Option(
+            "--support",
+            help="Support threshold m (repeatable; default 1 2 4).",
+            rich_help_panel=DESIGN,
+        ),
     ] = None,
     heldout_support: Annotated[
         list[int] | None,
-        typer.Option("--heldout-support", help="m of the held-out variant (default 2)."),
+        typer.Option(
+            "--heldout-support",
+            help="m of the held-out variant (default 2).",
+            rich_help_panel=DESIGN,
+        ),
     ] = None,
     heldout: Annotated[
-        bool, typer.Option(help="Also learn rules on disjoint episodes (two folds).")
+        bool,
+        typer.Option(
+            help="Also learn rules on disjoint episodes (two folds).", rich_help_panel=DESIGN
+        ),
     ] = True,
     library_from: Annotated[
         str,
         typer.Option(
             help="Also learn a library away from the evaluation: train (the benchmark's "
             "training tasks) or seeds (Robotouille: the evaluated recipes at other seeds).",
+            rich_help_panel=DESIGN,
         ),
     ] = "eval",
     library_size: Annotated[
         int,
-        typer.Option(help="Seeds per task (Robotouille) or games (ALFWorld) of that source."),
+        typer.Option(
+            help="Seeds per task (Robotouille) or games (ALFWorld) of that source.",
+            rich_help_panel=DESIGN,
+        ),
     ] = 10,
     untyped_ids: Annotated[
         bool,
         typer.Option(
-            "--untyped-ids", help="Every library's keys drop the ids' types (rules learn)."
+            "--untyped-ids",
+            help="Every library's keys drop the ids' types (rules learn).",
+            rich_help_panel=METHOD,
         ),
     ] = False,
     type_words: Annotated[
@@ -99,6 +127,7 @@ def experiment(
         typer.Option(
             "--type-words",
             help="Every library also learns id-free leaves that name objects by type word.",
+            rich_help_panel=METHOD,
         ),
     ] = False,
     plan_reflexes: Annotated[
@@ -108,6 +137,7 @@ def experiment(
             help="Every HaReCAP stage also reuses the library's learned decompositions at "
             "non-leaf nodes instead of their DOWN calls (grounder.plan_reflexes; stages "
             "*-plans, labels '+plans').",
+            rich_help_panel=METHOD,
         ),
     ] = False,
     certify: Annotated[
@@ -119,15 +149,22 @@ def experiment(
             "on a ReCAP run of the evaluated recipes at other seeds (recap-calibration) and "
             "play HaReCAP with grounder.certify at this max_error (stages *-certified; "
             "Robotouille only).",
+            rich_help_panel=DESIGN,
         ),
     ] = None,
     certify_pool: Annotated[
         str,
-        typer.Option(help="Whose calibration counts bound a rule: rule, action_key or library."),
+        typer.Option(
+            help="Whose calibration counts bound a rule: rule, action_key or library.",
+            rich_help_panel=DESIGN,
+        ),
     ] = "rule",
     calibration_size: Annotated[
         int,
-        typer.Option(help="Seeds per evaluated recipe of the --certify calibration run."),
+        typer.Option(
+            help="Seeds per evaluated recipe of the --certify calibration run.",
+            rich_help_panel=DESIGN,
+        ),
     ] = 10,
     protocol: Annotated[
         str,
@@ -135,6 +172,7 @@ def experiment(
             help="single: one suite from CONFIG; paper: the paper's whole design (ReCAP on "
             "Robotouille sync and async and ALFWorld, the pooled Robotouille library, HaReCAP "
             "at m = 1, 2, 4, one report).",
+            rich_help_panel=DESIGN,
         ),
     ] = "single",
     pool: Annotated[
@@ -143,11 +181,15 @@ def experiment(
             "--pool",
             help="Also learn the library from the successes of this ReCAP run directory of the "
             "same env (repeatable; the paper pools Robotouille's two splits).",
+            rich_help_panel=DESIGN,
         ),
     ] = None,
     pooled: Annotated[
         bool,
-        typer.Option(help="With --protocol paper: one Robotouille library over both splits."),
+        typer.Option(
+            help="With --protocol paper: one Robotouille library over both splits.",
+            rich_help_panel=DESIGN,
+        ),
     ] = True,
     workers: Workers = None,
     executor: Executor = None,
@@ -160,7 +202,10 @@ def experiment(
     model: ModelName = None,
     sim_seed: SimSeed = None,
     sim_profile: SimProfile = None,
-    seed: Annotated[int, typer.Option(help="Seed of the report's bootstrap.")] = 0,
+    data_dir: DataDir = None,
+    seed: Annotated[
+        int, typer.Option(help="Seed of the report's bootstrap.", rich_help_panel=OUTPUT)
+    ] = 0,
     prices: Prices = None,
     quiet: Quiet = False,
 ) -> None:
@@ -207,6 +252,7 @@ def experiment(
         model=model,
         sim_seed=sim_seed,
         sim_profile=sim_profile,
+        data_dir=data_dir,
     )
     if protocol not in ("single", "paper"):
         raise ConfigError(f"--protocol {protocol}: choose single or paper")

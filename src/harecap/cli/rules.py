@@ -40,6 +40,8 @@ from harecap.trajectory import read_episodes
 app = typer.Typer(
     no_args_is_help=True,
     help="Learn, show, try and audit leaf-reflex rule libraries (HaReCAP).",
+    epilog="Example: harecap rules learn runs/recap-sync -o rules/sync.json; "
+    "harecap rules show rules/sync.json",
 )
 
 _ENV_IDS = {

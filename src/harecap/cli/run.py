@@ -31,15 +31,30 @@ from harecap.runs.runner import run_suite
 from harecap.sim import PROFILE_NAMES, SimConfig
 
 DEFAULT_ROOT = Path("runs")
+
+# The panels `--help` groups the options of `run` and `experiment` into.
+CONFIG = "Config and data"
+TASKS = "Task selection"
+MODEL = "Model"
+METHOD = "Method"
+EXECUTION = "Execution"
+OUTPUT = "Output"
 """Where run directories go when ``-o`` is not given (relative to the working directory)."""
 
 # Options `run` shares with `experiment` (one declaration each).
 Overrides = Annotated[
     list[str] | None,
-    typer.Option("--set", help="Override a config key: a.b=value (value parsed as JSON)."),
+    typer.Option(
+        "--set",
+        help="Override a config key: a.b=value (value parsed as JSON).",
+        rich_help_panel=CONFIG,
+    ),
 ]
 Workers = Annotated[
-    int | None, typer.Option("-w", "--workers", help="Episodes at once (one shared model).")
+    int | None,
+    typer.Option(
+        "-w", "--workers", help="Episodes at once (one shared model).", rich_help_panel=EXECUTION
+    ),
 ]
 Executor = Annotated[
     str | None,
@@ -47,35 +62,69 @@ Executor = Annotated[
         "--executor",
         help="Where episodes play: thread, process or ray (default: process for ALFWorld "
         "with several workers, else thread).",
+        rich_help_panel=EXECUTION,
     ),
 ]
 RayAddress = Annotated[
     str | None,
-    typer.Option("--ray-address", help="Ray cluster for --executor ray (default: a local one)."),
+    typer.Option(
+        "--ray-address",
+        help="Ray cluster for --executor ray (default: a local one).",
+        rich_help_panel=EXECUTION,
+    ),
 ]
-Limit = Annotated[int | None, typer.Option(help="Play the first N selected tasks.")]
+Limit = Annotated[
+    int | None, typer.Option(help="Play the first N selected tasks.", rich_help_panel=TASKS)
+]
 TaskGlobs = Annotated[
-    list[str] | None, typer.Option("--tasks", help="Glob on task ids (repeatable).")
+    list[str] | None,
+    typer.Option("--tasks", help="Glob on task ids (repeatable).", rich_help_panel=TASKS),
 ]
-NoCache = Annotated[bool, typer.Option("--no-cache", help="Do not use the response cache.")]
-BaseUrl = Annotated[str | None, typer.Option("--base-url", help="OpenAI-compatible server URL.")]
+NoCache = Annotated[
+    bool, typer.Option("--no-cache", help="Do not use the response cache.", rich_help_panel=MODEL)
+]
+BaseUrl = Annotated[
+    str | None,
+    typer.Option("--base-url", help="OpenAI-compatible server URL.", rich_help_panel=MODEL),
+]
 ModelName = Annotated[
     str | None,
     typer.Option(
-        "--model", help="Model name to request; 'sim' plays harecap's simulated LLM instead."
+        "--model",
+        help="Model name to request; 'sim' plays harecap's simulated LLM instead.",
+        rich_help_panel=MODEL,
     ),
 ]
 SimSeed = Annotated[
-    int | None, typer.Option("--sim-seed", help="Seed of the simulated LLM (with --model sim).")
+    int | None,
+    typer.Option(
+        "--sim-seed", help="Seed of the simulated LLM (with --model sim).", rich_help_panel=MODEL
+    ),
 ]
 SimProfile = Annotated[
     str | None,
     typer.Option(
-        "--sim-profile", help=f"Error profile of the simulated LLM: {', '.join(PROFILE_NAMES)}."
+        "--sim-profile",
+        help=f"Error profile of the simulated LLM: {', '.join(PROFILE_NAMES)}.",
+        rich_help_panel=MODEL,
     ),
 ]
-Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")]
-RetryErrors = Annotated[bool, typer.Option("--retry-errors", help="Play errored episodes again.")]
+DataDir = Annotated[
+    Path | None,
+    typer.Option(
+        "--data-dir",
+        help="Benchmark data folder (env.data_dir; default: $HARECAP_DATA_DIR, for ALFWorld "
+        "$ALFWORLD_DATA, else the user cache that `harecap data fetch` fills).",
+        rich_help_panel=CONFIG,
+    ),
+]
+Quiet = Annotated[
+    bool, typer.Option("--quiet", "-q", help="No progress bar.", rich_help_panel=OUTPUT)
+]
+RetryErrors = Annotated[
+    bool,
+    typer.Option("--retry-errors", help="Play errored episodes again.", rich_help_panel=EXECUTION),
+]
 
 
 def register(app: typer.Typer) -> None:
@@ -88,32 +137,44 @@ def run(
     overrides: Overrides = None,
     out: Annotated[
         Path | None,
-        typer.Option("-o", "--out", help="Run directory (default: runs/CONFIG-HASH)."),
+        typer.Option(
+            "-o", "--out", help="Run directory (default: runs/CONFIG-HASH).", rich_help_panel=OUTPUT
+        ),
     ] = None,
     workers: Workers = None,
     executor: Executor = None,
     ray_address: RayAddress = None,
     limit: Limit = None,
     tasks: TaskGlobs = None,
-    shard: Annotated[str | None, typer.Option(help="Play part i of n: i/n (from 1).")] = None,
+    shard: Annotated[
+        str | None, typer.Option(help="Play part i of n: i/n (from 1).", rich_help_panel=TASKS)
+    ] = None,
     resume: Annotated[
-        bool, typer.Option(help="Skip finished episodes; --no-resume plays all again.")
+        bool,
+        typer.Option(
+            help="Skip finished episodes; --no-resume plays all again.", rich_help_panel=EXECUTION
+        ),
     ] = True,
     retry_errors: RetryErrors = False,
     force: Annotated[
-        bool, typer.Option("--force", help="Add to a run directory of another config.")
+        bool,
+        typer.Option(
+            "--force", help="Add to a run directory of another config.", rich_help_panel=OUTPUT
+        ),
     ] = False,
     no_cache: NoCache = False,
     base_url: BaseUrl = None,
     model: ModelName = None,
     sim_seed: SimSeed = None,
     sim_profile: SimProfile = None,
+    data_dir: DataDir = None,
     library: Annotated[
         Path | None,
         typer.Option(
             "--library",
             help="Rule library of a HaReCAP config (grounder.library; relative to the current "
             "folder, while a path written in the config is relative to the config's folder).",
+            rich_help_panel=METHOD,
         ),
     ] = None,
     plan_reflexes: Annotated[
@@ -122,6 +183,7 @@ def run(
             "--plan-reflexes",
             help="Reuse the library's learned decompositions at non-leaf nodes instead of their "
             "DOWN calls (grounder.plan_reflexes; HaReCAP configs).",
+            rich_help_panel=METHOD,
         ),
     ] = False,
     quiet: Quiet = False,
@@ -167,6 +229,7 @@ def run(
             model=model,
             sim_seed=sim_seed,
             sim_profile=sim_profile,
+            data_dir=data_dir,
         ),
     )
     if library is not None and cfg.method != "harecap":
@@ -222,6 +285,7 @@ def flag_updates(
     model: str | None = None,
     sim_seed: int | None = None,
     sim_profile: str | None = None,
+    data_dir: Path | None = None,
 ) -> dict[str, Any]:
     """The config updates the command-line flags stand for.
 
@@ -250,6 +314,7 @@ def flag_updates(
                 limit=limit,
                 tasks=tasks,
                 shard=shard,
+                data_dir=data_dir,
             ),
             "model": sim_model(sim_seed, sim_profile),
         }
@@ -279,6 +344,8 @@ def flag_updates(
         updates["suite"] = suite
     if model_updates:
         updates["model"] = model_updates
+    if data_dir is not None:
+        updates["env"] = {"data_dir": str(data_dir.resolve())}
     return updates
 
 

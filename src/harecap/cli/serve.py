@@ -55,7 +55,10 @@ def serve(
     robotouille_dir: Annotated[
         Path | None,
         typer.Option(
-            "--robotouille-dir", help="Robotouille data folder the simulated LLM reads (--sim)."
+            "--data-dir",
+            "--robotouille-dir",
+            help="Robotouille data folder the simulated LLM reads (--sim; default: "
+            "$HARECAP_DATA_DIR, else the user cache that `harecap data fetch` fills).",
         ),
     ] = None,
     reject_field: Annotated[
@@ -153,13 +156,13 @@ def _check_sim_data(robotouille_dir: Path | None) -> None:
         resolve_robotouille_dir(robotouille_dir)
     except DataNotFoundError:
         where = (
-            f"--robotouille-dir {robotouille_dir} holds no {DOMAIN_FILE}"
+            f"--data-dir {robotouille_dir} holds no {DOMAIN_FILE}"
             if robotouille_dir is not None
             else "no Robotouille data found"
         )
         raise DataNotFoundError(
             f"harecap serve --sim: {where}; the simulated LLM reads it to answer Robotouille "
-            "prompts. Run `harecap data fetch robotouille`, or pass --robotouille-dir DIR "
+            "prompts. Run `harecap data fetch robotouille`, or pass --data-dir DIR "
             f"(or set {DATA_DIR_ENV}) to a folder holding {DOMAIN_FILE}"
         ) from None
 

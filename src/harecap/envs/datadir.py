@@ -48,13 +48,14 @@ def resolve_data_dir(
             return path
     if explicit is not None:
         raise DataNotFoundError(
-            f"--data-dir {explicit}: no {name} data there (expected {explicit / marker}). "
-            f"Point --data-dir at a folder laid out like the upstream checkout, or {fetch_hint}."
+            f"the data folder {explicit} (--data-dir or env.data_dir) holds no {name} data "
+            f"(expected {explicit / marker}). Point it at a folder laid out like the upstream "
+            f"checkout, or {fetch_hint}."
         )
     looked = ", ".join(f"{label} ({path})" for label, path in candidates)
     raise DataNotFoundError(
-        f"no {name} data found (looked in {looked}). Either pass --data-dir / set "
-        f"{' or '.join(env_vars)} to a folder holding {marker}, or {fetch_hint}."
+        f"no {name} data found (looked in {looked}). Either pass --data-dir DIR (or set "
+        f"{' or '.join(env_vars)}) to a folder holding {marker}, or {fetch_hint}."
     )
 
 
