@@ -20,6 +20,7 @@ from harecap.report.document import Report
 from harecap.report.tables import Cell
 from harecap.runs.experiment import DEMO_CONFIGS
 from harecap.sim import SimConfig
+from tests.conftest import HarecapCommand
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "configs"
@@ -271,3 +272,26 @@ def test_experiment_with_model_sim(tmp_path: Path, robotouille_data: Path) -> No
     for stage in ("recap", "harecap-s1"):
         model = json.loads((tmp_path / "exp" / stage / "manifest.json").read_text())["config"]
         assert (model["model"]["kind"], model["model"]["seed"]) == ("sim", 3)
+
+
+def test_data_dir_is_one_option_of_run_and_a_wrong_one_says_so(
+    harecap: HarecapCommand,
+    robotouille_data: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.delenv("HARECAP_DATA_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    config = CONFIGS / "recap-robotouille-sync.yaml"
+    missing = harecap("run", config, "--model", "sim", "--limit", "1", "-o", tmp_path / "a", "-q")
+    assert missing.code == 2
+    assert "no robotouille data found" in missing.err_line
+    assert "pass --data-dir DIR (or set HARECAP_DATA_DIR)" in missing.err_line
+    wrong = harecap("run", config, "--model", "sim", "--limit", "1", "-o", tmp_path / "b", "-q",
+                    "--data-dir", tmp_path)  # fmt: skip
+    assert wrong.code == 2
+    assert f"the data folder {tmp_path} (--data-dir or env.data_dir) holds no" in wrong.err_line
+    done = harecap("run", config, "--model", "sim", "--limit", "1", "-o", tmp_path / "c", "-q",
+                   "--data-dir", robotouille_data)  # fmt: skip
+    assert done.code == 0, done.err
+    assert len((tmp_path / "c" / "results.jsonl").read_text().splitlines()) == 1
