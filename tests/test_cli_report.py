@@ -43,7 +43,7 @@ def runs(tmp_path: Path, *, simulated: bool = False) -> tuple[Path, Path]:
 def test_report_prints_markdown_and_writes_files(tmp_path: Path) -> None:
     base, method = runs(tmp_path)
     out = tmp_path / "out"
-    result = runner.invoke(app, ["report", str(base), str(method), "-o", str(out)])
+    result = runner.invoke(app, ["report", str(base), str(method), "-o", str(out), "--markdown"])
     assert result.exit_code == 0, result.output
     text = result.stdout
     assert text.startswith("# harecap report")
@@ -63,7 +63,7 @@ def test_report_prints_markdown_and_writes_files(tmp_path: Path) -> None:
 def test_report_marks_simulated_runs(tmp_path: Path) -> None:
     base, method = runs(tmp_path, simulated=True)
     result = runner.invoke(app, ["report", str(base), str(method), "-o", str(tmp_path / "o"),
-                                 "--no-plots"])  # fmt: skip
+                                 "--no-plots", "--markdown"])  # fmt: skip
     assert result.exit_code == 0, result.output
     assert "**SIMULATED MODEL:" in result.stdout
     assert "| m [SIMULATED] | recap |" in result.stdout
@@ -73,7 +73,7 @@ def test_report_with_explicit_baseline(tmp_path: Path) -> None:
     base, method = runs(tmp_path)
     result = runner.invoke(
         app, ["report", str(method), "--baseline", str(base), "-o", str(tmp_path / "o"),
-              "--no-plots"]
+              "--no-plots", "--markdown"]
     )  # fmt: skip
     assert result.exit_code == 0, result.output
     assert "harecap s=2 vs recap" in result.stdout

@@ -152,7 +152,9 @@ def test_run_writes_a_run_directory_resumes_and_reports(
     assert len(server.chat_requests) == requests  # all resumed: no call, no server check
     assert len(json.loads((out / "manifest.json").read_text())["sessions"]) == 2
 
-    report = runner.invoke(app, ["report", str(out), "-o", str(tmp_path / "report"), "--no-plots"])
+    report = runner.invoke(
+        app, ["report", str(out), "-o", str(tmp_path / "report"), "--no-plots", "--markdown"]
+    )
     assert report.exit_code == 0, report.output
     assert "| test-model | recap | 0.0% ± 0.0 (n=3) |" in report.stdout
     assert (tmp_path / "report" / "success.csv").exists()
@@ -178,7 +180,9 @@ def test_run_default_directory_is_stable_per_config_and_shard(
         len((tmp_path / "runs" / s / "results.jsonl").read_text().splitlines()) for s in shards
     ]
     assert counts == [2, 1]  # the first 3 tasks, round robin
-    report = runner.invoke(app, ["report", *(f"runs/{s}" for s in shards), "--no-plots"])
+    report = runner.invoke(
+        app, ["report", *(f"runs/{s}" for s in shards), "--no-plots", "--markdown"]
+    )
     assert report.exit_code == 0, report.output
     assert "(n=3)" in report.stdout  # the shards merge into one group
 
@@ -220,7 +224,7 @@ def test_experiment_runs_every_stage_and_prints_the_report(
         "--support", "1",
         "--support", "2",
         "-o", str(tmp_path / "exp"),
-        "-q",
+        "-q", "--markdown",
     ]  # fmt: skip
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
@@ -268,7 +272,17 @@ def test_experiment_with_model_sim(tmp_path: Path, robotouille_data: Path) -> No
             "-o", str(tmp_path / "exp"), "-q"]  # fmt: skip
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
-    assert "sim:default [SIMULATED] | recap |" in result.stdout
+    lines = result.stdout.splitlines()
+    assert 5 <= len(lines) <= 30  # a summary, not the whole report
+    assert lines[0].startswith("[SIMULATED] every number below")
+    assert f"full report: {tmp_path / 'exp' / 'report' / 'report.md'}" in result.stdout
+    assert f"also: {tmp_path / 'exp' / 'report' / 'libraries.md'}" in result.stdout
+    assert "|" not in result.stdout  # no Markdown table
+    stage_lines = [line for line in result.stderr.splitlines() if " -> " in line]
+    assert [line.split(" -> ")[1] for line in stage_lines] == [
+        str(tmp_path / "exp" / "recap"),
+        str(tmp_path / "exp" / "harecap-s1"),
+    ]
     for stage in ("recap", "harecap-s1"):
         model = json.loads((tmp_path / "exp" / stage / "manifest.json").read_text())["config"]
         assert (model["model"]["kind"], model["model"]["seed"]) == ("sim", 3)

@@ -55,7 +55,9 @@ def test_a_run_against_the_served_sim_is_labelled_simulated(
     assert "SIMULATED MODEL" in result.output
     (episode,) = read_episodes([out])
     assert episode.start.simulated_model
-    report = CliRunner().invoke(app, ["report", str(out), "-o", str(tmp_path / "report")])
+    report = CliRunner().invoke(
+        app, ["report", str(out), "-o", str(tmp_path / "report"), "--markdown"]
+    )
     assert report.exit_code == 0, report.output
     assert f"{sim.name} [SIMULATED]" in report.stdout
     rows = (out / "results.jsonl").read_text().splitlines()

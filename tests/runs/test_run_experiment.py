@@ -163,21 +163,23 @@ def test_folds_alternate_within_each_task_type() -> None:
     assert list(assign_folds(singletons).values()) == [0, 1, 0, 1]
 
 
-def test_progress_lines_name_each_held_out_fold(tmp_path: Path) -> None:
-    shown: list[str] = []
+def test_progress_lines_name_each_held_out_fold_and_its_run_folder(tmp_path: Path) -> None:
+    shown: list[tuple[str, Path]] = []
 
-    def progress(label: str) -> None:
-        shown.append(label)
+    def progress(label: str, run_dir: Path) -> None:
+        shown.append((label, run_dir))
 
     experiment = run_experiment(
         BASE, tmp_path / "exp", supports=(1,), build=Builder(), progress=progress
     )
-    assert shown == [
+    assert [label for label, _ in shown] == [
         "recap",
         "harecap s=1",
         "harecap s=2 held-out fold 1/2 (rules of fold 2)",
         "harecap s=2 held-out fold 2/2 (rules of fold 1)",
     ]
+    assert [run_dir for _, run_dir in shown] == [s.run_dir for s in experiment.stages]
+    assert len({run_dir for _, run_dir in shown}) == 4  # each stage its own folder
     # the report still merges the folds into one group
     assert [s.label for s in experiment.stages][-2:] == ["harecap s=2 held-out"] * 2
 

@@ -3,23 +3,70 @@
 import errno
 import logging
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 
 from harecap.core import Observation, TextEnv
+from harecap.escape import terminal_text
+from harecap.report.document import Report
+from harecap.report.summary import summary_lines
 
 console = Console()
 err_console = Console(stderr=True)
 
+Markdown = Annotated[
+    bool,
+    typer.Option(
+        "--markdown",
+        help="Print the whole report as Markdown (default: a summary of at most 30 lines and "
+        "the paths of the full report).",
+        rich_help_panel="Output",
+    ),
+]
+
 
 def say_error(message: str, *, label: str = "error") -> None:
-    """Print ``label: message`` on stderr, the message literally (brackets in it are kept)."""
+    """Print ``label: message`` on stderr, the message literally.
+
+    Brackets in it are kept and control characters replaced: a message may quote a file name
+    or a server's reply.
+    """
     err_console.print(
-        f"[red]{label}:[/] {escape(message)}", markup=True, highlight=False, soft_wrap=True
+        f"[red]{label}:[/] {escape(terminal_text(message))}",
+        markup=True,
+        highlight=False,
+        soft_wrap=True,
     )
+
+
+def print_report(
+    report: Report,
+    folder: Path,
+    files: Sequence[Path],
+    *,
+    markdown: bool,
+    extra: Sequence[tuple[str, str]] = (),
+) -> None:
+    """Print a report on stdout: its summary and file paths, or with ``markdown`` all of it.
+
+    ``extra`` holds more Markdown documents written beside it, as (path, text) pairs: printed
+    whole with ``markdown``, else named by their path.
+    """
+    if markdown:
+        typer.echo(report.to_markdown(), nl=False)
+        for _, text in extra:
+            typer.echo("\n" + text, nl=False)
+        return
+    for line in summary_lines(report, folder=folder, files=files):
+        typer.echo(terminal_text(line))
+    for path, _ in extra:
+        typer.echo(terminal_text(f"also: {path}"))
 
 
 def os_error_line(error: OSError) -> str:

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from rich.markup import escape
 
-from harecap.cli.common import err_console
+from harecap.cli.common import Markdown, err_console, print_report
 from harecap.cli.paper import paper_protocol
 from harecap.cli.report import Prices
 from harecap.cli.run import (
@@ -35,6 +35,7 @@ from harecap.cli.run import (
 from harecap.config import config_hash, load_config
 from harecap.envs.robotouille.fetch import FetchError, fetch_robotouille
 from harecap.errors import ConfigError, DataNotFoundError
+from harecap.files import write_atomic
 from harecap.report.billing import parse_prices
 from harecap.report.build import build_report, plot_writer, write_report
 from harecap.report.library_table import with_libraries
@@ -207,6 +208,7 @@ def experiment(
         int, typer.Option(help="Seed of the report's bootstrap.", rich_help_panel=OUTPUT)
     ] = 0,
     prices: Prices = None,
+    markdown: Markdown = False,
     quiet: Quiet = False,
 ) -> None:
     """ReCAP baseline, rules from its successes, HaReCAP at each m, the report.
@@ -276,6 +278,7 @@ def experiment(
             seed=seed,
             prices=parse_prices(prices) if prices is not None else None,
             quiet=quiet,
+            markdown=markdown,
         )
         return
     if config is None:
@@ -296,9 +299,9 @@ def experiment(
     folder = out or DEFAULT_ROOT / f"experiment-{config.stem}-{config_hash(cfg)[:8]}"
     plot_writer()  # the report at the end draws plots: fail now if it cannot
 
-    def progress(label: str) -> Progress | None:
+    def progress(label: str, run_dir: Path) -> Progress | None:
         err_console.print(
-            f"[bold]{escape(label)}[/] -> {escape(str(folder))}", highlight=False, soft_wrap=True
+            f"[bold]{escape(label)}[/] -> {escape(str(run_dir))}", highlight=False, soft_wrap=True
         )
         return None if quiet else RichProgress(label=label)
 
@@ -326,9 +329,14 @@ def experiment(
     report = with_libraries(report, rows, thresholds)
     files = write_report(report, folder / "report")
     audits = audit_markdown(audit_experiment(done))
-    (folder / "report" / "libraries.md").write_text(audits, encoding="utf-8")
-    typer.echo(report.to_markdown(), nl=False)
-    typer.echo("\n" + audits, nl=False)
+    write_atomic(folder / "report" / "libraries.md", audits)
+    print_report(
+        report,
+        folder / "report",
+        files,
+        markdown=markdown,
+        extra=[(str(folder / "report" / "libraries.md"), audits)],
+    )
     err_console.print(
         f"report: {folder / 'report' / 'report.md'} ({len(files)} files)",
         markup=False,
@@ -389,7 +397,7 @@ def demo(
         if part.note:
             err_console.print(part.note, markup=False, highlight=False, soft_wrap=True)
 
-        def progress(label: str, name: str = part.name) -> Progress | None:
+        def progress(label: str, run_dir: Path, name: str = part.name) -> Progress | None:
             if quiet:
                 err_console.print(f"{name}: {label}", markup=False, highlight=False)
                 return None

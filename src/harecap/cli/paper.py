@@ -7,9 +7,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import typer
+from rich.markup import escape
 
-from harecap.cli.common import err_console
+from harecap.cli.common import err_console, print_report
 from harecap.cli.run import DEFAULT_ROOT, RichProgress
 from harecap.config import RunConfig, config_hash, load_config
 from harecap.errors import ConfigError
@@ -58,6 +58,7 @@ def paper_protocol(
     seed: int,
     prices: Prices | None,
     quiet: bool,
+    markdown: bool = False,
 ) -> None:
     """Play the paper's design and print its report (the CLI's ``--protocol paper``)."""
     baselines = paper_baselines(presets or PRESETS_DIR, overrides, updates)
@@ -65,15 +66,17 @@ def paper_protocol(
     folder = out or DEFAULT_ROOT / f"paper-{digest.hexdigest()[:8]}"
     thresholds = tuple(supports or PAPER_SUPPORTS)
 
-    def progress(label: str) -> Progress | None:
-        err_console.print(f"[bold]{label}[/] -> {folder}", highlight=False, soft_wrap=True)
+    def progress(label: str, run_dir: Path) -> Progress | None:
+        err_console.print(
+            f"[bold]{escape(label)}[/] -> {escape(str(run_dir))}", highlight=False, soft_wrap=True
+        )
         return None if quiet else RichProgress(label=label)
 
     done = run_paper(baselines, folder, supports=thresholds, pooled=pooled, progress=progress)
     report = build_report(done.run_dirs, seed=seed, prices=prices)
     report = with_libraries(report, library_rows(done.libraries, thresholds), thresholds)
     files = write_report(report, folder / "report")
-    typer.echo(report.to_markdown(), nl=False)
+    print_report(report, folder / "report", files, markdown=markdown)
     err_console.print(
         f"report: {folder / 'report' / 'report.md'} ({len(files)} files)",
         highlight=False,

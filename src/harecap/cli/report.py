@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from harecap.cli.common import err_console
+from harecap.cli.common import Markdown, err_console, print_report
 from harecap.report.billing import parse_prices
 from harecap.report.build import build_report, write_report
 from harecap.runs.outputs import check_output_folder
@@ -50,8 +50,9 @@ def report(
         Path | None,
         typer.Option(help="A `harecap view` site folder: add a table linking episodes into it."),
     ] = None,
+    markdown: Markdown = False,
 ) -> None:
-    """Print the report as Markdown and write its tables and plots to a folder.
+    """Write the report's tables and plots to a folder and print its summary.
 
     Episodes are grouped by method, suite and model, as their trajectories
     say. Each group is compared with the ReCAP run of its suite and model
@@ -63,7 +64,7 @@ def report(
     Example:
         harecap report runs/recap-robotouille-sync-* runs/harecap-* -o out
 
-        harecap report runs/exp-sync --prices input=0.5,cached=0.05,output=1.5
+        harecap report runs/exp-sync --prices input=0.5,cached=0.05,output=1.5 --markdown
         harecap report runs/recap-sync runs/harecap-sync -o out --view harecap-out/view
     """
     table = parse_prices(prices) if prices is not None else None
@@ -85,7 +86,7 @@ def report(
         if created and out.is_dir() and not any(out.iterdir()):
             out.rmdir()  # a report that failed leaves no empty folder behind
         raise
-    typer.echo(built.to_markdown(), nl=False)
+    print_report(built, out, files, markdown=markdown)
     err_console.print(
         f"wrote {len(files)} files to {out}", markup=False, highlight=False, soft_wrap=True
     )

@@ -1,6 +1,7 @@
-"""A short plain-text summary of a report for the console (``harecap demo`` prints it).
+"""A short plain-text summary of a report for the console.
 
-What ran, success side by side per suite, the call reduction with its paired bootstrap
+``demo``, ``report`` and ``experiment`` print it (``--markdown`` prints the whole report). What
+ran, success side by side per suite, the call reduction with its paired bootstrap
 interval, how often rules fired, and where the full report is. The full report stays in its
 files.
 """
@@ -20,11 +21,32 @@ SIMULATED_LINE = (
 MIXED_LINE = "[SIMULATED] models marked so are harecap's simulated LLM, not a language model"
 
 
-def summary_lines(report: Report, *, folder: Path, files: Sequence[Path] = ()) -> list[str]:
-    """About 25 lines: what ran, success, call reductions with intervals, rule fires, files."""
+MAX_LINES = 30
+"""The most lines a summary prints; the full report is in its files."""
+
+
+def summary_lines(
+    report: Report, *, folder: Path, files: Sequence[Path] = (), limit: int = MAX_LINES
+) -> list[str]:
+    """At most ``limit`` lines: what ran, success, call reductions, rule fires, files.
+
+    With more methods than fit, the grids show the first ones and say how many more the full
+    report has.
+    """
+    labels = list(dict.fromkeys(g.label for g in report.groups))
+    shown = len(labels)
+    while True:
+        lines = _summary(report, folder, files, labels[:shown], len(labels) - shown)
+        if len(lines) <= limit or shown <= 1:
+            return lines[:limit]
+        shown -= 1
+
+
+def _summary(
+    report: Report, folder: Path, files: Sequence[Path], labels: Sequence[str], hidden: int
+) -> list[str]:
     groups = list(report.groups)
     suites = list(dict.fromkeys(g.key.suite for g in groups))
-    labels = list(dict.fromkeys(g.label for g in groups))
     by = {(g.key.suite, g.label): g for g in groups}
     all_simulated = all(g.key.simulated for g in groups)
     lines = [SIMULATED_LINE if all_simulated else MIXED_LINE] if report.simulated else []
@@ -56,6 +78,8 @@ def summary_lines(report: Report, *, folder: Path, files: Sequence[Path] = ()) -
     if compared:
         title = "LLM calls saved vs the baseline on tasks both solved [95% CI], rule fires"
         grid(title, compared, saved)
+    if hidden:
+        lines.append(f"  ... and {hidden} more methods: see the full report")
     errored = sum(g.errored for g in groups)
     if errored:
         lines += ["", f"{errored} errored episodes are not scored (own column in the report)"]

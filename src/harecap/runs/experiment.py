@@ -133,8 +133,8 @@ def demo_parts(robotouille_data: Path | None = None, only: Sequence[str] = ()) -
     return parts
 
 
-ProgressFactory = Callable[[str], Progress | None]
-"""Makes the progress display of one stage from its label (the CLI's progress bar)."""
+ProgressFactory = Callable[[str, Path], Progress | None]
+"""Makes the progress display of one stage from its label and run folder (the CLI's bar)."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -223,7 +223,7 @@ def run_experiment(
             f"an experiment starts from a ReCAP config (method: recap), got {baseline.method!r}"
         )
     _check(supports, heldout_supports, library_from)
-    show = progress or (lambda label: None)
+    show = progress or (lambda label, run_dir: None)
     selected = _selected(baseline, tasks, build)
     sources, calibration = _away_tasks(
         baseline, selected, library_from, library_size, calibration_size if certify else None
@@ -245,7 +245,7 @@ def run_experiment(
             RunDir(run_dir),
             workers=workers,
             retry_errors=retry_errors,
-            progress=show(shown or label),
+            progress=show(shown or label, run_dir),
             components=parts,
             factory=factory,
         )

@@ -75,11 +75,16 @@ def run_paper(
     for name, cfg in baselines.items():
         if cfg.method != "recap":
             raise ConfigError(f"{name}: the protocol starts from ReCAP configs, got {cfg.method!r}")
-    show = progress or (lambda label: None)
+    show = progress or (lambda label, run_dir: None)
     base_dirs: dict[str, Path] = {}
     for name, cfg in baselines.items():
         base_dirs[name] = out / name / "recap"
-        run_suite(cfg, RunDir(base_dirs[name]), workers=workers, progress=show(f"{name}: recap"))
+        run_suite(
+            cfg,
+            RunDir(base_dirs[name]),
+            workers=workers,
+            progress=show(f"{name}: recap", base_dirs[name]),
+        )
     experiments: dict[str, Experiment] = {}
     libraries: dict[str, tuple[str, Path]] = {}
     for name, cfg in baselines.items():
@@ -89,8 +94,8 @@ def run_paper(
             if pooled and other != name and other_cfg.env.kind == cfg.env.kind
         ]
 
-        def stage(label: str, name: str = name) -> Progress | None:
-            return show(f"{name}: {label}")
+        def stage(label: str, run_dir: Path, name: str = name) -> Progress | None:
+            return show(f"{name}: {label}", run_dir)
 
         experiments[name] = run_experiment(
             cfg,
