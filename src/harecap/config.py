@@ -317,7 +317,7 @@ def load_config(
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: a run config must be a mapping of sections, got {data!r}")
     merged = recursive_merge(apply_overrides(_beside(data, path), overrides), updates or {})
-    return config_from_data(merged, where=str(path))
+    return config_from_data(merged, where=str(path), overrides=overrides)
 
 
 def _beside(data: dict[str, Any], path: Path) -> dict[str, Any]:
@@ -336,17 +336,30 @@ def _beside(data: dict[str, Any], path: Path) -> dict[str, Any]:
     return {**data, "grounder": {**grounder, "library": beside}}
 
 
-def config_from_data(data: Mapping[str, Any], *, where: str = "<config>") -> RunConfig:
+def config_from_data(
+    data: Mapping[str, Any], *, where: str = "<config>", overrides: Sequence[str] = ()
+) -> RunConfig:
     """Validate a config given as plain data.
 
     Raises:
-        ConfigError: Each problem with the dotted path to its key.
+        ConfigError: Each problem with the dotted path to its key, and the ``--set`` that gave
+            the value when one of ``overrides`` did.
     """
     try:
         return RunConfig.model_validate(data)
     except ValidationError as e:
-        problems = [f"{_key_path(data, err['loc']) or '<top>'}: {err['msg']}" for err in e.errors()]
+        problems = []
+        for err in e.errors():
+            path = _key_path(data, err["loc"]) or "<top>"
+            given = [o for o in overrides if _covers(o.partition("=")[0].strip(), path)]
+            source = f" (from --set {given[-1]!r})" if given else ""
+            problems.append(f"{path}: {err['msg']}{source}")
         raise ConfigError(f"{where}: invalid config:\n  " + "\n  ".join(problems)) from None
+
+
+def _covers(key: str, path: str) -> bool:
+    """Whether an override of ``key`` gave the value at ``path`` (the key or a key under it)."""
+    return path == key or path.startswith(key + ".") or path.startswith(key + "[")
 
 
 def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
@@ -398,7 +411,10 @@ def _key_path(data: Any, loc: Sequence[int | str]) -> str:
     """
     parts: list[str] = []
     current: Any = data
-    for item in loc:
+    for index, item in enumerate(loc):
+        following = loc[index + 1] if index + 1 < len(loc) else None
+        if isinstance(current, Mapping) and item not in current and following in current:
+            continue  # a union member's tag (``model.server.max_tokens``): not a key
         if isinstance(current, Mapping) and item in current:
             current = current[item]
         elif isinstance(current, list) and isinstance(item, int) and item < len(current):

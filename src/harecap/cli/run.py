@@ -21,6 +21,7 @@ from rich.progress import (
 )
 
 from harecap.cli.common import console, err_console
+from harecap.cli.overrides import check_overrides
 from harecap.config import RunConfig, config_hash, load_config
 from harecap.errors import ConfigError, HarecapError
 from harecap.runs.facts import abstention_line, plan_line, run_facts
@@ -214,24 +215,22 @@ def run(
         overrides = [*(overrides or []), f"grounder.library={json.dumps(str(library))}"]
     if plan_reflexes:
         overrides = [*(overrides or []), "grounder.plan_reflexes=true"]
-    cfg = load_config(
-        config,
-        overrides or [],
-        updates=flag_updates(
-            workers=workers,
-            executor=executor,
-            ray_address=ray_address,
-            limit=limit,
-            tasks=tasks,
-            shard=shard,
-            no_cache=no_cache,
-            base_url=base_url,
-            model=model,
-            sim_seed=sim_seed,
-            sim_profile=sim_profile,
-            data_dir=data_dir,
-        ),
+    updates = flag_updates(
+        workers=workers,
+        executor=executor,
+        ray_address=ray_address,
+        limit=limit,
+        tasks=tasks,
+        shard=shard,
+        no_cache=no_cache,
+        base_url=base_url,
+        model=model,
+        sim_seed=sim_seed,
+        sim_profile=sim_profile,
+        data_dir=data_dir,
     )
+    check_overrides(overrides or [], updates)
+    cfg = load_config(config, overrides or [], updates=updates)
     if library is not None and cfg.method != "harecap":
         raise ConfigError(
             f"--library {library}: {config} is a {cfg.method} config; a rule library is used by "

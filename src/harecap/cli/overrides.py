@@ -1,0 +1,118 @@
+"""``--set`` as a user writes it: keys checked against the config's schema, clashes with flags.
+
+A ``--set`` names a key by its dotted path. Before the config is validated, each path is checked
+against :class:`harecap.config.RunConfig`'s fields (a typo gets the nearest key), and against
+the command's shorthand flags (``--model sim`` replaces the whole model section, ``--limit``
+sets ``suite.limit``): a ``--set`` that a flag would override is refused, never dropped.
+"""
+
+from __future__ import annotations
+
+import difflib
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from pydantic import BaseModel
+
+from harecap.config import RunConfig
+from harecap.errors import ConfigError
+
+FLAG_KEYS: Mapping[str, str] = {
+    "model.base_url": "--base-url",
+    "model.model": "--model",
+    "model.cache": "--no-cache",
+    "model.seed": "--sim-seed",
+    "model.profile": "--sim-profile",
+    "suite.limit": "--limit",
+    "suite.tasks": "--tasks",
+    "suite.shard": "--shard",
+    "workers": "--workers",
+    "executor": "--executor",
+    "ray_address": "--ray-address",
+    "env.data_dir": "--data-dir",
+}
+"""The config key each shorthand flag sets (``flag_updates`` in :mod:`harecap.cli.run`)."""
+
+
+def check_overrides(overrides: Sequence[str], updates: Mapping[str, Any]) -> None:
+    """Refuse a ``--set`` whose key the config does not have, or that a flag also sets.
+
+    Raises:
+        ConfigError: naming the ``--set`` as written, with the nearest key or the flag.
+    """
+    flagged = dict(_leaves(updates))
+    for override in overrides:
+        key = override.partition("=")[0].strip()
+        parts = tuple(key.split("."))
+        if not all(parts):
+            continue  # malformed: apply_overrides says how to write it
+        _check_key(override, parts)
+        for path, flag in flagged.items():
+            if parts[: len(path)] == path or path[: len(parts)] == parts:
+                what = (
+                    f"{flag} replaces the whole {path[0]} section"
+                    if len(path) == 1 and len(parts) > 1
+                    else f"{flag} also sets {'.'.join(path)}"
+                )
+                raise ConfigError(
+                    f"--set {override!r}: {what}, so this --set would be lost; give one of them "
+                    "(or write the key in the config file)"
+                )
+
+
+def _leaves(updates: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> list[tuple[Any, str]]:
+    """Each path the flags set, with the flag that sets it (a whole section for --model sim)."""
+    found: list[tuple[Any, str]] = []
+    for key, value in updates.items():
+        path = (*prefix, key)
+        if isinstance(value, Mapping):
+            found.extend(_leaves(value, path))
+        else:
+            dotted = ".".join(path)
+            flag = FLAG_KEYS.get(dotted, "--model sim" if dotted == "model" else "a flag")
+            found.append((path, flag))
+    return found
+
+
+def _check_key(override: str, parts: tuple[str, ...]) -> None:
+    fields: Mapping[str, Any] | None = _fields(RunConfig)
+    for depth, part in enumerate(parts):
+        if fields is None:
+            return  # a mapping of free keys (extra_body, settings): anything goes below
+        if part not in fields:
+            where = ".".join(parts[:depth]) or "the config"
+            near = difflib.get_close_matches(part, list(fields), n=1, cutoff=0.6)
+            hint = f"; did you mean {'.'.join((*parts[:depth], near[0]))}?" if near else ""
+            raise ConfigError(
+                f"--set {override!r}: {where} has no key {part!r}{hint} (its keys: "
+                f"{', '.join(sorted(fields))})"
+            )
+        fields = _sub_fields(fields[part])
+
+
+def _fields(model: type[BaseModel]) -> dict[str, Any]:
+    return {name: info.annotation for name, info in model.model_fields.items()}
+
+
+def _sub_fields(annotation: Any) -> dict[str, Any] | None:
+    """The keys below a field: a model's fields (every member's, for a union), or None."""
+    models = [t for t in _members(annotation) if isinstance(t, type) and issubclass(t, BaseModel)]
+    if not models:
+        return None
+    merged: dict[str, Any] = {}
+    for model in models:
+        for name, sub in _fields(model).items():
+            merged.setdefault(name, sub)
+    return merged
+
+
+def _members(annotation: Any) -> list[Any]:
+    """The types a (possibly Annotated, Optional or union) annotation admits."""
+    origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _members(typing.get_args(annotation)[0])
+    if origin is typing.Union or origin is types.UnionType:
+        return [m for arg in typing.get_args(annotation) for m in _members(arg)]
+    return [annotation]
