@@ -167,3 +167,15 @@ def test_the_risk_coverage_plot_is_readable_and_shows_every_curve(tmp_path: Path
     assert any("live shadow checks: 40" in note for note in table.notes)
     assert "no risk-coverage curve (missing)" in report.to_markdown()
     assert (tmp_path / "risk_coverage.png") in write_plots(report, tmp_path)
+
+
+def test_every_bar_carries_its_value_so_a_zero_bar_is_seen(tmp_path: Path) -> None:
+    runs = write_runs(tmp_path, ["robotouille/tiny"], ["recap", "harecap s=2", "harecap s=4"])
+    for path in (runs[2] / "episodes").glob("*.jsonl"):  # s=4 solves nothing
+        path.write_text(path.read_text().replace('"success":true', '"success":false'))
+    drawn = figures(build_report(runs))
+    success = [t.get_text() for t in drawn["success"].axes[0].texts]
+    assert sorted(success) == ["0", "83", "83"]  # recap and s=2 5/6, s=4 0/6
+    reductions = [t.get_text() for a in drawn["reductions"].axes for t in a.texts]
+    assert len(reductions) == 4  # tokens and calls of s=2 and of s=4
+    assert reductions.count("0.0") == 2  # s=4: no task both solved, a bar of 0 that says so

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import textwrap
+from collections.abc import Sequence
 from pathlib import Path
 
 from matplotlib.axes import Axes
@@ -90,13 +91,36 @@ def _success(report: Report) -> Figure:
         xs = [s + (i - (len(labels) - 1) / 2) * bar for s in range(len(suites))]
         name = label if len({m for m, _, _ in labels}) == 1 else f"{label} ({model})"
         axes.bar(xs, rates, bar, yerr=errors, capsize=2, label=name)
+        _values(axes, xs, rates, errors, errors, "{:.0f}")  # a 0 bar shows "0"
     axes.set_xticks(range(len(suites)), suites)
     axes.set_ylabel("success rate (%)")
-    axes.set_ylim(0, 105)
+    axes.set_ylim(0, 110)
     _title(figure, report, "Success rate")
     if labels:
         _legend(figure, len(labels))
     return figure
+
+
+def _values(
+    axes: Axes,
+    xs: Sequence[float],
+    values: Sequence[float],
+    low: Sequence[float],
+    high: Sequence[float],
+    fmt: str,
+) -> None:
+    """Write each bar's value past the end of its error bar (so a bar of 0 still says 0)."""
+    for x, value, below, above in zip(xs, values, low, high, strict=True):
+        up = value >= 0
+        axes.annotate(
+            fmt.format(value),
+            (x, value + above if up else value - below),
+            xytext=(0, 2 if up else -2),
+            textcoords="offset points",
+            ha="center",
+            va="bottom" if up else "top",
+            fontsize="x-small",
+        )
 
 
 def _composition(report: Report) -> Figure:
@@ -167,6 +191,7 @@ def _reductions(report: Report) -> Figure:
             xs = [i + (offset - 0.5) * 0.4 for i in range(len(comparisons))]
             axes.bar(xs, values, 0.4, yerr=[low, high], capsize=2, label=name if k == 0 else None,
                      color=(OTHER, GROUNDING)[offset])  # fmt: skip
+            _values(axes, xs, values, low, high, "{:.1f}")
         axes.axhline(0, color="black", linewidth=0.8)
         names = [textwrap.fill(c.method.label, 11, break_long_words=False) for c in comparisons]
         axes.set_xticks(range(len(comparisons)), names, fontsize="small")
