@@ -53,6 +53,8 @@ def test_report_prints_markdown_and_writes_files(tmp_path: Path) -> None:
     # ReCAP (10 + 20) / 2 = 15 calls, HaReCAP (5 + 15) / 2 = 10 calls: a 33.33% reduction.
     assert "| m | alfworld/tiny | 2 | harecap s=2 | 2 | 1,100 ± 550 | 33.33% |" in text
     assert "SIMULATED" not in text
+    assert "| Model | Suite | m | Method |" in text  # one name for the support threshold
+    assert "m: HaReCAP's support threshold (labels write it s=m" in text
     assert (out / "report.md").read_text() == text
     for name in ("success", "cost_both_success", "paired_tests", "call_composition"):
         assert (out / f"{name}.csv").exists()

@@ -83,7 +83,8 @@ def experiment(
         list[int] | None,
         typer.Option(
             "--support",
-            help="Support threshold m (repeatable; default 1 2 4).",
+            help="Support threshold m of the HaReCAP stages, labelled s=m (repeatable; default "
+            "1 2 4).",
             rich_help_panel=DESIGN,
         ),
     ] = None,

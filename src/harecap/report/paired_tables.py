@@ -49,7 +49,8 @@ def cost_table(
         rows=tuple(rows),
         notes=(
             "Tokens are prompt plus completion tokens per episode, mean ± SE. Reduction = "
-            "1 - mean(method) / mean(baseline) over the same tasks.",
+            "1 - mean(method) / mean(baseline) over the same tasks. m: HaReCAP's support "
+            "threshold (labels write it s=m, as the paper does).",
             note,
         ),
     )
@@ -59,7 +60,7 @@ def _cost_columns(*, both_success: bool) -> tuple[Column, ...]:
     return (
         Column("Model"),
         Column("Suite"),
-        Column("Support"),
+        Column("m"),
         Column("Method"),
         Column("Both succ." if both_success else "Tasks", "int"),
         *((Column("Success", "pct"),) if not both_success else ()),
