@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -19,9 +20,11 @@ CONFIG = Path(__file__).resolve().parents[1] / "configs" / "recap-robotouille-sy
         (["--set", "modl.model=x"], "--set 'modl.model=x': the config has no key 'modl'; did "
          "you mean model?"),
         (["--set", "model.max_tokens=abc", "--model", "sim"], "--set 'model.max_tokens=abc': "
-         "--model sim replaces the whole model section, so this --set would be lost"),
-        (["--set", "model.latency_s=1", "--model", "sim"], "--set 'model.latency_s=1': --model "
-         "sim replaces the whole model section"),
+         "--model sim plays harecap's simulated LLM, which has no setting 'max_tokens'"),
+        (["--set", "model.latency_z=1", "--model", "sim"], "which has no setting 'latency_z'; "
+         "did you mean model.latency_s?"),
+        (["--set", "model.latency_s=-1", "--model", "sim"], "--set 'model.latency_s=-1': "
+         "latency_s: Input should be greater than or equal to 0"),
         (["--set", "suite.limit=2", "--limit", "3"], "--set 'suite.limit=2': --limit also sets "
          "suite.limit, so this --set would be lost"),
         (["--set", "model.base_url=http://a/v1", "--base-url", "http://b/v1"], "--base-url also "
@@ -55,3 +58,15 @@ def test_keys_under_free_mappings_and_experiment_are_checked_the_same_way(
                    "-o", tmp_path / "exp")  # fmt: skip
     assert done.code == 2
     assert "did you mean agent.max_calls?" in done.err_line
+
+
+def test_a_set_of_the_sim_models_own_setting_is_applied_not_dropped(
+    harecap: HarecapCommand, tmp_path: Path, robotouille_data: Path
+) -> None:
+    done = harecap("run", CONFIG, "--model", "sim", "--set", "model.tokenizer=none",
+                   "--set", "model.rates.json_error=1.0", "--data-dir", robotouille_data,
+                   "--limit", "1", "-o", tmp_path / "run", "-q")  # fmt: skip
+    manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    model = manifest["config"]["model"]
+    assert (model["kind"], model["tokenizer"], model["rates"]["json_error"]) == ("sim", "none", 1.0)
+    assert done.code in (0, 1), done.err

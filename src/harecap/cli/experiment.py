@@ -9,7 +9,7 @@ import typer
 from rich.markup import escape
 
 from harecap.cli.common import Markdown, err_console, print_report
-from harecap.cli.overrides import check_overrides
+from harecap.cli.overrides import reconcile
 from harecap.cli.paper import paper_protocol
 from harecap.cli.report import Prices
 from harecap.cli.run import (
@@ -258,7 +258,7 @@ def experiment(
         sim_profile=sim_profile,
         data_dir=data_dir,
     )
-    check_overrides(overrides or [], updates)
+    overrides, updates = reconcile(overrides or [], updates)
     if protocol not in ("single", "paper"):
         raise ConfigError(f"--protocol {protocol}: choose single or paper")
     if protocol == "paper":

@@ -2,8 +2,10 @@
 
 A ``--set`` names a key by its dotted path. Before the config is validated, each path is checked
 against :class:`harecap.config.RunConfig`'s fields (a typo gets the nearest key), and against
-the command's shorthand flags (``--model sim`` replaces the whole model section, ``--limit``
-sets ``suite.limit``): a ``--set`` that a flag would override is refused, never dropped.
+the command's shorthand flags: a ``--set`` of a key a flag also sets (``--limit`` sets
+``suite.limit``) is refused, never dropped. ``--model sim`` replaces the whole model section by
+the simulated LLM; a ``--set model.<key>`` is then applied to the simulated LLM and validated
+as its setting (``model.latency_s=0.5``), or refused when it has no such key.
 """
 
 from __future__ import annotations
@@ -14,10 +16,10 @@ import typing
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from pydantic import BaseModel
+from pydantic import BaseModel, ValidationError
 
-from harecap.config import RunConfig
-from harecap.errors import ConfigError
+from harecap.config import RunConfig, apply_overrides
+from harecap.errors import ConfigError, validation_summary
 
 FLAG_KEYS: Mapping[str, str] = {
     "model.base_url": "--base-url",
@@ -34,6 +36,49 @@ FLAG_KEYS: Mapping[str, str] = {
     "env.data_dir": "--data-dir",
 }
 """The config key each shorthand flag sets (``flag_updates`` in :mod:`harecap.cli.run`)."""
+
+
+def reconcile(
+    overrides: Sequence[str], updates: Mapping[str, Any]
+) -> tuple[list[str], dict[str, Any]]:
+    """Check every ``--set`` against the schema and the flags; fold ``model.*`` into a sim model.
+
+    Returns the overrides left to apply and the flag updates (with the simulated LLM of
+    ``--model sim`` carrying its ``--set model.*`` values).
+
+    Raises:
+        ConfigError: naming the ``--set`` as written, with the nearest key or the flag.
+    """
+    updates = dict(updates)
+    sim = updates.get("model")
+    left: list[str] = []
+    for override in overrides:
+        parts = tuple(override.partition("=")[0].strip().split("."))
+        if isinstance(sim, BaseModel) and len(parts) > 1 and parts[0] == "model" and all(parts):
+            sim = _apply_to_model(sim, override, parts[1:])
+            updates["model"] = sim
+        else:
+            left.append(override)
+    flags = {k: v for k, v in updates.items() if not (k == "model" and isinstance(v, BaseModel))}
+    check_overrides(left, flags)
+    return left, updates
+
+
+def _apply_to_model(model: BaseModel, override: str, parts: tuple[str, ...]) -> BaseModel:
+    """``model`` (the simulated LLM) with one ``--set model.<key>=value`` applied and checked."""
+    fields = _fields(type(model))
+    if parts[0] not in fields:
+        near = difflib.get_close_matches(parts[0], list(fields), n=1, cutoff=0.6)
+        hint = f"; did you mean model.{near[0]}?" if near else ""
+        raise ConfigError(
+            f"--set {override!r}: --model sim plays harecap's simulated LLM, which has no "
+            f"setting {parts[0]!r}{hint} (its settings: {', '.join(sorted(fields))})"
+        )
+    data = apply_overrides({"model": model.model_dump(mode="json")}, [override])["model"]
+    try:
+        return type(model).model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(f"--set {override!r}: {validation_summary(e)}") from None
 
 
 def check_overrides(overrides: Sequence[str], updates: Mapping[str, Any]) -> None:

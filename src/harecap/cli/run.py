@@ -21,7 +21,7 @@ from rich.progress import (
 )
 
 from harecap.cli.common import console, err_console
-from harecap.cli.overrides import check_overrides
+from harecap.cli.overrides import reconcile
 from harecap.config import RunConfig, config_hash, load_config
 from harecap.errors import ConfigError, HarecapError
 from harecap.runs.facts import abstention_line, plan_line, run_facts
@@ -229,8 +229,8 @@ def run(
         sim_profile=sim_profile,
         data_dir=data_dir,
     )
-    check_overrides(overrides or [], updates)
-    cfg = load_config(config, overrides or [], updates=updates)
+    left, updates = reconcile(overrides or [], updates)
+    cfg = load_config(config, left, updates=updates)
     if library is not None and cfg.method != "harecap":
         raise ConfigError(
             f"--library {library}: {config} is a {cfg.method} config; a rule library is used by "
