@@ -65,10 +65,18 @@ AGENTS: dict[str, AgentConfig] = {
 }
 
 
+REPLIES = st.lists(REPLY, min_size=12, max_size=12)
+
+
 @pytest.mark.parametrize("name", list(AGENTS))
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(replies=st.lists(REPLY, min_size=12, max_size=12))
+@given(replies=REPLIES)
 def test_no_reply_raises_out_of_an_agent(name: str, replies: list[str]) -> None:
+    agent_case(name, replies)
+
+
+def agent_case(name: str, replies: list[str]) -> None:
+    """Play twelve ``replies`` with agent ``name`` on a tiny env; asserts the invariant."""
     config = AGENTS[name]
     style = "alfworld" if getattr(config, "prompt_pack", "") == "alfworld" else "robotouille"
     env = TinyEnv(ACTIONS, ("Do nothing",), style=style)  # type: ignore[arg-type]

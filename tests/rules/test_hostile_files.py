@@ -12,7 +12,6 @@ import io
 import json
 import shutil
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -66,9 +65,13 @@ def check(code: int, err: str) -> None:
 
 
 @pytest.fixture(scope="module")
-def played(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Path, Path]]:
+def played(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """A real ReCAP run on harecap's tiny Robotouille tasks and the library learned from it."""
-    root = tmp_path_factory.mktemp("played")
+    return play_tiny(tmp_path_factory.mktemp("played"))
+
+
+def play_tiny(root: Path) -> tuple[Path, Path]:
+    """Play two tiny simulated ReCAP episodes into ``root/run``; learn ``root/lib.json``."""
     with pytest.MonkeyPatch.context() as patch:
         patch.delenv("HARECAP_DATA_DIR", raising=False)
         patch.setenv("XDG_CACHE_HOME", str(root / "cache"))
@@ -80,7 +83,7 @@ def played(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Path, Pat
         assert code == 0, err
         code, _, err = harecap("rules", "learn", root / "run", "-o", root / "lib.json")
         assert code == 0, err
-        yield root / "run", root / "lib.json"
+    return root / "run", root / "lib.json"
 
 
 def _mutate(data: Any, choices: list[int], value: Any) -> Any:
@@ -102,23 +105,10 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 LINE_FAULTS = st.sampled_from(["none", "garbage", "torn", "not_utf8", "deep", "empty_file"])
 
 
-@FUZZ
-@given(
-    line=st.integers(min_value=0, max_value=200),
-    path=st.lists(st.integers(min_value=0, max_value=50), max_size=4),
-    value=HOSTILE_VALUES,
-    fault=LINE_FAULTS,
-)
-def test_hostile_trajectories_through_learn_and_audit(
-    played: tuple[Path, Path],
-    tmp_path_factory: pytest.TempPathFactory,
-    line: int,
-    path: list[int],
-    value: Any,
-    fault: str,
+def trajectory_case(
+    run: Path, library: Path, work: Path, line: int, path: list[int], value: Any, fault: str
 ) -> None:
-    run, library = played
-    work = tmp_path_factory.mktemp("case")
+    """One hostile trajectory through ``rules learn`` and ``rules audit``; asserts the invariant."""
     copy = work / "run"
     shutil.copytree(run, copy)
     episode = sorted((copy / "episodes").glob("*.jsonl"))[0]
@@ -144,19 +134,8 @@ def test_hostile_trajectories_through_learn_and_audit(
     assert {p.name for p in work.iterdir()} <= {"run", "learned.json"}
 
 
-@FUZZ
-@given(
-    path=st.lists(st.integers(min_value=0, max_value=50), min_size=1, max_size=4),
-    value=HOSTILE_VALUES,
-)
-def test_hostile_libraries_through_show_audit_and_run(
-    played: tuple[Path, Path],
-    tmp_path_factory: pytest.TempPathFactory,
-    path: list[int],
-    value: Any,
-) -> None:
-    run, library = played
-    work = tmp_path_factory.mktemp("lib")
+def library_case(run: Path, library: Path, work: Path, path: list[int], value: Any) -> None:
+    """One hostile library through ``rules show`` and ``rules audit`` (asserts the invariant)."""
     hostile = work / "lib.json"
     hostile.write_text(json.dumps(_mutate(json.loads(library.read_text()), path, value)))
     commands: list[list[str | Path]] = [
@@ -168,3 +147,39 @@ def test_hostile_libraries_through_show_audit_and_run(
         check(code, err)
         assert "\x1b" not in out  # no terminal control sequence from the file reaches the screen
     assert sorted(p.name for p in work.iterdir()) == ["lib.json"]
+
+
+TRAJECTORY_CASES = {
+    "line": st.integers(min_value=0, max_value=200),
+    "path": st.lists(st.integers(min_value=0, max_value=50), max_size=4),
+    "value": HOSTILE_VALUES,
+    "fault": LINE_FAULTS,
+}
+LIBRARY_CASES = {
+    "path": st.lists(st.integers(min_value=0, max_value=50), min_size=1, max_size=4),
+    "value": HOSTILE_VALUES,
+}
+
+
+@FUZZ
+@given(**TRAJECTORY_CASES)
+def test_hostile_trajectories_through_learn_and_audit(
+    played: tuple[Path, Path],
+    tmp_path_factory: pytest.TempPathFactory,
+    line: int,
+    path: list[int],
+    value: Any,
+    fault: str,
+) -> None:
+    trajectory_case(*played, tmp_path_factory.mktemp("case"), line, path, value, fault)
+
+
+@FUZZ
+@given(**LIBRARY_CASES)
+def test_hostile_libraries_through_show_and_audit(
+    played: tuple[Path, Path],
+    tmp_path_factory: pytest.TempPathFactory,
+    path: list[int],
+    value: Any,
+) -> None:
+    library_case(*played, tmp_path_factory.mktemp("lib"), path, value)
