@@ -183,3 +183,16 @@ def test_hostile_libraries_through_show_and_audit(
     value: Any,
 ) -> None:
     library_case(*played, tmp_path_factory.mktemp("lib"), path, value)
+
+
+def test_rules_show_prints_no_control_sequence_of_a_well_formed_library(tmp_path: Path) -> None:
+    from harecap.rules import LibrarySettings, Rule, RuleLibrary
+
+    rule = Rule(task_key="cut \x1b]0;owned\x07onion#", action_key="cut onion# \x1b[2J", support=3)
+    path = tmp_path / "lib.json"
+    RuleLibrary([rule], settings=LibrarySettings(env="robotouille")).save(path)
+    code, out, err = harecap("rules", "show", path)
+    assert code == 0, err
+    assert "onion#" in out
+    assert "\x1b" not in out
+    assert "\x07" not in out

@@ -12,6 +12,7 @@ from typing import Annotated
 
 import typer
 
+from harecap.cli.common import echo_text
 from harecap.cli.rules import Margin, MinSupport, OrderAware, app
 from harecap.rules import load_library
 from harecap.rules.calibrate import DEFAULT_SWEEP, RiskPoint, calibrate, risk_coverage
@@ -53,7 +54,7 @@ def calibrate_command(
     rules = [r for r in calibrated if r.checks]
     checks = sum(r.checks for r in rules)
     agree = sum(r.agree for r in rules)
-    typer.echo(
+    echo_text(
         f"{len(rules)} of {len(calibrated)} rules calibrated: {checks} checks, {agree} agreed "
         f"-> {out}"
     )
@@ -109,7 +110,7 @@ def risk_command(
         order_aware=order_aware,
         pool=pool,
     )
-    typer.echo("\n".join(risk_lines(points, confidence, pool)))
+    echo_text("\n".join(risk_lines(points, confidence, pool)))
     if json_out is not None:
         data = [
             {

@@ -45,6 +45,11 @@ def say_error(message: str, *, label: str = "error") -> None:
     )
 
 
+def echo_text(text: str) -> None:
+    """Print text that came from files or a server on stdout, control characters replaced."""
+    typer.echo(terminal_text(text))
+
+
 def print_report(
     report: Report,
     folder: Path,

@@ -15,6 +15,7 @@ from typing import Annotated
 import typer
 
 from harecap.cli import plans as plan_text
+from harecap.cli.common import echo_text
 from harecap.core import IdSyntax
 from harecap.errors import ConfigError
 from harecap.files import JSONTextError, loads_json, write_atomic
@@ -169,7 +170,7 @@ def learn(
         )
     library.save(out)
     stats = library.stats
-    typer.echo(
+    echo_text(
         f"{len(library)} rules ({len(library.task_keys)} task keys) -> {out}\n"
         f"episodes: {stats.get('episodes', 0)} ({stats.get('successful_episodes', 0)} successful)"
         f"; leaf events kept: {stats.get('kept_events', 0)} of {stats.get('leaf_events', 0)}"
@@ -180,9 +181,9 @@ def learn(
         if k.startswith(("rejected_", "skipped_")) and v
     ]
     if skipped:
-        typer.echo("not learned from: " + ", ".join(skipped))
+        echo_text("not learned from: " + ", ".join(skipped))
     if "plan_down_calls" in stats:
-        typer.echo(plan_text.learn_line(stats))
+        echo_text(plan_text.learn_line(stats))
 
 
 @app.command("show")
@@ -194,7 +195,7 @@ def show(
 
     Example: harecap rules show rules/robotouille.json --top 10
     """
-    typer.echo("\n".join(_describe(load_library(library_file), top)))
+    echo_text("\n".join(_describe(load_library(library_file), top)))
 
 
 def _describe(library: RuleLibrary, top: int) -> list[str]:
@@ -289,9 +290,9 @@ def ground(
         library, ids, min_support=min_support, margin=margin, order_aware=order_aware
     )
     decision = grounder.ground(task, _read_valid_actions(valid_actions))
-    typer.echo(decision.action if decision.action is not None else f"ABSTAIN: {decision.reason}")
+    echo_text(decision.action if decision.action is not None else f"ABSTAIN: {decision.reason}")
     if details:
-        typer.echo(json.dumps(dict(decision.details), indent=2, sort_keys=True))
+        echo_text(json.dumps(dict(decision.details), indent=2, sort_keys=True))
 
 
 @app.command("audit")
@@ -355,7 +356,7 @@ def audit(
         )
         lines += plan_text.audit_lines(plans, show_disagreements)
         data["plans"] = plans.to_dict()
-    typer.echo("\n".join(lines))
+    echo_text("\n".join(lines))
     if json_out is not None:
         write_atomic(json_out, json.dumps(data, indent=2) + "\n")
 
