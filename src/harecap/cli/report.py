@@ -50,6 +50,15 @@ def report(
         Path | None,
         typer.Option(help="A `harecap view` site folder: add a table linking episodes into it."),
     ] = None,
+    paper_model: Annotated[
+        str | None,
+        typer.Option(
+            "--paper-model",
+            help="Hold every group against this model's rows of the paper (qwen3.5-27b, "
+            "qwen3.5-9b, gemma4-26b; default: the paper's model each run's model name "
+            "matches, if any).",
+        ),
+    ] = None,
     markdown: Markdown = False,
 ) -> None:
     """Write the report's tables and plots to a folder and print its summary.
@@ -80,6 +89,7 @@ def report(
             prices=table,
             view=link,
             risk=risk_curves,
+            paper_model=paper_model,
         )
         files = write_report(built, out, plots=plots)
     except BaseException:

@@ -14,7 +14,7 @@ import io
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from harecap.errors import HarecapError
+from harecap.errors import ConfigError, HarecapError
 from harecap.escape import csv_cell
 from harecap.files import write_atomic
 from harecap.report.billing import Prices, billing_table
@@ -30,6 +30,7 @@ from harecap.report.group_tables import (
 from harecap.report.links import episodes_table
 from harecap.report.metrics import bootstrap_reduction
 from harecap.report.paired_tables import Pairs, cost_table, paired_tests_table
+from harecap.report.published import PAPER_MODELS, scoreboard_table
 from harecap.report.risk_curve import RiskCurveView
 from harecap.report.risk_table import with_risk
 from harecap.report.tables import Cell, Table
@@ -48,6 +49,7 @@ def build_report(
     prices: Prices | None = None,
     view: str | None = None,
     risk: RiskHook | None = None,
+    paper_model: str | None = None,
 ) -> Report:
     """Read the episodes under ``paths`` (and ``baselines``) and compute every table.
 
@@ -63,7 +65,17 @@ def build_report(
         risk: Computes risk-coverage curves from the episodes read
             (:func:`harecap.runs.risk.risk_curves`: it replays libraries, which a report
             does not read itself); adds their table and plot.
+        paper_model: The paper's model to hold every group against (one of
+            :data:`~harecap.report.published.PAPER_MODELS`); by default each group is held
+            against the paper's model its own model's name matches, if any.
+
+    Raises:
+        ConfigError: ``paper_model`` is not one of the paper's models.
     """
+    if paper_model is not None and paper_model not in PAPER_MODELS:
+        raise ConfigError(
+            f"--paper-model {paper_model}: the paper's models are {', '.join(PAPER_MODELS)}"
+        )
     episodes = read_episodes(run_dirs([*paths, *baselines]))
     groups = group_episodes(episodes, baseline_paths=baselines)
     comparisons = compare(groups)
@@ -88,6 +100,11 @@ def build_report(
         paired_tests_table(comparisons),
         endings_table(groups),
     )
+    scoreboard = scoreboard_table(
+        groups, comparisons, model=paper_model, resamples=resamples, seed=seed
+    )
+    if scoreboard is not None:
+        tables = (*tables, scoreboard)
     if view is not None:
         tables = (*tables, episodes_table(comparisons, view))
     if simulated:
