@@ -414,11 +414,13 @@ def test_a_server_rejecting_json_mode_gets_the_call_again_without_it(
     assert second.json_mode_dropped
 
 
-def test_json_mode_fallback_needs_a_retry_left(serve: StartServer, client: MakeClient) -> None:
+def test_json_mode_fallback_is_counted_but_takes_no_retry(
+    serve: StartServer, client: MakeClient
+) -> None:
     server = serve([Step(content="{}")], repeat_last=True, reject_fields=["response_format"])
-    with pytest.raises(LLMError, match=r"set model\.json_mode: false or raise model\.max_retries"):
-        client(server, json_mode=True, max_retries=0).complete(HI)
-    assert len(server.chat_requests) == 1
+    completion = client(server, json_mode=True, max_retries=0).complete(HI)
+    assert (completion.text, completion.retries) == ("{}", 1)
+    assert len(server.chat_requests) == 2
 
 
 def test_json_mode_is_kept_when_the_server_accepts_it(

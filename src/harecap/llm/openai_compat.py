@@ -248,21 +248,15 @@ class OpenAICompatModel:
     def _post_with_fallback(self, body: dict[str, Any], budget: _Budget) -> tuple[bytes, bool]:
         """POST ``body``; if the server refuses it and it asks for JSON mode, once more without.
 
-        The second request is one of the call's retries. Returns the body and whether JSON mode
-        was dropped for this call.
+        The second request is counted in the call's ``retries`` but takes none of its budget:
+        it happens once in a model's life, and is a different request, not a repeat. Returns the
+        body and whether JSON mode was dropped for this call.
         """
         try:
             return self._post(body, budget), False
-        except _Refused as refused:
-            if not budget.left:
-                raise LLMError(
-                    f"{refused} (the server may not support response_format; no retry left to "
-                    "send the request without it: set model.json_mode: false or raise "
-                    "model.max_retries)",
-                    status=refused.status,
-                ) from None
+        except _Refused:
             del body["response_format"]
-            raw = self._post(body, budget)
+            raw = self._post(body, budget, fallback=True)
             if not self._json_refused:
                 _log.warning(
                     "%s rejected response_format json_object; sending requests without it",
@@ -271,7 +265,7 @@ class OpenAICompatModel:
             self._json_refused = True
             return raw, True
 
-    def _post(self, body: Mapping[str, Any], budget: _Budget) -> bytes:
+    def _post(self, body: Mapping[str, Any], budget: _Budget, *, fallback: bool = False) -> bytes:
         """POST through the SDK, which retries within what is left of ``budget``.
 
         Every request the SDK sends is charged to ``budget``, so a call sends at most
@@ -280,7 +274,7 @@ class OpenAICompatModel:
         import httpx2  # both already imported by _build_client
         import openai
 
-        budget.start()
+        budget.start(free=fallback)
         client = self._client
         if budget.left != self.config.max_retries:
             client = client.with_options(max_retries=budget.left)
@@ -366,9 +360,13 @@ class _Budget:
         self.sent = 0
         """Requests sent so far."""
 
-    def start(self) -> None:
-        """Before a request: every request after the first is a retry and takes one."""
-        if self.sent:
+    def start(self, *, free: bool = False) -> None:
+        """Before a request: every request after the first is a retry and takes one.
+
+        ``free``: the request without ``response_format`` after a refusal of JSON mode, which
+        is counted but takes no retry.
+        """
+        if self.sent and not free:
             self.left -= 1
 
     def charge(self, retries_taken: int) -> None:
