@@ -78,3 +78,16 @@ class RunStopped(HarecapError):
 
 class TrajectoryError(HarecapError):
     """A trajectory file is corrupt or of an unknown version."""
+
+
+class LinkRefused(ConfigError):
+    """A file or folder a run would write is a symbolic link; runs never write through links."""
+
+
+class WriteFailed(HarecapError):
+    """Writing a run's files failed in a way that repeats (disk full, read-only); the run stopped.
+
+    Finished episodes are kept; a resume after the cause is fixed goes on where it stopped.
+    """
+
+    exit_code = 3

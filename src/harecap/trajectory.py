@@ -10,16 +10,18 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Annotated, Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from harecap.core import ActionSource, Completion, Message, Usage
 from harecap.errors import TrajectoryError
+from harecap.files import append_whole, open_inside
 
 _log = logging.getLogger(__name__)
 
@@ -511,21 +513,35 @@ class Recorder:
 
 
 class JsonlRecorder(Recorder):
-    """Append events to one episode file, one line each, flushed at once (crash-safe)."""
+    """Append events to one episode file, one whole line each, at once (crash-safe).
 
-    def __init__(self, path: Path) -> None:
+    Each line goes to the operating system in one write; a failed write leaves the file as it
+    was (:func:`harecap.files.append_whole`). The file is not opened through a link, and with
+    ``root`` (the run directory) no folder between ``root`` and it may be a link either.
+    """
+
+    def __init__(self, path: Path, *, root: Path | None = None) -> None:
         super().__init__()
-        path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
-        self._file: IO[str] = path.open("a", encoding="utf-8")
+        base = root if root is not None else path.parent
+        self._fd: int | None = open_inside(
+            base, path.relative_to(base).as_posix(), os.O_WRONLY | os.O_APPEND | os.O_CREAT
+        )
 
     def record(self, event: Event) -> None:
         super().record(event)
-        self._file.write(to_line(event))
-        self._file.flush()
+        if self._fd is None:
+            raise ValueError(f"{self.path}: the recorder is closed")
+        try:
+            append_whole(self._fd, to_line(event).encode("utf-8"))
+        except OSError as e:
+            e.filename = str(self.path)
+            raise
 
     def close(self) -> None:
-        self._file.close()
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
+            os.close(fd)
 
 
 def to_line(event: Event) -> str:

@@ -17,9 +17,10 @@ import pytest
 from harecap.core import CallContext, Completion, Message
 from harecap.errors import LLMError, RunStopped
 from harecap.runs.doubles import WalkEnv, WalkModel, walk_components, walk_tasks
-from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.layout import RunDir
 from harecap.runs.lock import LOCK_NAME, RunLocked
 from harecap.runs.runner import run_suite
+from tests.runs.failing_writes import fail_writes
 from tests.runs.test_executors import walk_cfg
 from tests.runs.test_runner import components, make_cfg
 
@@ -122,19 +123,17 @@ def test_errors_that_are_not_the_servers_do_not_stop_the_run(tmp_path: Path) -> 
     assert [r.status for r in results] == ["error"] * 7  # recorded, and every one was played
 
 
-class FullDiskRunDir(RunDir):
-    """A run directory whose disk fills up when the row of one episode is written."""
+def test_a_file_error_while_recording_stays_within_the_episode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    denied = OSError(errno.EACCES, "Permission denied")  # of one file: the next one may work
+    run_dir = RunDir(tmp_path / "run")
 
-    def append_result(self, result: EpisodeResult) -> None:
-        if result.task_id == "walk/1":
-            raise OSError(errno.ENOSPC, "No space left on device", str(self.results_path))
-        super().append_result(result)
+    def refused(path: str, data: bytes) -> bool:  # the trajectory of walk/2, the row of walk/1
+        row_of_walk_1 = path.endswith("results.jsonl") and b'"task_id":"walk/1"' in data
+        return path.endswith("walk__2.jsonl") or row_of_walk_1
 
-
-def test_a_file_error_while_recording_stays_within_the_episode(tmp_path: Path) -> None:
-    run_dir = FullDiskRunDir(tmp_path / "run")
-    run_dir.episodes_dir.mkdir(parents=True)
-    run_dir.episode_path("walk/2").symlink_to(tmp_path / "gone" / "x.jsonl")  # cannot be opened
+    fail_writes(monkeypatch, denied, to=refused)
     results = run_suite(make_cfg(), run_dir, workers=1, components=components(walk_tasks(4)))
     assert [r.status for r in results] == ["done", "error", "error", "done"]
     assert "results row not written" in (results[1].error or "")
@@ -155,11 +154,11 @@ def test_a_torn_non_utf8_trajectory_does_not_block_resume(tmp_path: Path) -> Non
 
 @pytest.mark.parametrize("executor", ["thread", "process"])
 def test_a_trajectory_that_cannot_be_written_is_an_errored_episode_in_every_executor(
-    tmp_path: Path, executor: str
+    tmp_path: Path, executor: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     run_dir = RunDir(tmp_path / "run")
-    run_dir.episodes_dir.mkdir(parents=True)
-    run_dir.episode_path("walk/2").symlink_to(tmp_path / "gone" / "x.jsonl")  # cannot be opened
+    denied = OSError(errno.EACCES, "Permission denied")
+    fail_writes(monkeypatch, denied, to=lambda path, _: path.endswith("walk__2.jsonl"))
     cfg = walk_cfg(executor=executor)
     results = run_suite(cfg, run_dir, factory=walk_components, workers=2)
     assert [r.status for r in results] == ["done", "done", "error", "error", "done", "done"]

@@ -6,12 +6,15 @@
 ├── results.jsonl        one EpisodeResult per finished episode; append-only (latest line wins)
 ├── episodes/<id>.jsonl  the trajectory of one episode (trajectory format v1)
 ├── interrupted/         partial trajectories of killed episodes, moved aside before a redo
-└── replaced/            finished trajectories replaced by ``--no-resume`` or ``--retry-errors``
+├── replaced/            finished trajectories replaced by ``--no-resume`` or ``--retry-errors``
+└── damaged/             results tables with damaged rows, kept when they were rebuilt
 ```
 
 Only ``manifest.json`` is ever rewritten, and always atomically (write a temporary file, then
-rename). Everything else is appended to or moved, never edited in place, so a crash at any moment
-leaves every finished episode intact.
+rename); a damaged ``results.jsonl`` is rebuilt from the trajectories the same way. Everything
+else is appended to or moved, never edited in place, so a crash at any moment leaves every
+finished episode intact. Rows are appended whole or not at all, and nothing is written through
+a symbolic link inside the directory.
 """
 
 from __future__ import annotations
@@ -21,15 +24,33 @@ import json
 import os
 import re
 import threading
+from collections import Counter
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from harecap.errors import ConfigError, TrajectoryError
-from harecap.files import write_atomic
-from harecap.trajectory import EpisodeEnd, EpisodeStart, Termination, read_text
+from harecap.errors import ConfigError, HarecapError, LinkRefused, TrajectoryError, WriteFailed
+from harecap.files import (
+    append_whole,
+    is_link_below,
+    link_refused,
+    open_inside,
+    repeats,
+    write_atomic_bytes,
+)
+from harecap.trajectory import (
+    Deviation,
+    Episode,
+    EpisodeEnd,
+    EpisodeStart,
+    Event,
+    JsonlRecorder,
+    Termination,
+    read_episode,
+)
 
 ResultStatus = Literal["done", "error", "not_run"]
 """``done``: the episode ended for a reason of its own (success or not); ``error``: it raised an
@@ -155,11 +176,18 @@ class Manifest(BaseModel):
 
 
 class RunDir:
-    """Paths and files of one run directory; appends to ``results.jsonl`` are thread-safe."""
+    """Paths and files of one run directory; appends to ``results.jsonl`` are thread-safe.
+
+    Nothing is written through a symbolic link inside the directory (:meth:`check_links` and
+    :func:`harecap.files.open_inside`), and the first write failure that would repeat (disk
+    full, read-only file system) is kept in :attr:`failure` so that the run stops scheduling.
+    """
 
     def __init__(self, root: Path) -> None:
         self.root = root
         self._lock = threading.Lock()
+        self.failure: OSError | None = None
+        """The first write failure that repeats, or a refused link; ``None`` while all is well."""
 
     def __repr__(self) -> str:
         return f"RunDir({str(self.root)!r})"
@@ -184,82 +212,326 @@ class RunDir:
         """``path`` relative to the run directory, with ``/`` separators."""
         return path.relative_to(self.root).as_posix()
 
+    # -- links and write failures --------------------------------------------------------------
+
+    def check_links(self) -> None:
+        """Refuse a run directory in which a file or folder a run writes is a symbolic link.
+
+        Raises:
+            LinkRefused: One line naming the link (its target is not read).
+        """
+        for name in (*_WRITTEN, *_FOLDERS):
+            if (link := is_link_below(self.root, self.root / name)) is not None:
+                raise self._refused(link)
+        for folder in _FOLDERS:
+            path = self.root / folder
+            if path.is_dir():
+                for entry in sorted(path.iterdir()):
+                    if entry.is_symlink():
+                        raise self._refused(entry)
+
+    def note_failure(self, error: OSError) -> None:
+        """Keep ``error`` as :attr:`failure` if it would repeat (or is a refused link)."""
+        if repeats(error) or link_refused(error):
+            with self._lock:
+                self.failure = self.failure or error
+
+    def failure_error(self, *, not_started: int) -> HarecapError:
+        """The error that ends a run stopped by :attr:`failure` (exit 3; 2 for a link)."""
+        error = self.failure
+        assert error is not None
+        if link_refused(error):
+            return self._refused(Path(error.filename or self.root))
+        return WriteFailed(
+            f"stopped: writing {error.filename or self.root} failed ({error.strerror}); "
+            f"{not_started} episodes not started. Finished episodes are kept in {self.root}: "
+            "free space on its disk (or fix the file system), then rerun the same command to "
+            "resume"
+        )
+
+    def _refused(self, link: Path) -> LinkRefused:
+        return LinkRefused(
+            f"{link} is a symbolic link inside the run directory {self.root}; a run never "
+            "writes through links: replace it with the file or folder itself (or remove it), "
+            "or play into another directory with -o"
+        )
+
+    def _open(self, path: Path, flags: int) -> int:
+        try:
+            return open_inside(self.root, self.relative(path), flags)
+        except OSError as e:
+            if link_refused(e):
+                raise self._refused(Path(e.filename or path)) from None
+            raise
+
     # -- manifest ------------------------------------------------------------------------------
 
     def read_manifest(self) -> Manifest | None:
         """The manifest, or ``None`` when the directory holds no run yet."""
-        if not self.manifest_path.exists():
+        data = self._read_bytes(self.manifest_path)
+        if data is None:
             return None
         try:
-            return Manifest.model_validate_json(self.manifest_path.read_text(encoding="utf-8"))
-        except ValidationError as e:
+            return Manifest.model_validate_json(data.decode("utf-8"))
+        except (ValidationError, UnicodeDecodeError) as e:
             raise ConfigError(f"{self.manifest_path}: not a harecap run manifest ({e})") from None
 
     def write_manifest(self, manifest: Manifest) -> None:
         """Replace the manifest atomically."""
         text = json.dumps(manifest.model_dump(mode="json"), indent=2, sort_keys=False) + "\n"
-        write_atomic(self.manifest_path, text)
+        self._write_atomic(self.manifest_path, text.encode("utf-8"))
 
     # -- results -------------------------------------------------------------------------------
 
     def read_results(self) -> dict[tuple[str, int], EpisodeResult]:
-        """The latest row per episode. A torn last line (the writer was killed) is ignored."""
-        if not self.results_path.exists():
-            return {}
-        *lines, tail = read_text(self.results_path, what="results table").split("\n")
-        latest: dict[tuple[str, int], EpisodeResult] = {}
+        """The latest valid row per episode (damaged rows and a torn last row are left out).
+
+        :meth:`scan_results` says what was left out; a run rebuilds a damaged table from the
+        trajectories before it plays (:meth:`rebuild_results`).
+        """
+        return self.scan_results().latest
+
+    def scan_results(self) -> ResultsScan:
+        """Every valid row of ``results.jsonl`` and what is wrong with the other lines.
+
+        Raises:
+            LinkRefused: ``results.jsonl`` is a symbolic link (it is not read).
+        """
+        data = self._read_bytes(self.results_path)
+        if data is None:
+            return ResultsScan(rows=(), problems=())
+        *lines, tail = data.split(b"\n")
+        rows: list[EpisodeResult] = []
+        problems: list[str] = []
         for number, line in enumerate(lines, start=1):
             if line.strip():
-                result = _parse_result(line, where=f"{self.results_path}:{number}")
-                latest[result.key] = result
-        del tail  # an unterminated last line was being written when the process died
-        return latest
+                row = parse_row(line)
+                if isinstance(row, EpisodeResult):
+                    rows.append(row)
+                else:
+                    problems.append(f"line {number} {row}")
+        if tail.strip():  # the writer stopped mid-row
+            problems.append(f"line {len(lines) + 1} (the last) is torn (no end of line)")
+        return ResultsScan(rows=tuple(rows), problems=tuple(problems))
+
+    def rebuild_results(self, scan: ResultsScan) -> str:
+        """Rewrite ``results.jsonl`` atomically from the trajectories; return what it did.
+
+        The finished trajectories in ``episodes/`` are the source of truth: each gives its row.
+        Of the old valid rows, ``not_run`` rows and rows of episodes whose trajectory could not
+        be written (no episode file) are kept; a ``done`` or ``error`` row whose trajectory is
+        missing or unfinished is dropped (a resume plays the episode). The old file is kept as
+        ``damaged/results.<n>.jsonl``.
+        """
+        rebuilt = dict(scan.latest)
+        from_files = self._finished_trajectories()
+        for key, row in list(rebuilt.items()):
+            if key in from_files:
+                rebuilt[key] = from_files[key]
+            elif row.status != "not_run" and row.episode_file:
+                del rebuilt[key]
+        for key, row in from_files.items():
+            rebuilt.setdefault(key, row)
+        kept = self._keep_damaged()
+        text = "".join(row.model_dump_json() + "\n" for row in rebuilt.values())
+        self._write_atomic(self.results_path, text.encode("utf-8"))
+        dropped = len(scan.latest) - sum(key in rebuilt for key in scan.latest)
+        return (
+            f"{self.results_path}: {'; '.join(scan.problems)}. Rebuilt it from the trajectories "
+            f"in {self.episodes_dir} ({len(from_files)} finished): {len(rebuilt)} rows, "
+            f"{dropped} rows without a finished trajectory dropped (a resume plays them); the "
+            f"old file is kept as {kept}"
+        )
 
     def repair_results(self) -> None:
         """Cut a torn last line off ``results.jsonl`` so that appends start on a fresh line."""
-        path = self.results_path
-        if not path.exists():
-            return
-        data = path.read_bytes()
+        data = self._read_bytes(self.results_path)
         if data and not data.endswith(b"\n"):
-            with path.open("r+b") as f:
-                f.truncate(data.rfind(b"\n") + 1)
-                f.flush()
-                os.fsync(f.fileno())
+            fd = self._open(self.results_path, os.O_RDWR)
+            try:
+                os.ftruncate(fd, data.rfind(b"\n") + 1)
+                os.fsync(fd)
+            finally:
+                os.close(fd)
 
     def append_result(self, result: EpisodeResult) -> None:
-        """Append one row and hand it to the operating system before returning.
+        """Append one row, whole or not at all, and hand it to the operating system.
 
-        Like trajectory lines, rows are flushed but not fsync'ed: they survive the process being
-        killed at any moment; after a crash of the machine itself, a row lost with the page
-        cache is rebuilt from its trajectory on resume (if that survived) or the episode is
-        played again.
+        The row goes in one write; if that fails the file is cut back to its last whole row
+        (:func:`harecap.files.append_whole`). Like trajectory lines, rows are not fsync'ed: they
+        survive the process being killed at any moment; after a crash of the machine itself, a
+        row lost with the page cache is rebuilt from its trajectory on resume (if that
+        survived) or the episode is played again.
+
+        Raises:
+            OSError: The row was not written (the file holds none of it, unless the error is a
+                :class:`~harecap.files.PartialWrite`); ``filename`` is the results file.
+            LinkRefused: ``results.jsonl`` is a symbolic link.
         """
-        line = result.model_dump_json() + "\n"
-        with self._lock:
-            self.root.mkdir(parents=True, exist_ok=True)
-            with self.results_path.open("a", encoding="utf-8") as f:
-                f.write(line)
+        line = (result.model_dump_json() + "\n").encode("utf-8")
+        try:
+            with self._lock:
+                fd = self._open(self.results_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
+                try:
+                    append_whole(fd, line)
+                finally:
+                    os.close(fd)
+        except OSError as e:
+            e.filename = str(self.results_path)
+            self.note_failure(e)
+            raise
 
     # -- trajectories --------------------------------------------------------------------------
 
-    def set_aside(self, path: Path, *, folder: Literal["interrupted", "replaced"]) -> Path:
+    def recorder(self, task_id: str, sample_index: int = 0) -> JsonlRecorder:
+        """A recorder of the episode's trajectory; its write failures are noted in the run.
+
+        Raises:
+            OSError: The file cannot be opened (a link: ``errno.ELOOP``).
+        """
+        path = self.episode_path(task_id, sample_index)
+        try:
+            return _RunRecorder(self, path)
+        except OSError as e:
+            self.note_failure(e)
+            raise
+
+    def write_episode(self, path: Path, text: str) -> None:
+        """Write a whole trajectory file atomically (executors that get it at the end)."""
+        try:
+            write_atomic_bytes(path, text.encode("utf-8"), root=self.root)
+        except OSError as e:
+            self.note_failure(e)
+            raise
+
+    def set_aside(
+        self, path: Path, *, folder: Literal["interrupted", "replaced", "damaged"]
+    ) -> Path:
         """Move an episode file out of ``episodes/`` (never delete it); return its new path."""
         target_dir = self.root / folder
+        if (link := is_link_below(self.root, target_dir)) is not None:
+            raise self._refused(link)
         target_dir.mkdir(parents=True, exist_ok=True)
         stem = path.name.removesuffix(".jsonl")
         n = 1
-        while (target := target_dir / f"{stem}.{n}.jsonl").exists():
+        while (target := target_dir / f"{stem}.{n}.jsonl").exists() or target.is_symlink():
             n += 1
         path.replace(target)
         return target
 
+    def _finished_trajectories(self) -> dict[tuple[str, int], EpisodeResult]:
+        """The row of every finished trajectory in ``episodes/`` that is where its key says."""
+        rows: dict[tuple[str, int], EpisodeResult] = {}
+        if not self.episodes_dir.is_dir():
+            return rows
+        for path in sorted(self.episodes_dir.glob("*.jsonl")):
+            if path.is_symlink() or not path.is_file():
+                continue
+            try:
+                episode = read_episode(path)
+            except (TrajectoryError, OSError):
+                continue
+            start, end = episode.start, episode.end
+            if end is None or self.episode_path(start.task_id, start.sample_index) != path:
+                continue
+            row = EpisodeResult.of(
+                start, end, episode_file=self.relative(path), deviations=_deviations(episode)
+            )
+            rows[row.key] = row
+        return rows
 
-def _parse_result(line: str, *, where: str) -> EpisodeResult:
+    def _keep_damaged(self) -> Path:
+        data = self._read_bytes(self.results_path) or b""
+        folder = self.root / "damaged"
+        n = 1
+        while (target := folder / f"results.{n}.jsonl").exists() or target.is_symlink():
+            n += 1
+        self._write_atomic(target, data)
+        return target
+
+    def _read_bytes(self, path: Path) -> bytes | None:
+        """The bytes of a file of the run (``None`` if missing), not read through a link."""
+        try:
+            fd = self._open(path, os.O_RDONLY)
+        except FileNotFoundError:
+            return None
+        with os.fdopen(fd, "rb") as f:
+            return f.read()
+
+    def _write_atomic(self, path: Path, data: bytes) -> None:
+        try:
+            write_atomic_bytes(path, data, root=self.root)
+        except OSError as e:
+            if link_refused(e):
+                raise self._refused(Path(e.filename or path)) from None
+            raise
+
+
+_WRITTEN = ("manifest.json", "results.jsonl", "run.lock")
+_FOLDERS = ("episodes", "interrupted", "replaced", "damaged")
+
+
+@dataclass(frozen=True, slots=True)
+class ResultsScan:
+    """What :meth:`RunDir.scan_results` found: the valid rows in file order, and the problems."""
+
+    rows: tuple[EpisodeResult, ...]
+    problems: tuple[str, ...]
+    """One phrase per bad line: ``line 3 is not JSON``, ``line 9 (the last) is torn ...``."""
+
+    @property
+    def latest(self) -> dict[tuple[str, int], EpisodeResult]:
+        """The latest valid row per episode."""
+        return {row.key: row for row in self.rows}
+
+
+def parse_row(line: bytes) -> EpisodeResult | str:
+    r"""One results row, or what is wrong with the line (a phrase that quotes none of it).
+
+    >>> parse_row(b'{"task_id": "t", "status": "done", "termination": "goal"}').task_id
+    't'
+    >>> parse_row(b"\xff"), parse_row(b"{"), parse_row(b"NaN")
+    ('is not UTF-8 text', 'is not JSON', 'is not JSON')
+    >>> parse_row(b'{"task_id": "t", "status": "won", "termination": "goal"}')
+    "is not a results row (field 'status': Input should be 'done', 'error' or 'not_run')"
+    """
     try:
-        return EpisodeResult.model_validate_json(line)
+        text = line.decode("utf-8")
+    except UnicodeDecodeError:
+        return "is not UTF-8 text"
+    try:
+        data = json.loads(text, parse_constant=_no_constant)
+    except (ValueError, RecursionError):
+        return "is not JSON"
+    try:
+        return EpisodeResult.model_validate(data)
     except ValidationError as e:
-        raise TrajectoryError(f"{where}: invalid results row: {e}") from None
+        first = e.errors(include_url=False, include_input=False)[0]
+        field = ".".join(str(part) for part in first["loc"]) or "the row"
+        return f"is not a results row (field {field!r}: {first['msg']})"
+
+
+def _no_constant(name: str) -> float:
+    raise ValueError(f"{name} is not JSON")
+
+
+def _deviations(episode: Episode) -> dict[str, int]:
+    return dict(Counter(e.name for e in episode.events if isinstance(e, Deviation)))
+
+
+class _RunRecorder(JsonlRecorder):
+    """A trajectory recorder that notes its write failures in the run (so the run can stop)."""
+
+    def __init__(self, run_dir: RunDir, path: Path) -> None:
+        self._run_dir = run_dir
+        super().__init__(path, root=run_dir.root)
+
+    def record(self, event: Event) -> None:
+        try:
+            super().record(event)
+        except OSError as e:
+            self._run_dir.note_failure(e)
+            raise
 
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]")

@@ -20,7 +20,8 @@ from contextlib import contextmanager
 from datetime import UTC, datetime
 from pathlib import Path
 
-from harecap.errors import ConfigError
+from harecap.errors import ConfigError, LinkRefused
+from harecap.files import append_whole, link_refused, open_inside
 
 _log = logging.getLogger(__name__)
 
@@ -77,7 +78,15 @@ def _acquire(path: Path) -> None:
 def _create(path: Path, text: str) -> bool:
     """Create ``path`` holding ``text``, atomically; False when it already exists."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
+    tmp.unlink(missing_ok=True)  # left by a process of the same pid that died
+    fd = open_inside(path.parent, tmp.name, os.O_WRONLY | os.O_CREAT | os.O_EXCL)
+    try:
+        append_whole(fd, text.encode("utf-8"))
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        os.close(fd)
     try:
         os.link(tmp, path)  # fails if the lock exists; never shows a half-written lock
         return True
@@ -89,10 +98,17 @@ def _create(path: Path, text: str) -> bool:
 
 def _read(path: Path) -> dict[str, object] | None:
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        with os.fdopen(open_inside(path.parent, path.name, os.O_RDONLY), "rb") as f:
+            data = json.loads(f.read().decode("utf-8"))
     except FileNotFoundError:
         return None
-    except (OSError, ValueError):
+    except OSError as e:
+        if link_refused(e):
+            raise LinkRefused(
+                f"{path} is a symbolic link; a run never writes through links: remove it"
+            ) from None
+        return {"pid": "?", "host": "?", "started_at": "?", "torn": True}
+    except ValueError:  # torn, or not UTF-8
         return {"pid": "?", "host": "?", "started_at": "?", "torn": True}
     return data if isinstance(data, dict) else {"pid": "?", "host": "?", "torn": True}
 

@@ -22,6 +22,7 @@ from harecap.core import (
     Task,
 )
 from harecap.errors import ConfigError, RunStopped, TrajectoryError
+from harecap.files import PartialWrite
 from harecap.runs.components import Components
 from harecap.runs.compose import build_components
 from harecap.runs.episode import deviation_counts
@@ -125,6 +126,7 @@ def _run(
 ) -> list[EpisodeResult]:
     keys = _episodes(cfg, components)
     check_unique_filenames((task.id, k) for task, k in keys)
+    run_dir.check_links()
     if components.preflight is not None and _anything_to_play(run_dir, keys, options):
         components.preflight()
     check_output_folder(run_dir.root, what="run", run_dir_ok=True)
@@ -156,15 +158,21 @@ def _run_locked(
     previous = run_dir.read_results()
     results: dict[tuple[str, int], EpisodeResult] = {}
     pending: list[tuple[Task, int]] = []
-    for task, k in keys:
-        done = _already_done(
-            run_dir, task, k, previous, retry_errors=options.retry_errors, redo=not options.resume
-        )
-        if done is not None:
-            results[done.key] = done
-            meter.add_resumed(done)
-        else:
-            pending.append((task, k))
+    try:
+        for task, k in keys:
+            done = _already_done(
+                run_dir, task, k, previous, retry_errors=options.retry_errors,
+                redo=not options.resume,
+            )  # fmt: skip
+            if done is not None:
+                results[done.key] = done
+                meter.add_resumed(done)
+            else:
+                pending.append((task, k))
+    except OSError:
+        if run_dir.failure is None:
+            raise
+        raise run_dir.failure_error(not_started=len(keys) - len(results)) from None
 
     meter.start()
     try:
@@ -201,7 +209,9 @@ def _prepare(
             f"now {components.library_hash}); its episodes would mix two libraries. Choose "
             "another output directory with -o, or pass --force to add to it"
         )
-    run_dir.repair_results()
+    scan = run_dir.scan_results()
+    if scan.problems:
+        _log.warning("%s", run_dir.rebuild_results(scan))
     session = Session(
         started_at=_now(),
         command=list(command if command is not None else sys.argv),
@@ -298,7 +308,13 @@ def _play_all(
     try:
         running = 0
         while queue or running:
-            while queue and running < options.workers and not _capped(cfg, meter) and not stop:
+            while (
+                queue
+                and running < options.workers
+                and not _capped(cfg, meter)
+                and not stop
+                and run_dir.failure is None
+            ):
                 task, k = queue.pop()
                 executor.submit(task, k)
                 running += 1
@@ -315,6 +331,8 @@ def _play_all(
         executor.close(cancel=True)
         raise
     executor.close()
+    if run_dir.failure is not None:
+        raise run_dir.failure_error(not_started=len(queue))
     if stop is not None:
         raise RunStopped(
             f"stopped: {streak.stop_after} episodes in a row failed with the same server error "
@@ -336,9 +354,14 @@ def _write_row(run_dir: RunDir, meter: RunMeter, result: EpisodeResult) -> Episo
     try:
         run_dir.append_result(result)
     except OSError as e:
+        what = (
+            "was cut short and part of it may be left (a resume rebuilds the table)"
+            if isinstance(e, PartialWrite)
+            else "was not written (none of it is in the file)"
+        )
         _log.warning(
-            "%s: the row of %s was not written (%s); a resume rebuilds it from the trajectory "
-            "or plays the episode again", run_dir.results_path, result.task_id, e,
+            "%s: the row of %s %s: %s; a resume rebuilds it from the trajectory or plays the "
+            "episode again", run_dir.results_path, result.task_id, what, e.strerror,
         )  # fmt: skip
         result = result.model_copy(
             update={"status": "error", "error": f"results row not written: {e}"}

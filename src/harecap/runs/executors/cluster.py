@@ -25,7 +25,6 @@ from typing import Any
 from harecap.config import RunConfig
 from harecap.core import Task
 from harecap.errors import ConfigError
-from harecap.files import write_atomic
 from harecap.runs.executors import ComponentFactory, Setup
 from harecap.runs.executors.episodes import BoundedModel, EnvPool, play_one, record_error
 from harecap.runs.layout import EpisodeResult
@@ -153,6 +152,6 @@ class RayExecutor:
                 running.started,
             )
             lines = [to_line(event) for event in recorder.events]
-        write_atomic(path, "".join(lines))
+        run_dir.write_episode(path, "".join(lines))
         self._setup.meter.add_calls(result.n_calls, result.total_tokens)
         return result.model_copy(update={"episode_file": run_dir.relative(path)})

@@ -158,7 +158,7 @@ class ProcessExecutor:
                 return
             try:
                 if episode.recorder is None:
-                    episode.recorder = JsonlRecorder(self._setup.run_dir.episode_path(*key))
+                    episode.recorder = self._setup.run_dir.recorder(*key)
                 episode.recorder.record(event)
             except OSError as e:  # the episode boundary: its row says so, the run goes on
                 episode.write_error = e
@@ -193,9 +193,7 @@ class ProcessExecutor:
                 episodes = [(key, self._open.pop(key)) for key in lost if key in self._open]
                 self._workers[index] = self._start_worker()
             for (task_id, k), episode in episodes:
-                recorder = episode.recorder or JsonlRecorder(
-                    self._setup.run_dir.episode_path(task_id, k)
-                )
+                recorder = episode.recorder or self._setup.run_dir.recorder(task_id, k)
                 result = record_error(
                     recorder,
                     episode.task,

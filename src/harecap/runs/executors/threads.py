@@ -8,7 +8,6 @@ from harecap.core import Task
 from harecap.runs.executors import Setup
 from harecap.runs.executors.episodes import EnvPool, play_one, unrecorded
 from harecap.runs.layout import EpisodeResult
-from harecap.trajectory import JsonlRecorder
 
 
 class ThreadExecutor:
@@ -43,7 +42,7 @@ class ThreadExecutor:
         setup = self._setup
         path = setup.run_dir.episode_path(task.id, sample_index)
         try:
-            recorder = JsonlRecorder(path)
+            recorder = setup.run_dir.recorder(task.id, sample_index)
         except OSError as e:  # the trajectory cannot even be opened: an errored episode
             return unrecorded(task, sample_index, e, path)
         result = play_one(
