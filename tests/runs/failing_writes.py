@@ -26,12 +26,16 @@ def fail_writes(
     failed: list[str] = []
     real = os.write
 
+    cut_short: list[str] = []  # the path of a short write: the rest of that line fails
+
     def write(fd: int, data: bytes) -> int:
         path = str(Path(f"/proc/self/fd/{fd}").readlink())
-        if not to(path, data):
+        if path in cut_short:
+            cut_short.remove(path)
+        elif not to(path, data):
             return real(fd, data)
-        if after_bytes and not failed and len(data) > after_bytes:
-            failed.append(path)
+        elif after_bytes and not failed and len(data) > after_bytes:
+            cut_short.append(path)
             return real(fd, data[:after_bytes])
         failed.append(path)
         raise error

@@ -127,6 +127,7 @@ def _run(
     keys = _episodes(cfg, components)
     check_unique_filenames((task.id, k) for task, k in keys)
     run_dir.check_links()
+    run_dir.failure = None  # a new session: the disk may have room again
     if components.preflight is not None and _anything_to_play(run_dir, keys, options):
         components.preflight()
     check_output_folder(run_dir.root, what="run", run_dir_ok=True)
