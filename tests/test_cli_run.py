@@ -134,7 +134,7 @@ def test_run_writes_a_run_directory_resumes_and_reports(
     out = tmp_path / "run"
     result = runner.invoke(app, run_args(server, robotouille_data, "-o", str(out)))
     assert result.exit_code == 0, result.output
-    assert "recap on robotouille/synchronous: 3 episodes, 0 solved (0.0%), 0 errors" in (
+    assert "recap on robotouille/synchronous: done 3/3 · solved 0 (0.0%) · errors 0 · left 0" in (
         result.stdout
     )
     assert f"report: harecap report {out}" in result.stdout

@@ -86,7 +86,7 @@ def test_one_errored_episode_makes_the_exit_code_1(
         done = harecap(*args(server.base_url, robotouille_data, out, "--limit", "3",
                              model="scripted-model"))  # fmt: skip
     assert done.code == 1, done.err
-    assert "3 episodes, 0 solved (0.0%), 1 errors" in done.out
+    assert "done 3/3 · solved 0 (0.0%) · errors 1 · left 0" in done.out
     rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
     assert [r["status"] for r in rows] == ["error", "done", "done"]
 
@@ -112,7 +112,7 @@ def test_a_server_that_goes_away_stops_the_run_and_retry_errors_finishes_it(
         again = harecap(*args(server.base_url, robotouille_data, out, "--limit", "8",
                               "--retry-errors", model="scripted-model"))  # fmt: skip
     assert again.code == 0, again.err
-    assert "8 episodes, 0 solved (0.0%), 0 errors" in again.out
+    assert "done 8/8 · solved 0 (0.0%) · errors 0 · left 0" in again.out
 
 
 def test_run_help_documents_the_exit_codes(harecap: HarecapCommand) -> None:

@@ -13,7 +13,6 @@ from rich.console import Console
 from rich.markup import escape
 from rich.progress import (
     BarColumn,
-    MofNCompleteColumn,
     Progress,
     TextColumn,
     TimeElapsedColumn,
@@ -26,7 +25,7 @@ from harecap.errors import ConfigError, HarecapError
 from harecap.runs.facts import abstention_line, plan_line, run_facts
 from harecap.runs.layout import EpisodeResult, RunDir
 from harecap.runs.notes import fidelity_notes
-from harecap.runs.progress import RunTotals
+from harecap.runs.progress import RunTotals, counts_line, resume_line
 from harecap.runs.runner import run_suite
 from harecap.sim import PROFILE_NAMES, SimConfig
 
@@ -178,7 +177,9 @@ def run(
     err_console.print(
         f"run directory: {run_dir.root}", markup=False, highlight=False, soft_wrap=True
     )
-    progress = None if quiet else RichProgress(label=cfg.display_label)
+    progress: RichProgress | ResumeNote = (
+        ResumeNote() if quiet else RichProgress(label=cfg.display_label)
+    )
     try:
         results = run_suite(
             cfg,
@@ -189,8 +190,7 @@ def run(
             progress=progress,
         )
     except KeyboardInterrupt:
-        if progress is not None:
-            progress.close()
+        progress.close()
         err_console.print(
             f"[yellow]interrupted[/]: finished episodes are kept in {escape(str(run_dir.root))}; "
             "rerun the "
@@ -201,8 +201,7 @@ def run(
         sys.stderr.flush()
         os._exit(130)  # do not wait for the episodes still running: a resume redoes them
     except HarecapError:
-        if progress is not None:
-            progress.close()
+        progress.close()
         raise
     console.print(summary(results, cfg, run_dir), highlight=False, soft_wrap=True)
     if any(r.status == "error" for r in results):
@@ -313,16 +312,20 @@ def default_run_dir(config_path: Path, cfg: RunConfig) -> Path:
 def summary(results: list[EpisodeResult], cfg: RunConfig, run_dir: RunDir) -> str:
     """A few lines on what the run did."""
     finished = [r for r in results if r.finished]
-    successes = sum(r.success for r in finished)
     errors = sum(r.status == "error" for r in finished)
     not_run = len(results) - len(finished)
-    rate = f"{100 * successes / len(finished):.1f}%" if finished else "n/a"
+    totals = RunTotals(
+        total=len(results),
+        finished=len(finished),
+        successes=sum(r.success for r in finished),
+        errors=errors,
+        not_run=not_run,
+    )
     tokens = sum(r.total_tokens for r in finished)
     calls = sum(r.n_calls for r in finished)
     lines = [
-        f"[bold]{escape(cfg.display_label)}[/] on {cfg.suite.name}: {len(finished)} episodes, "
-        f"{successes} solved ({rate}), {errors} errors"
-        + (f", {not_run} not run (run cap reached)" if not_run else ""),
+        f"[bold]{escape(cfg.display_label)}[/] on {cfg.suite.name}: {counts_line(totals)}"
+        + (f" ({not_run} not run: run cap reached)" if not_run else ""),
         f"{calls:,} model calls, {tokens:,} tokens",
         *fidelity_notes(results, run_dir),
     ]
@@ -346,28 +349,44 @@ def summary(results: list[EpisodeResult], cfg: RunConfig, run_dir: RunDir) -> st
     return "\n".join(lines)
 
 
+class ResumeNote:
+    """No progress bar (``--quiet``): only the line saying what a resumed run found."""
+
+    def start(self, totals: RunTotals) -> None:
+        if (line := resume_line(totals)) is not None:
+            err_console.print(line, markup=False, highlight=False, soft_wrap=True)
+
+    def update(self, totals: RunTotals) -> None:
+        del totals
+
+    def stop(self, totals: RunTotals) -> None:
+        del totals
+
+    def close(self) -> None:
+        """Nothing to stop."""
+
+
 class RichProgress:
-    """A rich progress bar with the success rate, calls and tokens so far."""
+    """A rich progress bar: done, solved, errored and left episodes, calls and tokens so far."""
 
     def __init__(self, *, label: str) -> None:
         self._bar = Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("solved {task.fields[rate]}"),
-            TextColumn("{task.fields[calls]} calls"),
-            TextColumn("{task.fields[tokens]} tokens"),
-            TextColumn("{task.fields[errors]}"),
+            TextColumn("{task.fields[counts]}"),
+            TextColumn("· {task.fields[calls]} calls"),
+            TextColumn("· {task.fields[tokens]} tokens"),
             TimeElapsedColumn(),
             TimeRemainingColumn(),
             # Written to a log or a pipe, the final line is not cut at 80 columns.
             console=err_console if err_console.is_terminal else Console(stderr=True, width=200),
         )
         self._task = self._bar.add_task(
-            escape(label), total=None, start=False, rate="-", calls="0", tokens="0", errors=""
+            escape(label), total=None, start=False, counts="", calls="0", tokens="0"
         )
 
     def start(self, totals: RunTotals) -> None:
+        ResumeNote().start(totals)
         self._bar.start()
         self._bar.start_task(self._task)
         self.update(totals)
@@ -377,10 +396,9 @@ class RichProgress:
             self._task,
             total=totals.total,
             completed=totals.finished + totals.not_run,
-            rate=f"{100 * totals.success_rate:.1f}%" if totals.finished else "-",
+            counts=escape(counts_line(totals)),
             calls=f"{totals.calls:,}",
             tokens=f"{totals.tokens:,}",
-            errors=f"[red]{totals.errors} errors[/]" if totals.errors else "",
         )
 
     def stop(self, totals: RunTotals) -> None:

@@ -35,6 +35,15 @@ class RunTotals:
     """Prompt plus completion tokens so far."""
 
     @property
+    def left(self) -> int:
+        """Episodes not finished yet (``not_run`` ones included: a resume plays them).
+
+        >>> RunTotals(total=10, finished=3).left
+        7
+        """
+        return self.total - self.finished
+
+    @property
     def success_rate(self) -> float:
         """Successes over finished episodes (0 when none finished).
 
@@ -42,6 +51,33 @@ class RunTotals:
         0.75
         """
         return self.successes / self.finished if self.finished else 0.0
+
+
+def counts_line(totals: RunTotals) -> str:
+    """Done, solved, errored and left episodes, each counted once.
+
+    >>> counts_line(RunTotals(total=10, finished=3, successes=1, errors=2))
+    'done 3/10 · solved 1 (33.3%) · errors 2 · left 7'
+    """
+    rate = f" ({100 * totals.success_rate:.1f}%)" if totals.finished else ""
+    return (
+        f"done {totals.finished}/{totals.total} · solved {totals.successes}{rate} · "
+        f"errors {totals.errors} · left {totals.left}"
+    )
+
+
+def resume_line(totals: RunTotals) -> str | None:
+    """What a resumed run found (``None`` when no episode was done before).
+
+    >>> resume_line(RunTotals(total=10, finished=3, resumed=3, successes=1, errors=2))
+    'resuming: 3 episodes already done (1 solved, 2 errors); 7 left to play'
+    """
+    if not totals.resumed:
+        return None
+    return (
+        f"resuming: {totals.resumed} episodes already done ({totals.successes} solved, "
+        f"{totals.errors} errors); {totals.total - totals.resumed} left to play"
+    )
 
 
 class Progress(Protocol):
