@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
+import csv
+import json
+import re
+import resource
+import shutil
+import signal
 import socket
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -163,3 +171,122 @@ def test_error_text_is_printed_literally(
                    "--set", f"env.data_dir={robotouille_data}")  # fmt: skip
     assert done.code == 2
     assert "error: --tasks '[a-z]*/[red]x' matches no task" in done.err_line
+
+
+# -- run folders: links, a full disk, a damaged results table ---------------------------------
+
+DEMO = CONFIG.parent / "demo-robotouille.yaml"
+TINY = ["--model", "sim", "--set", "suite.name=robotouille/tiny", "--set", 'suite.tasks=["tiny/*"]']
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A played run folder of three tiny simulated episodes (copy it before changing it)."""
+    out = tmp_path_factory.mktemp("tiny") / "run"
+    done = subprocess.run(harecap_argv("run", DEMO, *TINY, "--limit", "3", "-q", "-o", out),
+                          capture_output=True, text=True, timeout=300, check=False)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def harecap_argv(*args: str | Path) -> list[str]:
+    return [sys.executable, "-c", "from harecap.cli import main; main()", *map(str, args)]
+
+
+def copy_of(run: Path, where: Path) -> Path:
+    shutil.copytree(run, where / "run", symlinks=True)
+    return where / "run"
+
+
+def solved_in_report(harecap: HarecapCommand, run: Path, out: Path) -> tuple[int, int]:
+    """(episodes, solved) as ``harecap report`` counts them (its episodes.csv)."""
+    done = harecap("report", run, "-o", out, "--no-plots")
+    assert done.code == 0, done.err
+    with (out / "episodes.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    return len(rows), sum(row["success"] == "True" for row in rows)
+
+
+@pytest.mark.parametrize("name", ["results.jsonl", "manifest.json", "episodes"])
+def test_run_refuses_a_link_in_its_run_folder_and_never_prints_its_target(
+    harecap: HarecapCommand, tiny_run: Path, tmp_path: Path, name: str
+) -> None:
+    run = copy_of(tiny_run, tmp_path)
+    outside = tmp_path / "outside"
+    (run / name).rename(outside)
+    (run / name).symlink_to(outside)
+    before = snapshot(tmp_path)
+    done = harecap("run", DEMO, *TINY, "--limit", "4", "-o", run)
+    assert done.code == 2
+    assert len(error_lines(done.err)) == 1
+    assert f"error: {run / name} is a symbolic link inside the run directory" in done.err_line
+    assert '"task_id"' not in done.err + done.out  # no line of the linked file
+    assert snapshot(tmp_path) == before
+
+
+def test_a_file_size_limit_mid_run_stops_it_with_exit_3_and_the_rerun_finishes(
+    harecap: HarecapCommand, tmp_path: Path
+) -> None:
+    run = tmp_path / "run"
+
+    def small_files() -> None:  # a write past 60 kB fails with EFBIG, as on a full disk
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (60_000, 60_000))
+
+    full = subprocess.run(harecap_argv("run", DEMO, *TINY, "--limit", "4", "-w", "1", "-o", run),
+                          capture_output=True, text=True, timeout=300, check=False,
+                          preexec_fn=small_files)  # fmt: skip
+    assert full.returncode == 3, full.stderr
+    err = " ".join(full.stderr.split())
+    stopped = r"error: stopped: writing \S+/episodes/\S+\.jsonl failed \(File too large\)"
+    assert re.search(stopped, err), err
+    assert "episodes not started" in err
+    assert "Traceback" not in full.stderr
+    assert len(list((run / "episodes").iterdir())) < 4  # nothing scheduled after the failure
+    again = harecap("run", DEMO, *TINY, "--limit", "4", "-q", "-o", run)
+    assert again.code == 0, again.err
+    rows = [json.loads(line) for line in (run / "results.jsonl").read_text().splitlines()]
+    assert sorted(r["status"] for r in rows) == ["done"] * 4
+    assert "done 4/4 · solved 4 (100.0%)" in again.out
+    assert solved_in_report(harecap, run, tmp_path / "report") == (4, 4)
+
+
+@pytest.mark.parametrize(
+    ("bad", "problem"),
+    [
+        (b'{"task_id": "tiny/0_cheese_on_bread/42", "stat', "line 2 is not JSON"),
+        (b'{"task_id": "\xff\xfe"}', "line 2 is not UTF-8 text"),
+        (b'{"task_id": "x", "status": "done", "termination": "goal", "steps": "many"}',
+         "line 2 is not a results row (field 'steps'"),
+    ],
+)  # fmt: skip
+def test_a_damaged_results_row_is_rebuilt_and_run_and_report_agree(
+    harecap: HarecapCommand, tiny_run: Path, tmp_path: Path, bad: bytes, problem: str
+) -> None:
+    run = copy_of(tiny_run, tmp_path)
+    rows = (run / "results.jsonl").read_bytes().split(b"\n")
+    rows[1] = bad
+    (run / "results.jsonl").write_bytes(b"\n".join(rows))
+    done = harecap("run", DEMO, *TINY, "--limit", "3", "-q", "-o", run)
+    assert done.code == 0, done.err
+    warning = " ".join(line for line in done.err.splitlines() if "Rebuilt" in line)
+    assert f"{run / 'results.jsonl'}: {problem}" in " ".join(warning.split())
+    assert "resuming: 3 episodes already done (3 solved, 0 errors); 0 left to play" in done.err
+    assert "done 3/3 · solved 3 (100.0%)" in done.out
+    assert solved_in_report(harecap, run, tmp_path / "report") == (3, 3)
+
+
+def test_a_torn_last_row_of_a_replayed_episode_does_not_make_run_and_report_disagree(
+    harecap: HarecapCommand, tiny_run: Path, tmp_path: Path
+) -> None:
+    run = copy_of(tiny_run, tmp_path)
+    table = run / "results.jsonl"
+    first = json.loads(table.read_text().splitlines()[0])
+    erred = {**first, "status": "error", "success": False, "termination": "error"}
+    # an errored row, then the row of the replay (--retry-errors), torn mid-write
+    table.write_text(table.read_text() + json.dumps(erred) + "\n" + json.dumps(first)[:50])
+    done = harecap("run", DEMO, *TINY, "--limit", "3", "-q", "-o", run)
+    assert done.code == 0, done.err
+    assert "line 5 (the last) is torn (no end of line)" in done.err_line
+    assert "done 3/3 · solved 3 (100.0%) · errors 0" in done.out
+    assert solved_in_report(harecap, run, tmp_path / "report") == (3, 3)

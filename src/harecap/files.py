@@ -161,7 +161,7 @@ def is_link_below(root: Path, path: Path) -> Path | None:
         try:
             if stat.S_ISLNK(os.lstat(reached).st_mode):
                 return reached
-        except FileNotFoundError:
+        except (FileNotFoundError, NotADirectoryError):  # not there (yet)
             return None
     return None
 

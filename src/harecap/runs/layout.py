@@ -236,17 +236,22 @@ class RunDir:
             with self._lock:
                 self.failure = self.failure or error
 
-    def failure_error(self, *, not_started: int) -> HarecapError:
-        """The error that ends a run stopped by :attr:`failure` (exit 3; 2 for a link)."""
+    def failure_error(self, *, not_started: int, cut_short: int = 0) -> HarecapError:
+        """The error that ends a run stopped by :attr:`failure` (exit 3; 2 for a link).
+
+        ``cut_short`` episodes ended in an error after the failure and got no row (a resume
+        plays them again).
+        """
         error = self.failure
         assert error is not None
         if link_refused(error):
             return self._refused(Path(error.filename or self.root))
+        cut = f", {cut_short} cut short by it (played again on resume)" if cut_short else ""
         return WriteFailed(
             f"stopped: writing {error.filename or self.root} failed ({error.strerror}); "
-            f"{not_started} episodes not started. Finished episodes are kept in {self.root}: "
-            "free space on its disk (or fix the file system), then rerun the same command to "
-            "resume"
+            f"{not_started} episodes not started{cut}. Finished episodes are kept in "
+            f"{self.root}: free space on its disk (or fix the file system), then rerun the same "
+            "command to resume"
         )
 
     def _refused(self, link: Path) -> LinkRefused:
@@ -453,7 +458,7 @@ class RunDir:
         """The bytes of a file of the run (``None`` if missing), not read through a link."""
         try:
             fd = self._open(path, os.O_RDONLY)
-        except FileNotFoundError:
+        except (FileNotFoundError, NotADirectoryError):  # no run yet, or a file in the way
             return None
         with os.fdopen(fd, "rb") as f:
             return f.read()

@@ -306,6 +306,7 @@ def _play_all(
     executor = open_executor(kind, setup)
     streak = ErrorStreak()
     stop: str | None = None
+    cut_short = 0
     try:
         running = 0
         while queue or running:
@@ -323,6 +324,9 @@ def _play_all(
                 break
             for result in executor.wait():
                 running -= 1
+                if run_dir.failure is not None and result.status == "error":
+                    cut_short += 1  # by the failed write, most likely: a resume plays it again
+                    continue
                 result = _write_row(run_dir, meter, result)
                 results[result.key] = result
                 stop = streak.add(result) or stop
@@ -333,7 +337,7 @@ def _play_all(
         raise
     executor.close()
     if run_dir.failure is not None:
-        raise run_dir.failure_error(not_started=len(queue))
+        raise run_dir.failure_error(not_started=len(queue), cut_short=cut_short)
     if stop is not None:
         raise RunStopped(
             f"stopped: {streak.stop_after} episodes in a row failed with the same server error "
