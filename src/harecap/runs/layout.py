@@ -499,6 +499,9 @@ def parse_row(line: bytes) -> EpisodeResult | str:
     ('is not UTF-8 text', 'is not JSON', 'is not JSON')
     >>> parse_row(b'{"task_id": "t", "status": "won", "termination": "goal"}')
     "is not a results row (field 'status': Input should be 'done', 'error' or 'not_run')"
+    >>> parse_row(b'{"task_id": "t", "status": "done", "termination": "goal", '
+    ...           b'"episode_file": "/dev/zero"}')
+    "is not a results row (field 'episode_file': not a file in episodes/)"
     """
     try:
         text = line.decode("utf-8")
@@ -509,11 +512,18 @@ def parse_row(line: bytes) -> EpisodeResult | str:
     except (ValueError, RecursionError):
         return "is not JSON"
     try:
-        return EpisodeResult.model_validate(data)
+        row = EpisodeResult.model_validate(data)
     except ValidationError as e:
         first = e.errors(include_url=False, include_input=False)[0]
         field = ".".join(str(part) for part in first["loc"]) or "the row"
         return f"is not a results row (field {field!r}: {first['msg']})"
+    if row.episode_file and not _EPISODE_FILE.fullmatch(row.episode_file):
+        return "is not a results row (field 'episode_file': not a file in episodes/)"
+    return row
+
+
+_EPISODE_FILE = re.compile(r"episodes/[^/.\x00][^/\x00]*\.jsonl")
+"""What a row's ``episode_file`` may be: a trajectory of ``episodes/`` (readers open it)."""
 
 
 def _no_constant(name: str) -> float:
