@@ -128,13 +128,15 @@ def run(
     """Run every selected task of a suite and write a resumable run directory.
 
     Rerunning the same command resumes: finished episodes are skipped,
-    interrupted ones are played again. Ctrl-C stops at once; nothing
+    interrupted ones are played again, and a damaged results table is
+    rebuilt from the trajectories. Ctrl-C stops at once; nothing
     finished is lost. A model server is checked before the first episode.
 
     Exit codes: 0 every selected episode finished without error; 1 some
     episodes errored (--retry-errors plays them again); 2 bad input or a
     failed server check (nothing played); 3 stopped because episodes kept
-    failing with the same server error; 130 interrupted.
+    failing with the same server error, or a write failed (disk full);
+    130 interrupted.
 
     Example:
         harecap run configs/recap-robotouille-sync.yaml --workers 8 --limit 20
