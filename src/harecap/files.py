@@ -1,4 +1,4 @@
-"""Safe file writes: atomic replacement, whole-line appends, no links followed inside a folder.
+"""Safe file I/O: atomic writes, whole-line appends, no links followed, hostile JSON decoded.
 
 * :func:`write_atomic` replaces a file so that a reader, or a crash, sees the old file or the
   new one, never a mix.
@@ -8,26 +8,73 @@
   file is cut back to where it was.
 * :func:`repeats` tells the write failures that the next write would hit as well (a full disk,
   a read-only file system) from those of one file.
+* :func:`loads_json` turns every way a hostile text can fail to decode into one error type.
 
-Every failure is an :class:`OSError`; a refused link is one with ``errno.ELOOP`` and the link's
-path as its ``filename``.
+Every write failure is an :class:`OSError`; a refused link is one with ``errno.ELOOP`` and the
+link's path as its ``filename``.
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
+import json
 import os
 import stat
 import threading
 from collections.abc import Callable
 from pathlib import Path, PurePosixPath
+from typing import Any
 
 REPEATING_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO, errno.EFBIG})
 """Write failures of the file system rather than of one file: the next write fails too."""
 
 _write: Callable[[int, bytes], int] = os.write
 """The one call that writes bytes (a seam: tests replace it to fail a write)."""
+
+
+class JSONTextError(ValueError):
+    """Text that :func:`loads_json` rejects: ``msg`` says why, ``lineno``/``colno`` where."""
+
+    def __init__(self, msg: str, lineno: int | None = None, colno: int | None = None) -> None:
+        where = "" if lineno is None else f" at line {lineno} column {colno}"
+        super().__init__(f"{msg}{where}")
+        self.msg = msg
+        self.lineno = lineno
+        self.colno = colno
+
+
+def loads_json(text: str | bytes) -> Any:
+    """``json.loads`` for text nobody here controls: every rejection is a :class:`JSONTextError`.
+
+    Besides syntax errors this covers nesting too deep for the decoder (``RecursionError``) and
+    integer literals past Python's digit limit (``ValueError``), which ``json.loads`` raises as
+    other exceptions.
+
+    >>> loads_json('{"a": [1]}')
+    {'a': [1]}
+    >>> loads_json("[" * 100_000)
+    Traceback (most recent call last):
+    ...
+    harecap.files.JSONTextError: nested too deeply
+    >>> loads_json("9" * 5000)
+    Traceback (most recent call last):
+    ...
+    harecap.files.JSONTextError: an integer literal has too many digits
+    """
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise JSONTextError(e.msg, e.lineno, e.colno) from None
+    except RecursionError:
+        raise JSONTextError("nested too deeply") from None
+    except UnicodeDecodeError as e:
+        raise JSONTextError(f"not UTF-8 text (byte {e.start})") from None
+    except ValueError as e:
+        digits = "integer string conversion" in str(e)
+        raise JSONTextError(
+            "an integer literal has too many digits" if digits else str(e)
+        ) from None
 
 
 def repeats(error: OSError) -> bool:

@@ -8,7 +8,6 @@ these files and nothing else. See ``docs/trajectory.md`` for the field reference
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
 import os
 import time
@@ -20,8 +19,8 @@ from typing import Annotated, Any, Literal, TypeVar
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from harecap.core import ActionSource, Completion, Message, Usage
-from harecap.errors import TrajectoryError
-from harecap.files import append_whole, open_inside
+from harecap.errors import TrajectoryError, validation_summary
+from harecap.files import JSONTextError, append_whole, loads_json, open_inside
 
 _log = logging.getLogger(__name__)
 
@@ -383,6 +382,12 @@ class EpisodeEnd(_Event):
     """``plan_reflex`` events: DOWN calls replaced by a reused decomposition."""
     usage: UsageRecord = Field(default_factory=UsageRecord)
     local_prompt_tokens: int | None = None
+    n_local_usage_calls: int = 0
+    """Calls whose server sent no ``usage``: their tokens in ``usage`` are the local count."""
+    local_usage_tokens: int = 0
+    """The tokens of those calls (prompt plus completion), part of ``usage``."""
+    n_unmetered_calls: int = 0
+    """Calls with neither server usage nor a local count: they add 0 tokens to ``usage``."""
     llm_latency_s: float = 0.0
     """Seconds spent in calls sent to the model; replies from the response cache are left out
     (older files counted their original latency)."""
@@ -434,6 +439,12 @@ class Totals:
     local_prompt_tokens: int | None
     llm_latency_s: float
     """Seconds spent in calls sent to the model (replies from the response cache left out)."""
+    n_local_usage_calls: int = 0
+    """Calls whose server sent no usage, so ``usage`` holds the local count for them."""
+    local_usage_tokens: int = 0
+    """The prompt plus completion tokens of those calls."""
+    n_unmetered_calls: int = 0
+    """Calls with no usage at all (no server usage, no local counter): 0 tokens each."""
 
 
 def totals(events: Iterable[Event]) -> Totals:
@@ -457,6 +468,7 @@ def totals(events: Iterable[Event]) -> Totals:
     cached = [c.usage.cached_tokens for c in calls if c.usage.cached_tokens is not None]
     reasoning = [c.usage.reasoning_tokens for c in calls if c.usage.reasoning_tokens is not None]
     local = [c.local_prompt_tokens for c in calls if c.local_prompt_tokens is not None]
+    counted = [c for c in calls if c.usage_source == "local"]
     return Totals(
         n_calls=len(calls),
         n_failed_calls=failed,
@@ -473,6 +485,9 @@ def totals(events: Iterable[Event]) -> Totals:
         calls_reporting_cache=len(cached),
         local_prompt_tokens=sum(local) if local else None,
         llm_latency_s=sum(c.latency_s for c in calls if not c.from_cache),
+        n_local_usage_calls=len(counted),
+        local_usage_tokens=sum(c.usage.prompt_tokens + c.usage.completion_tokens for c in counted),
+        n_unmetered_calls=sum(c.usage_source == "none" for c in calls),
     )
 
 
@@ -558,8 +573,8 @@ published format, so the table is empty; a format change adds an entry here."""
 def parse_line(line: str, *, where: str = "<line>") -> Event:
     """Validate one JSON line, upgrading older versions to the current one."""
     try:
-        data = json.loads(line)
-    except json.JSONDecodeError as e:
+        data = loads_json(line)
+    except JSONTextError as e:
         raise TrajectoryError(f"{where}: not valid JSON ({e.msg})") from None
     if not isinstance(data, dict) or not isinstance(data.get("v"), int):
         raise TrajectoryError(f"{where}: an event must be an object with an integer 'v'")
@@ -575,7 +590,9 @@ def parse_line(line: str, *, where: str = "<line>") -> Event:
     try:
         return EVENT.validate_python(data)
     except ValidationError as e:
-        raise TrajectoryError(f"{where}: invalid {data.get('kind')!r} event: {e}") from None
+        kind = data.get("kind")
+        what = f"{kind!r} event" if isinstance(kind, str) and len(kind) <= 40 else "event"
+        raise TrajectoryError(f"{where}: invalid {what}: {validation_summary(e)}") from None
 
 
 def iter_events(path: Path) -> Iterator[Event]:

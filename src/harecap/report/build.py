@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from harecap.errors import HarecapError
+from harecap.escape import csv_cell
 from harecap.files import write_atomic
 from harecap.report.billing import Prices, billing_table
 from harecap.report.document import SIMULATED_BANNER, Report
@@ -132,6 +133,29 @@ def _with_note(table: Table, note: str) -> Table:
     )
 
 
+def _usage_notes(group: Group) -> list[str]:
+    """Notes on a group's calls whose tokens are not the server's own count."""
+    calls = sum(r.n_calls for r in group.rows)
+    tokens = sum(r.total_tokens for r in group.rows)
+    local_calls = sum(r.n_local_usage_calls for r in group.rows)
+    local_tokens = sum(r.local_usage_tokens for r in group.rows)
+    unmetered = sum(r.n_unmetered_calls for r in group.rows)
+    notes = []
+    if local_calls:
+        share = f"{100 * local_tokens / tokens:.1f}%" if tokens else "0%"
+        notes.append(
+            f"'{group.label}' on {group.key.suite}: {local_calls:,} of {calls:,} calls had no "
+            f"usage from the server; their {local_tokens:,} tokens ({share} of the group's "
+            "tokens) are the local tokenizer's count."
+        )
+    if unmetered:
+        notes.append(
+            f"'{group.label}' on {group.key.suite}: {unmetered:,} of {calls:,} calls had no "
+            "usage from the server and no local count; they add 0 tokens."
+        )
+    return notes
+
+
 def _notes(
     groups: Sequence[Group], comparisons: Sequence[Comparison], *, seed: int, resamples: int
 ) -> tuple[str, ...]:
@@ -146,6 +170,8 @@ def _notes(
                 f"'{group.label}' on {group.key.suite}: {group.unfinished} unfinished episodes "
                 "(killed before episode_end) are left out; resume the run to finish them."
             )
+    for group in groups:
+        notes.extend(_usage_notes(group))
     compared = {id(c.method) for c in comparisons}
     for group in groups:
         if not group.rows:
@@ -167,7 +193,10 @@ def _notes(
 
 
 def episodes_csv(groups: Sequence[Group]) -> str:
-    """Every finished episode as one CSV row (for analyses of your own)."""
+    """Every finished episode as one CSV row (for analyses of your own).
+
+    Text cells a spreadsheet would evaluate are neutralised (:func:`harecap.escape.csv_cell`).
+    """
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(
@@ -178,13 +207,12 @@ def episodes_csv(groups: Sequence[Group]) -> str:
     )  # fmt: skip
     for g in groups:
         for r in g.rows:
-            writer.writerow(
-                [r.suite, r.model, r.simulated, r.method, r.label,
+            cells = [r.suite, r.model, r.simulated, r.method, r.label,
                  "" if r.support is None else r.support, r.task_id, r.sample_index, r.success,
                  r.termination, r.steps, r.n_calls, r.n_grounding_calls, r.n_rule_fires,
                  r.n_shortcuts, r.n_plan_reflexes, r.prompt_tokens, r.completion_tokens,
-                 "" if r.cached_tokens is None else r.cached_tokens, r.path]
-            )  # fmt: skip
+                 "" if r.cached_tokens is None else r.cached_tokens, str(r.path)]  # fmt: skip
+            writer.writerow(csv_cell(c) if isinstance(c, str) else c for c in cells)
     return out.getvalue()
 
 
