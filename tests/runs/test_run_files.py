@@ -257,3 +257,21 @@ def test_rows_without_a_finished_trajectory_are_dropped_and_not_run_rows_kept(
     assert "1 rows without a finished trajectory dropped" in message
     assert sorted(run_dir.read_results()) == [("walk/0", 0), ("walk/5", 0)]
     assert run_dir.scan_results().problems == ()
+
+
+def test_a_full_disk_when_the_manifest_is_written_stops_before_any_episode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run_dir = played(tmp_path, 1)
+    before = run_dir.manifest_path.read_bytes()
+    full = OSError(errno.ENOSPC, "No space left on device")
+    fail_writes(monkeypatch, full, to=lambda path, _: ".manifest.json." in path)
+    model = WalkModel()
+    with pytest.raises(WriteFailed) as stopped:
+        run_suite(make_cfg(), run_dir, components=components(walk_tasks(3), model))
+    assert str(stopped.value).startswith(
+        f"stopped: writing {run_dir.manifest_path} failed (No space left on device); none played."
+    )
+    assert model.calls == 0
+    assert run_dir.manifest_path.read_bytes() == before
+    assert not (run_dir.root / "run.lock").exists()

@@ -245,20 +245,22 @@ class RunDir:
             with self._lock:
                 self.failure = self.failure or error
 
-    def failure_error(self, *, not_started: int, cut_short: int = 0) -> HarecapError:
+    def failure_error(self, *, not_started: int | None, cut_short: int = 0) -> HarecapError:
         """The error that ends a run stopped by :attr:`failure` (exit 3; 2 for a link).
 
-        ``cut_short`` episodes ended in an error after the failure and got no row (a resume
-        plays them again).
+        ``not_started`` episodes were not scheduled (``None``: the run stopped before it
+        scheduled any); ``cut_short`` episodes ended in an error after the failure and got no
+        row (a resume plays them again).
         """
         error = self.failure
         assert error is not None
         if link_refused(error):
             return self._refused(Path(error.filename or self.root))
         cut = f", {cut_short} cut short by it (played again on resume)" if cut_short else ""
+        started = "none played" if not_started is None else f"{not_started} episodes not started"
         return WriteFailed(
             f"stopped: writing {error.filename or self.root} failed ({error.strerror}); "
-            f"{not_started} episodes not started{cut}. Finished episodes are kept in "
+            f"{started}{cut}. Finished episodes are kept in "
             f"{self.root}: free space on its disk (or fix the file system), then rerun the same "
             "command to resume"
         )
@@ -478,6 +480,7 @@ class RunDir:
         except OSError as e:
             if link_refused(e):
                 raise self._refused(Path(e.filename or path)) from None
+            e.filename = e.filename or str(path)
             raise
 
 

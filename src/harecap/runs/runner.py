@@ -131,8 +131,14 @@ def _run(
     if components.preflight is not None and _anything_to_play(run_dir, keys, options):
         components.preflight()
     check_output_folder(run_dir.root, what="run", run_dir_ok=True)
-    with run_lock(run_dir.root):
-        return _run_locked(cfg, run_dir, components, options, progress, keys)
+    try:
+        with run_lock(run_dir.root):
+            return _run_locked(cfg, run_dir, components, options, progress, keys)
+    except OSError as e:  # the lock, the manifest or the table's repair: a full disk stops too
+        run_dir.note_failure(e)
+        if run_dir.failure is not e:
+            raise
+        raise run_dir.failure_error(not_started=None) from None
 
 
 def _anything_to_play(run_dir: RunDir, keys: Sequence[tuple[Task, int]], options: _Options) -> bool:
