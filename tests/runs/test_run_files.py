@@ -15,11 +15,12 @@ import pytest
 from harecap.errors import LinkRefused, WriteFailed
 from harecap.files import append_whole, open_inside, write_atomic
 from harecap.llm.cache import ResponseCache
-from harecap.runs.doubles import WalkModel, walk_tasks
+from harecap.runs.doubles import WalkModel, walk_components, walk_tasks
 from harecap.runs.layout import RunDir
 from harecap.runs.runner import run_suite
 from harecap.trajectory import JsonlRecorder
 from tests.runs.failing_writes import fail_writes
+from tests.runs.test_executors import walk_cfg
 from tests.runs.test_runner import components, make_cfg
 
 SECRET = b"first line of a file outside the run\nsecond line\n"
@@ -173,14 +174,15 @@ def test_a_full_disk_stops_the_run_and_the_resume_finishes_it(
     assert len(run_dir.read_results()) == 8
 
 
+@pytest.mark.parametrize("executor", ["thread", "process"])
 def test_a_full_disk_while_recording_a_trajectory_stops_the_run(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, executor: str
 ) -> None:
     run_dir = RunDir(tmp_path / "run")
     full = OSError(errno.EFBIG, "File too large")
     fail_writes(monkeypatch, full, to=lambda path, _: path.endswith("walk__1.jsonl"))
     with pytest.raises(WriteFailed, match=f"writing {run_dir.episode_path('walk/1')} failed"):
-        run_suite(make_cfg(), run_dir, workers=1, components=components(walk_tasks(6)))
+        run_suite(walk_cfg(executor=executor), run_dir, workers=1, factory=walk_components)
     assert sorted(p.name for p in run_dir.episodes_dir.iterdir()) == [
         "walk__0.jsonl",
         "walk__1.jsonl",
