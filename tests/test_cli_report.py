@@ -43,7 +43,7 @@ def runs(tmp_path: Path, *, simulated: bool = False) -> tuple[Path, Path]:
 def test_report_prints_markdown_and_writes_files(tmp_path: Path) -> None:
     base, method = runs(tmp_path)
     out = tmp_path / "out"
-    result = runner.invoke(app, ["report", str(base), str(method), "-o", str(out)])
+    result = runner.invoke(app, ["report", str(base), str(method), "-o", str(out), "--markdown"])
     assert result.exit_code == 0, result.output
     text = result.stdout
     assert text.startswith("# harecap report")
@@ -53,6 +53,8 @@ def test_report_prints_markdown_and_writes_files(tmp_path: Path) -> None:
     # ReCAP (10 + 20) / 2 = 15 calls, HaReCAP (5 + 15) / 2 = 10 calls: a 33.33% reduction.
     assert "| m | alfworld/tiny | 2 | harecap s=2 | 2 | 1,100 ± 550 | 33.33% |" in text
     assert "SIMULATED" not in text
+    assert "| Model | Suite | m | Method |" in text  # one name for the support threshold
+    assert "m: HaReCAP's support threshold (labels write it s=m" in text
     assert (out / "report.md").read_text() == text
     for name in ("success", "cost_both_success", "paired_tests", "call_composition"):
         assert (out / f"{name}.csv").exists()
@@ -63,7 +65,7 @@ def test_report_prints_markdown_and_writes_files(tmp_path: Path) -> None:
 def test_report_marks_simulated_runs(tmp_path: Path) -> None:
     base, method = runs(tmp_path, simulated=True)
     result = runner.invoke(app, ["report", str(base), str(method), "-o", str(tmp_path / "o"),
-                                 "--no-plots"])  # fmt: skip
+                                 "--no-plots", "--markdown"])  # fmt: skip
     assert result.exit_code == 0, result.output
     assert "**SIMULATED MODEL:" in result.stdout
     assert "| m [SIMULATED] | recap |" in result.stdout
@@ -73,7 +75,7 @@ def test_report_with_explicit_baseline(tmp_path: Path) -> None:
     base, method = runs(tmp_path)
     result = runner.invoke(
         app, ["report", str(method), "--baseline", str(base), "-o", str(tmp_path / "o"),
-              "--no-plots"]
+              "--no-plots", "--markdown"]
     )  # fmt: skip
     assert result.exit_code == 0, result.output
     assert "harecap s=2 vs recap" in result.stdout
