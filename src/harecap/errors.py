@@ -95,3 +95,16 @@ def validation_summary(error: Exception, *, limit: int = 5) -> str:
     ]
     more = error.error_count() - limit if hasattr(error, "error_count") else 0
     return "; ".join(problems) + (f" (and {more} more)" if more > 0 else "")
+
+
+class LinkRefused(ConfigError):
+    """A file or folder a run would write is a symbolic link; runs never write through links."""
+
+
+class WriteFailed(HarecapError):
+    """Writing a run's files failed in a way that repeats (disk full, read-only); the run stopped.
+
+    Finished episodes are kept; a resume after the cause is fixed goes on where it stopped.
+    """
+
+    exit_code = 3
