@@ -152,7 +152,7 @@ def test_one_empty_or_torn_trajectory_is_skipped_with_a_warning(
     assert done.code == 0, done.err
     assert f"warning: skipping {broken}:" in done.err
     assert "episodes: 2 (2 successful)" in done.out
-    done = harecap("report", run, "-o", tmp_path / "report", "--no-plots")
+    done = harecap("report", run, "-o", tmp_path / "report", "--no-plots", "--markdown")
     assert done.code == 0, done.err
     assert f"warning: skipping {broken}:" in done.err
     assert "(n=2)" in done.out
