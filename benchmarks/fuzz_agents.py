@@ -13,34 +13,19 @@ from __future__ import annotations
 
 import argparse
 import sys
-import traceback
 from pathlib import Path
-
-from hypothesis import HealthCheck, given, seed, settings
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.agents
 
+from benchmarks.fuzz_rules import fuzz  # the same driver: count failures, go on
 from tests.agents.test_hostile_replies import AGENTS, REPLIES, agent_case
 
 
-def fuzz(name: str, n: int, start: int | None) -> tuple[int, list[str]]:
+def fuzz_agent(name: str, n: int, start: int | None) -> tuple[int, list[str]]:
     """Play ``n`` drawn scripts with agent ``name``; return how many ran and the failures."""
-    failures: list[str] = []
-    ran = 0
-
-    @settings(max_examples=n, deadline=None, database=None,
-              suppress_health_check=list(HealthCheck))  # fmt: skip
-    @given(replies=REPLIES)
-    def example(replies: list[str]) -> None:
-        nonlocal ran
-        ran += 1
-        try:
-            agent_case(name, replies)
-        except Exception:  # every failure is counted, the fuzzing goes on
-            failures.append(f"{name}: {[r[:60] for r in replies]}\n{traceback.format_exc(3)}")
-
-    (seed(start)(example) if start is not None else example)()
-    return ran, failures
+    return fuzz(
+        name, {"replies": REPLIES}, lambda work, replies: agent_case(name, replies), n, start
+    )
 
 
 def main() -> None:
@@ -51,7 +36,7 @@ def main() -> None:
     args = parser.parse_args()
     failed: list[str] = []
     for name in AGENTS:
-        ran, failures = fuzz(name, args.examples, args.seed)
+        ran, failures = fuzz_agent(name, args.examples, args.seed)
         print(f"{name}: {ran} examples ran, {len(failures)} failed")
         failed += failures
     for failure in failed[: args.show]:
