@@ -26,6 +26,7 @@ from harecap.report.build import build_report, write_report
 from harecap.report.document import SIMULATED_BANNER
 from harecap.report.metrics import Interval, MeanSE
 from harecap.trajectory import Action, EpisodeEnd, EpisodeStart, JsonlRecorder, LLMCall, UsageRecord
+from tests.runs.failing_writes import fail_writes
 
 SUITE = "robotouille/synchronous"
 RECAP = {
@@ -323,34 +324,17 @@ def test_a_write_that_fails_half_way_leaves_every_report_file_whole(
     report = build_report(list(write_runs(tmp_path)))
     out = tmp_path / "out"
     before = {p.name: p.read_bytes() for p in write_report(report, out)}
-    real_open = Path.open
-
-    class HalfWriter:
-        def __init__(self, f: Any) -> None:
-            self.f = f
-
-        def __enter__(self) -> HalfWriter:
-            return self
-
-        def __exit__(self, *exc: object) -> None:
-            self.f.close()
-
-        def write(self, data: Any) -> int:
-            self.f.write(data[: len(data) // 2])
-            self.f.flush()
-            raise OSError(28, "No space left on device")
-
-    def failing_on(name: str) -> Any:
-        def failing_open(self: Path, mode: str = "r", *args: Any, **kwargs: Any) -> Any:
-            f = real_open(self, mode, *args, **kwargs)
-            return HalfWriter(f) if "w" in mode and name in self.name else f
-
-        return failing_open
-
     for name in ("report.md", "success.csv", "success.png"):
-        monkeypatch.setattr(Path, "open", failing_on(name))
-        with pytest.raises(OSError, match="No space"):
-            write_report(report, out)
-        monkeypatch.setattr(Path, "open", real_open)
+
+        def hidden_file_of(path: str, data: bytes, name: str = name) -> bool:
+            return f".{name}." in path  # write_atomic's hidden file beside the report file
+
+        with monkeypatch.context() as patch:  # the disk fills up half way through that file
+            failed = fail_writes(
+                patch, OSError(28, "No space left on device"), to=hidden_file_of, after_bytes=10
+            )
+            with pytest.raises(OSError, match="No space"):
+                write_report(report, out)
+        assert failed, name
         after = {p.name: p.read_bytes() for p in out.iterdir()}
         assert after == before, name
