@@ -52,19 +52,21 @@ def view(
     from harecap.view.load import read_trace
     from harecap.view.serve import site_server
     from harecap.view.site import build_site
-    from harecap.view.terminal import episode_tree
+    from harecap.view.terminal import episode_tree, plain, shown
 
     if tree is not None:
         if not tree.is_file():
-            raise ConfigError(f"--tree {tree}: no such episode file")
+            raise ConfigError(f"--tree {plain(tree)}: no such episode file")
         console.print(episode_tree(read_trace(tree)))
         return
     if not runs:
         raise ConfigError("give run directories to view (or --tree EPISODE.jsonl)")
     site = build_site(runs, out, report=report)
     for problem in site.problems:
-        err_console.print(f"[yellow]warning:[/] {problem}", highlight=False, soft_wrap=True)
-    typer.echo(f"{site.runs} runs, {site.episodes} episodes, {site.pairs} pairs: {site.index}")
+        err_console.print(f"[yellow]warning:[/] {shown(problem)}", highlight=False, soft_wrap=True)
+    typer.echo(
+        f"{site.runs} runs, {site.episodes} episodes, {site.pairs} pairs: {plain(site.index)}"
+    )
     if not serve:
         return
     try:
