@@ -47,7 +47,7 @@ def test_runs_page_shows_each_run_with_its_totals(
     page.page.wait_for_selector("#runs-table tbody tr")
     labels = cells(page, "#runs-table", 1)
     assert [t.splitlines()[0] for t in labels] == ["harecap s=1", "recap"]
-    calls = [int(t.replace(",", "")) for t in cells(page, "#runs-table", 7)]
+    calls = [int(t.replace(",", "")) for t in cells(page, "#runs-table", 9)]
     expected = [
         sum(len(e.of_kind(LLMCall)) for e in read_episodes([run])) for run in sim_runs[::-1]
     ]
@@ -165,7 +165,7 @@ def test_library_page_lists_the_rules_that_fired(
         if a.source == "rule"
     )
     ids = cells(page, "#rules-table", 1)
-    counts = [int(t) for t in cells(page, "#rules-table", 5)]
+    counts = [int(t) for t in cells(page, "#rules-table", 6)]
     assert dict(zip(ids, counts, strict=True)) == fires
     page.page.click("#rules-table tbody tr:first-child td:last-child a")
     page.page.wait_for_selector("#tree .tree")

@@ -97,7 +97,12 @@ def test_view_links_the_report_found_in_the_run_folder(
     assert runner.invoke(app, ["view", str(root), "-o", str(out)]).exit_code == 0
     _, index = data_of(out / "data" / "index.js")
     assert isinstance(index, dict)
-    assert (out / index["report"]).resolve() == (root / "report" / "report.md").resolve()
+    assert Path(index["report"]).resolve() == (root / "report" / "report.md").resolve()
+    assert (out / "report" / "report.md").read_text() == (root / "report" / "report.md").read_text()
+    name, page = data_of(out / "data" / "report.js")
+    assert name == "report"
+    assert isinstance(page, dict)
+    assert page["blocks"][0] == {"type": "h", "level": 1, "text": [{"text": "harecap report"}]}
 
 
 def test_tree_prints_nodes_rules_and_costs(sim_runs: tuple[Path, Path]) -> None:

@@ -8,6 +8,7 @@ from typing import Any
 
 from harecap.trajectory import (
     Action,
+    Deviation,
     EpisodeEnd,
     EpisodeStart,
     Event,
@@ -202,11 +203,13 @@ def test_unknown_kinds_and_fields_are_kept_and_shown(tmp_path: Path) -> None:
     assert [(o.kind, o.node_id) for o in others] == [("macro_step", "n0")]
     items = timeline(trace.events)
     notes = [i for i in items if i["type"] == "note"]
-    assert [n["kind"] for n in notes] == ["macro_step", "window_trim", "window_trim", "llm_error"]
-    assert notes[3]["node"] == "n3"
-    assert "error=HTTP 500" in notes[3]["text"]
-    assert "status=500" in notes[3]["text"]
-    assert "reason=server_context" in notes[2]["text"]
+    assert [n["kind"] for n in notes] == ["macro_step", "llm_error"]
+    assert notes[1]["node"] == "n3"
+    assert "error=HTTP 500" in notes[1]["text"]
+    assert "status=500" in notes[1]["text"]
+    trims = [(i["reason"], i["dropped"], i["deviation"]) for i in items if i["type"] == "trim"]
+    assert [t[0] for t in trims] == ["ctx_len", "server_context"]
+    assert trims[0] == ("ctx_len", 4, None)
     steps = [i for i in items if i["type"] == "step"]
     assert [(s["t"], s["source"], s["calls"]) for s in steps] == [
         (1, "rule", [0]),
@@ -313,3 +316,21 @@ def test_run_ids_are_unique(tmp_path: Path) -> None:
         JsonlRecorder(tmp_path / where / "episodes" / "x.jsonl").close()
     ids = [r.id for r in find_runs([tmp_path / "a", tmp_path / "b"])]
     assert ids == ["a-run", "b-run"]
+
+
+def test_a_token_budget_trim_and_its_deviation_are_one_row(tmp_path: Path) -> None:
+    events = [
+        EpisodeStart(episode_id="e", task_id="t", env="e", suite="s", goal="g", max_steps=3,
+                     method="recap", model="m"),
+        WindowTrim(reason="token_budget", n_dropped=2, n_messages=5),
+        Deviation(name="token_budget_trim", detail="dropped 2 oldest unpinned messages"),
+        Deviation(name="token_budget_trim", detail="a second one stays a row of its own"),
+        WindowTrim(reason="ctx_len", n_dropped=1, n_messages=4),
+        Deviation(name="token_budget_trim", detail="not the deviation of a ctx_len trim"),
+    ]  # fmt: skip
+    items = timeline(read_trace(write(tmp_path / "e.jsonl", events)).events)
+    assert [i["type"] for i in items] == ["trim", "note", "trim", "note"]
+    deviation = "token_budget_trim: dropped 2 oldest unpinned messages"
+    assert items[0] == {"type": "trim", "reason": "token_budget", "dropped": 2, "left": 5,
+                        "deviation": deviation}  # fmt: skip
+    assert items[2]["deviation"] is None

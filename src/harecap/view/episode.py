@@ -14,6 +14,7 @@ from typing import Any
 from harecap.report.episodes import label_of
 from harecap.trajectory import (
     Action,
+    Deviation,
     EpisodeEnd,
     EpisodeStart,
     Event,
@@ -26,6 +27,7 @@ from harecap.trajectory import (
     PlanAbstain,
     PlanReflex,
     ShadowCheck,
+    WindowTrim,
     totals,
 )
 from harecap.view.load import Other, Trace, ViewEvent
@@ -257,11 +259,33 @@ def timeline(events: list[ViewEvent]) -> list[dict[str, Any]]:
         elif isinstance(event, Action):
             items.append(_step(event, pending))
             pending = []
+        elif isinstance(event, WindowTrim):
+            items.append(_trim(event))
+        elif isinstance(event, Deviation) and _explains(items, event):
+            items[-1]["deviation"] = f"{event.name}: {event.detail}".rstrip(": ")
         elif (note := _note(event)) is not None:
             items.append({"type": "note", "kind": note.kind, "text": note.text, "node": note.node})
         elif isinstance(event, EpisodeEnd):
             items.append({"type": "end", "calls": [c.call_id for c in pending], **_end(event)})
     return items
+
+
+TRIM_DEVIATIONS = {"token_budget": "token_budget_trim"}
+"""The deviation an agent logs right after a window trim of this reason (one row shows both)."""
+
+
+def _trim(event: WindowTrim) -> dict[str, Any]:
+    return {"type": "trim", "reason": event.reason, "dropped": event.n_dropped,
+            "left": event.n_messages, "deviation": None}  # fmt: skip
+
+
+def _explains(items: list[dict[str, Any]], event: Deviation) -> bool:
+    """Whether ``event`` is the deviation logged for the trim just before it."""
+    last = items[-1] if items else None
+    return bool(
+        last and last["type"] == "trim" and last["deviation"] is None
+        and TRIM_DEVIATIONS.get(last["reason"]) == event.name
+    )  # fmt: skip
 
 
 def _step(action: Action, calls: list[LLMCall]) -> dict[str, Any]:
@@ -355,6 +379,8 @@ def start_info(start: EpisodeStart) -> dict[str, Any]:
         "suite": start.suite,
         "method": start.method,
         "label": label_of(start),
+        "support": min_support(start.settings) if _uses_rules(start) else None,
+        "library": library_of(start.settings),
         "model": start.model,
         "simulated": start.simulated_model,
         "seed": start.seed,
@@ -362,6 +388,28 @@ def start_info(start: EpisodeStart) -> dict[str, Any]:
         "max_steps": start.max_steps,
         "meta": start.meta,
     }
+
+
+def _uses_rules(start: EpisodeStart) -> bool:
+    return start.method == "harecap" or library_of(start.settings) is not None
+
+
+def min_support(settings: dict[str, Any]) -> int | None:
+    """The support threshold m of a rule grounder's settings (``None``: no rules, or not a number).
+
+    >>> [min_support({"grounder": {"min_support": m}}) for m in (2, "2", True)]
+    [2, None, None]
+    """
+    grounder = settings.get("grounder")
+    value = grounder.get("min_support") if isinstance(grounder, dict) else None
+    return value if isinstance(value, int) and not isinstance(value, bool) else None
+
+
+def library_of(settings: dict[str, Any]) -> str | None:
+    """The rule library file a run's grounder read, as written in its settings."""
+    grounder = settings.get("grounder")
+    value = grounder.get("library") if isinstance(grounder, dict) else None
+    return value if isinstance(value, str) and value else None
 
 
 def detail(trace: Trace, *, key: str, run: str) -> dict[str, Any]:

@@ -7,6 +7,7 @@ same suite and model, episode by episode on ``(task id, sample index)``.
 
 from __future__ import annotations
 
+import json
 import re
 from collections import Counter
 from collections.abc import Iterable, Sequence
@@ -15,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from harecap.trajectory import GroundAbstain, GroundFire, episode_files
+from harecap.view.episode import library_of
 from harecap.view.load import Trace
 
 
@@ -85,11 +87,17 @@ def run_summary(run: RunFiles, starts: Sequence[dict[str, Any]], rows: Sequence[
         return ", ".join(sorted({str(s[name]) for s in starts})) or "?"
 
     finished = [r for r in rows if r["termination"] not in ("unfinished", "unreadable")]
+    label, method = values("label"), values("method")
+    supports = sorted({s["support"] for s in starts if s["support"] is not None})
+    fold = fold_of(run.path, {s["library"] for s in starts if s["library"]})
     return {
         "id": run.id,
         "path": str(run.path),
-        "label": values("label"),
-        "method": values("method"),
+        "name": run_name(label, method, supports, fold),
+        "label": label,
+        "method": method,
+        "support": ", ".join(map(str, supports)) or None,
+        "fold": fold,
         "model": values("model"),
         "simulated": any(s["simulated"] for s in starts),
         "suite": values("suite"),
@@ -106,6 +114,52 @@ def run_summary(run: RunFiles, starts: Sequence[dict[str, Any]], rows: Sequence[
         "unfinished": sum(r["termination"] == "unfinished" for r in rows),
         "unreadable": sum(r["termination"] == "unreadable" for r in rows),
     }
+
+
+_FOLD_RUN = re.compile(r"heldout-(\d+)$")
+_FOLD_RULES = re.compile(r"fold(\d+)\.json$")
+
+
+def fold_of(folder: Path, libraries: Iterable[str]) -> str | None:
+    """Which fold of a held-out run this is, from its folder and library names.
+
+    ``harecap experiment`` plays fold f in ``harecap-s<m>-heldout-<f>`` with the library
+    ``rules/fold<g>.json`` of the other fold.
+
+    >>> fold_of(Path("exp/harecap-s2-heldout-1"), ["exp/rules/fold2.json"])
+    'fold 1 (rules of fold 2)'
+    >>> fold_of(Path("exp/harecap-s2"), ["exp/rules/all.json"]) is None
+    True
+    """
+    run = _FOLD_RUN.search(folder.name)
+    rules = sorted({m.group(1) for name in libraries if (m := _FOLD_RULES.search(name))})
+    of = f"rules of fold {rules[0]}" if len(rules) == 1 else None
+    if run:
+        return f"fold {run.group(1)}" + (f" ({of})" if of else "")
+    return of
+
+
+def run_name(label: str, method: str, supports: Sequence[int], fold: str | None) -> str:
+    """A run's name in every list of the site: its label, with method, support and fold.
+
+    >>> run_name("harecap s=2 held-out", "harecap", [2], "fold 1 (rules of fold 2)")
+    'harecap s=2 held-out · fold 1 (rules of fold 2)'
+    >>> run_name("mine", "harecap", [3], None)
+    'mine · harecap m=3'
+    """
+    head = label if method in label else f"{label} · {method}"
+    if supports and not any(f"={m}" in label for m in supports):
+        head += f" m={'/'.join(map(str, supports))}"
+    parts = [head, fold] if fold else [head]
+    return " · ".join(parts)
+
+
+def name_runs(runs: Sequence[dict[str, Any]]) -> None:
+    """Make the runs' names unique: a name two runs share gets the run id added."""
+    seen = Counter(r["name"] for r in runs)
+    for run in runs:
+        if seen[run["name"]] > 1:
+            run["name"] = f"{run['name']} ({run['id']})"
 
 
 def comparisons(runs: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]],
@@ -133,8 +187,9 @@ def comparisons(runs: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]],
                  "base": left[task, sample], "method": right[task, sample]}
                 for i, (task, sample) in enumerate(shared)
             ]  # fmt: skip
+            title = f"{other['name']} vs {base['name']} · {base['suite']}"
             found.append({"id": f"c{len(found)}", "base": base["id"], "method": other["id"],
-                          "pairs": pairs})  # fmt: skip
+                          "title": title, "pairs": pairs})  # fmt: skip
     return found
 
 
@@ -185,38 +240,50 @@ def library(traces: Iterable[tuple[str, Trace]]) -> dict[str, Any]:
     ``traces`` are ``(episode key, trace)`` pairs. Everything comes from ``ground_fire`` and
     ``ground_abstain`` events, so no library file is needed (it may have moved).
     """
-    rules: dict[str, dict[str, Any]] = {}
+    rules: dict[tuple[str, str], dict[str, Any]] = {}
     reasons: Counter[str] = Counter()
     libraries: Counter[str] = Counter()
     for key, trace in traces:
-        grounder = (trace.start.settings.get("grounder") if trace.start else None) or {}
-        if isinstance(grounder, dict) and grounder.get("library"):
-            libraries[str(grounder["library"])] += 1
+        path = library_of(trace.start.settings) if trace.start else None
+        if path:
+            libraries[path] += 1
+        benchmark = trace.start.env if trace.start else "?"
         for event in trace.events:
             if isinstance(event, GroundAbstain) and event.grounder != "exact_shortcut":
                 reasons[event.reason] += 1
             if not isinstance(event, GroundFire) or event.rule_id is None:
                 continue
-            rule = rules.setdefault(event.rule_id, _rule(event))
+            rule = rules.setdefault((benchmark, event.rule_id), _rule(event, benchmark))
             rule["fires"] += 1
             rule["episodes"][key] = rule["episodes"].get(key, 0) + 1
-    ordered = sorted(rules.values(), key=lambda r: (-r["fires"], r["rule_id"]))
+    ordered = sorted(rules.values(), key=lambda r: (-r["fires"], r["benchmark"], r["rule_id"]))
     for rule in ordered:
         rule["episodes"] = sorted(rule["episodes"].items())
     return {"rules": ordered, "abstentions": dict(reasons.most_common()),
             "libraries": dict(libraries.most_common())}  # fmt: skip
 
 
-def _rule(fire: GroundFire) -> dict[str, Any]:
+def _text(value: object) -> str:
+    """A field of an event's free-form details as text (JSON for anything but a string)."""
+    return value if isinstance(value, str) else json.dumps(value, default=str)
+
+
+def _count(value: object) -> int | None:
+    """A count from an event's details; ``None`` for anything but a whole number."""
+    return value if isinstance(value, int) and not isinstance(value, bool) else None
+
+
+def _rule(fire: GroundFire, benchmark: str) -> dict[str, Any]:
+    listed = fire.details.get("rules", [])
     facts = next(
-        (r for r in fire.details.get("rules", []) if isinstance(r, dict)
-         and r.get("rule_id") == fire.rule_id), {},
-    )  # fmt: skip
+        (r for r in listed if isinstance(r, dict) and r.get("rule_id") == fire.rule_id), {}
+    ) if isinstance(listed, list) else {}  # fmt: skip
     return {
         "rule_id": fire.rule_id,
-        "task_key": fire.details.get("task_key", ""),
-        "action_key": facts.get("action_key", ""),
-        "support": facts.get("support"),
+        "benchmark": benchmark,
+        "task_key": _text(fire.details.get("task_key", "")),
+        "action_key": _text(facts.get("action_key", "")),
+        "support": _count(facts.get("support")),
         "example": f"{fire.task} -> {fire.action}",
         "fires": 0,
         "episodes": {},

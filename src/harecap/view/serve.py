@@ -7,8 +7,16 @@ from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
 
+from harecap.view.site import CSP
+
 
 class _Quiet(SimpleHTTPRequestHandler):
+    def end_headers(self) -> None:
+        """Send the site's Content-Security-Policy with every file (see site.CSP)."""
+        self.send_header("Content-Security-Policy", f"{CSP}; frame-ancestors 'none'")
+        self.send_header("X-Content-Type-Options", "nosniff")
+        super().end_headers()
+
     def log_message(self, format: str, *args: Any) -> None:
         """Keep the terminal clean: no line per request."""
 

@@ -4,7 +4,9 @@ The site needs no network and no server: ``index.html`` opens from a file. Brows
 ``fetch()`` files from a page opened from disk, so data travels as small scripts that hand
 their JSON to the page (``harecap.put(name, data)``): ``data/index.js`` carries the runs and one
 summary row per episode; ``data/ep/<run>/<episode>.js`` (loaded when an episode opens),
-``data/pair/<id>.js`` and ``data/library.js`` carry the details.
+``data/pair/<id>.js``, ``data/library.js`` and ``data/report.js`` (with the report's files in
+``report/``) carry the details. The page writes every text of the data as text, and its
+Content-Security-Policy (:data:`CSP`) lets no inline script run.
 """
 
 from __future__ import annotations
@@ -24,16 +26,25 @@ from harecap.errors import ConfigError, TrajectoryError
 from harecap.trajectory import GroundAbstain, GroundFire
 from harecap.view.episode import detail, start_info
 from harecap.view.load import Trace, ViewEvent, read_trace
+from harecap.view.report_page import copy_report
 from harecap.view.runs import (
     RunFiles,
     comparisons,
     episode_key,
     find_runs,
     library,
+    name_runs,
     pair_detail,
     run_summary,
 )
 
+CSP = (
+    "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
+    "base-uri 'none'; form-action 'none'"
+)
+"""The site's Content-Security-Policy (a meta tag of index.html, and a header under --serve):
+scripts only from the site's own files, so no inline script or event handler runs, even one a
+page wrote by mistake."""
 MARKER = ".harecap-view"
 """A file every site holds, so a rebuild may replace the folder (and no other folder)."""
 ASSETS = ("index.html", "app.js", "style.css")
@@ -156,6 +167,7 @@ def _fill(work: Path, out: Path, runs: list[RunFiles], report_md: Path | None) -
             run_rows_here.append(page["summary"])
         rows.extend(run_rows_here)
         run_rows.append(run_summary(run, run_starts, run_rows_here))
+    name_runs(run_rows)
     found = comparisons(run_rows, rows, starts)
     n_pairs = 0
     for comparison in found:
@@ -165,6 +177,9 @@ def _fill(work: Path, out: Path, runs: list[RunFiles], report_md: Path | None) -
                    {**pair, **page}))  # fmt: skip
             n_pairs += 1
     rules = library(traces)
+    report = copy_report(report_md, work / "report") if report_md else None
+    if report is not None:
+        _write(work / "data" / "report.js", data_script("report", report))
     _write(work / "data" / "library.js", data_script("library", rules))
     index = {
         "generated": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
@@ -173,12 +188,12 @@ def _fill(work: Path, out: Path, runs: list[RunFiles], report_md: Path | None) -
         "episodes": rows,
         "comparisons": found,
         "rules": len(rules["rules"]),
-        "report": os.path.relpath(report_md.resolve(), out.resolve()) if report_md else None,
+        "report": report["source"] if report else None,
     }
     _write(work / "data" / "index.js", data_script("index", index))
     static = resources.files("harecap.view") / "static"
     for name in ASSETS:
-        _write(work / name, (static / name).read_text(encoding="utf-8"))
+        _write(work / name, (static / name).read_text(encoding="utf-8").replace("__CSP__", CSP))
     _write(work / MARKER, "written by harecap view; the folder is replaced on the next run\n")
     return Site(out, len(runs), len(rows), n_pairs, tuple(problems))
 
