@@ -319,7 +319,7 @@ def test_run_ids_are_unique(tmp_path: Path) -> None:
 
 
 def test_a_token_budget_trim_and_its_deviation_are_one_row(tmp_path: Path) -> None:
-    events = [
+    events: list[Event | dict[str, Any]] = [
         EpisodeStart(episode_id="e", task_id="t", env="e", suite="s", goal="g", max_steps=3,
                      method="recap", model="m"),
         WindowTrim(reason="token_budget", n_dropped=2, n_messages=5),
