@@ -81,9 +81,14 @@ def _write(path: Path, text: str) -> None:
 
 
 def _find_report(paths: Iterable[Path]) -> Path | None:
-    for path in paths:
-        candidate = path / "report" / "report.md"
-        if path.is_dir() and candidate.is_file():
+    """``<path>/report/report.md`` of a given folder, else of a given folder's parent.
+
+    The parent is the experiment folder when its run directories are given one by one.
+    """
+    folders = [p for p in paths if p.is_dir()]
+    for folder in [*folders, *(p.resolve().parent for p in folders)]:
+        candidate = folder / "report" / "report.md"
+        if candidate.is_file():
             return candidate
     return None
 
@@ -93,8 +98,8 @@ def build_site(paths: list[Path], out: Path, *, report: Path | None = None) -> S
 
     The site is built in a folder beside ``out`` and moved into place when complete; an older
     site at ``out`` is replaced, any other existing folder is refused. ``report`` is a report
-    folder (or ``report.md``) to link to; by default ``<path>/report/report.md`` when one of
-    ``paths`` holds one.
+    folder (or ``report.md``) to show as a page; by default ``<path>/report/report.md`` when
+    one of ``paths`` (or the folder holding one of them) has one.
 
     Raises:
         ConfigError: ``out`` exists and is not a viewer site, or ``report`` has no report.md.
