@@ -32,7 +32,10 @@ def view(
     ] = None,
     report: Annotated[
         Path | None,
-        typer.Option(help="Report folder to link to (default: RUN_DIR/report when present)."),
+        typer.Option(
+            help="Report folder to show as a page of the site (default: RUN_DIR/report or "
+            "the report folder beside the run directories, when present)."
+        ),
     ] = None,
     serve: Annotated[
         bool, typer.Option("--serve", help="Then serve the site on 127.0.0.1 until Ctrl-C.")
@@ -43,7 +46,9 @@ def view(
 
     The site needs no network or server: open index.html from the
     folder, or add --serve to look at it from another machine through
-    an SSH tunnel. --tree prints one episode's plan tree instead.
+    an SSH tunnel. The report of the runs becomes a page of the site.
+    Texts of runs are shown as text (no HTML, no terminal escape
+    codes). --tree prints one episode's plan tree instead.
 
     Example:
         harecap view runs/recap-sync runs/harecap-sync -o harecap-out/view
