@@ -147,3 +147,14 @@ def test_the_policy_blocks_an_inline_handler_a_page_would_write(
         assert page.evaluate("window.__pwned") is None
         assert any(v.startswith("script-src") for v in page.evaluate("window.__violations"))
         context.close()
+
+
+def test_an_address_cannot_load_a_script_from_outside_the_data(
+    page: Page, hostile_site: Site
+) -> None:
+    (hostile_site.out / "evil.js").write_text("window.__pwned = 1;\n")
+    for route in ("#episode/../../evil", "#pair/..%2F..%2Fevil", "#episode/%2e%2e/%2e%2e/evil"):
+        page.page.goto(hostile_site.index.resolve().as_uri() + route)
+        page.page.wait_for_selector("main .problem")
+        assert "no such page in this site" in page.page.inner_text("main")
+        assert page.page.evaluate("window.__pwned") is None

@@ -57,8 +57,15 @@ const harecap = (() => {
     delete waiting[name];
   }
 
+  // Data files are named by slugs (harecap.view.runs.slug): a name from the page address
+  // that is not one (.., /, %) loads nothing, so an address cannot run another file's script.
+  const SLUG = /^[A-Za-z0-9_.-]+$/;
+
   function load(name) {
     if (name in store) return Promise.resolve(store[name]);
+    if (!name.split("/").every((part) => SLUG.test(part) && part !== "." && part !== "..")) {
+      return Promise.reject(new Error("no such page in this site"));
+    }
     return new Promise((resolve, reject) => {
       const first = !(name in waiting);
       (waiting[name] = waiting[name] || []).push({ resolve, reject });
