@@ -155,10 +155,13 @@ def run_name(label: str, method: str, supports: Sequence[int], fold: str | None)
 
 
 def name_runs(runs: Sequence[dict[str, Any]]) -> None:
-    """Make the runs' names unique: a name two runs share gets the run id added."""
-    seen = Counter(r["name"] for r in runs)
+    """Make the runs' names unique within their suite: a name two of its runs share gets the id.
+
+    Every list of runs shows the suite beside the name.
+    """
+    seen = Counter((r["name"], r["suite"]) for r in runs)
     for run in runs:
-        if seen[run["name"]] > 1:
+        if seen[run["name"], run["suite"]] > 1:
             run["name"] = f"{run['name']} ({run['id']})"
 
 

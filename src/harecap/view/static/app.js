@@ -95,6 +95,8 @@ const harecap = (() => {
   const pct = (a, b) => (isNum(a) && isNum(b) && b ? (100 * a / b).toFixed(1) + "%" : "n/a");
   const plural = (n, word, words) => `${num(n)} ${n === 1 ? word : words || word + "s"}`;
   const list = (xs) => (Array.isArray(xs) ? xs : []);
+  // A suite or path that may break after its slashes in a narrow column.
+  const breakable = (text) => String(text ?? "").split("/").map((part, i) => (i ? h`/<wbr>${part}` : part));
   const runById = (id) => index.runs.find((r) => r.id === id);
   const runName = (id) => { const r = runById(id); return r ? r.name : id; };
   const epLink = (key, text) => h`<a href="#episode/${key}">${text}</a>`;
@@ -199,7 +201,7 @@ const harecap = (() => {
     document.title = "Runs · harecap view";
     const rows = index.runs.map((r) => h`<tr>
       <td><a href="#episodes?run=${encodeURIComponent(r.id)}">${r.name}</a><div class="muted small">${r.id}</div></td>
-      <td>${r.suite}</td><td>${r.method}</td><td>${r.support || "–"}</td><td>${r.fold || "–"}</td>
+      <td>${breakable(r.suite)}</td><td>${r.method}</td><td>${r.support || "–"}</td><td>${r.fold || "–"}</td>
       <td>${r.model}${r.simulated ? h` <span class="badge sim">SIMULATED</span>` : ""}</td>
       <td class="n">${num(r.episodes)}</td>
       <td class="n">${num(r.success)} <span class="muted">(${pct(r.success, r.finished)})</span></td>
@@ -217,7 +219,7 @@ const harecap = (() => {
       <div class="scroll"><table class="grid" id="runs-table"><thead><tr>
         <th>Run</th><th>Suite</th><th>Method</th><th>Support m</th><th>Fold</th><th>Model</th><th class="n">Episodes</th><th class="n">Success</th>
         <th class="n">Calls</th><th class="n">Tokens</th><th class="n">Rule fires</th><th class="n">Shortcuts</th>
-        <th class="n">Plan reflexes</th><th class="n">Errors</th><th class="n">Unfinished</th></tr></thead><tbody>${rows}</tbody></table></div>
+        <th class="n">Plan reflexes</th><th class="n">Errors</th><th class="n">Not finished</th></tr></thead><tbody>${rows}</tbody></table></div>
       ${comparisonList()}`);
   }
 
@@ -324,7 +326,7 @@ const harecap = (() => {
         <button data-page="${at + 2}" ${at + 1 < pages ? "" : "disabled"}>next ›</button>` : h``);
       pager.querySelectorAll("button").forEach((b) => b.addEventListener("click", () => { state.page = b.dataset.page; draw(); window.scrollTo(0, 0); }));
       render(main.querySelector("#episodes-table tbody"), h`${shown.map((r) => h`<tr data-key="${r.key}">
-        <td>${runName(r.run)}</td><td>${epLink(r.key, r.task)}</td><td class="n">${num(r.sample)}</td>
+        <td>${runName(r.run)}<div class="muted small">${(runById(r.run) || {}).suite}</div></td><td>${epLink(r.key, r.task)}</td><td class="n">${num(r.sample)}</td>
         <td>${okBadge(r.success)}</td><td>${endBadge(r)}</td><td class="n">${num(r.steps)}</td>
         <td class="n">${num(r.calls)}</td><td class="n">${num(r.grounding_calls)}</td><td class="n">${num(r.tokens)}</td>
         <td class="n">${num(r.fires)}</td><td class="n">${num(r.shortcuts)}</td><td class="n">${num(r.plans)}</td></tr>`)}`);
