@@ -99,7 +99,7 @@ def open_times(index: Path, n_rows: int, keys: list[str]) -> tuple[float, float,
         index_ms = page.evaluate(DRAWN, last_row)
         wall_s = time.perf_counter() - start
         count = page.inner_text("#ep-count")
-        if count != f"{n_rows} of {n_rows} episodes":
+        if count != f"{n_rows:,} of {n_rows:,} episodes":
             sys.exit(f"the table says {count!r}")
         episode_s = []
         for key in keys:

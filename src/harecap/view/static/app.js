@@ -316,7 +316,7 @@ const harecap = (() => {
         th.classList.toggle("sorted", th.dataset.sort === state.sort);
         th.dataset.dir = th.dataset.sort === state.sort ? state.dir : "";
       });
-      document.getElementById("ep-count").textContent = `${rows.length} of ${plural(index.episodes.length, "episode")}`;
+      document.getElementById("ep-count").textContent = `${num(rows.length)} of ${plural(index.episodes.length, "episode")}`;
       const pages = Math.max(1, Math.ceil(rows.length / PAGE));
       const at = Math.min(Math.max(0, Number(state.page || 1) - 1), pages - 1);
       const shown = rows.slice(at * PAGE, (at + 1) * PAGE);
@@ -575,7 +575,7 @@ const harecap = (() => {
     rule.value = state.rule;
     function draw() {
       const shown = lib.rules.filter((r) => (!state.env || r.benchmark === state.env) && (!state.rule || String(r.rule_id) === state.rule));
-      document.getElementById("rule-count").textContent = `${shown.length} of ${plural(lib.rules.length, "rule")}`;
+      document.getElementById("rule-count").textContent = `${num(shown.length)} of ${plural(lib.rules.length, "rule")}`;
       render(main.querySelector("#rules-table tbody"), h`${shown.map((r) => {
         const eps = r.episodes.slice(0, 6).map(([k, n], i) => h`${i ? ", " : ""}${epLink(k, k)}${n > 1 ? ` ×${n}` : ""}`);
         const more = r.episodes.length > 6 ? h` <a href="#episodes?q=fires>0">+${r.episodes.length - 6} more</a>` : "";
