@@ -40,9 +40,9 @@ def spans(text: str, files: set[str]) -> list[dict[str, str]]:
         elif code is not None:
             out.append({"code": code})
         elif strong is not None:
-            out.append({"strong": strong})
+            out.append({"strong": strong.replace("`", "")})
         else:
-            out.append({"em": em})
+            out.append({"em": em.replace("`", "")})  # a note: its code shown as plain text
         at = m.end()
     if at < len(text):
         out.append({"text": text[at:]})
