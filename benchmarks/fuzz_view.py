@@ -39,6 +39,8 @@ def main() -> int:
         problem = view_problem(files)
         if problem is not None:
             failures.append((problem, files))
+        if ran % 500 == 0:
+            print(f"... {ran} examples, {len(failures)} failed", flush=True)
 
     started = time.perf_counter()
     one()
