@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -36,6 +37,8 @@ JUNK: st.SearchStrategy[Any] = st.recursive(
 )  # fmt: skip
 """Any JSON value: what a field may hold in a hostile file."""
 
+_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+"""Control characters but newline and tab: output to a file holds none unless a run's text did."""
 USAGE = {"prompt_tokens": 10, "completion_tokens": 2}
 TEMPLATE: list[dict[str, Any]] = [
     {"kind": "episode_start", "episode_id": "e", "task_id": "t", "env": "robotouille",
@@ -71,12 +74,27 @@ def events(draw: st.DrawFn) -> list[dict[str, Any]]:
         for _ in range(draw(st.sampled_from([1, 1, 1, 0, 2]))):
             event = {"v": 1, "ts": 1.0, **template}
             for field in list(event):
-                if draw(st.integers(0, 5)) == 0:
+                change = draw(st.integers(0, 8))
+                if change == 0:
                     event[field] = draw(JUNK)
+                elif change == 1 and isinstance(event[field], str):
+                    event[field] = event[field] + draw(TEXTS)
             if draw(st.integers(0, 8)) == 0:
                 event[draw(TEXTS)] = draw(JUNK)
             out.append(event)
     return out
+
+
+def hostile_example() -> list[bytes]:
+    """The template with rich markup and escape codes where the terminal tree prints them."""
+    lines = []
+    for template in TEMPLATE:
+        event = {"v": 1, "ts": 1.0, **template}
+        for field in ("node_id", "parent_id", "task", "action", "rule_id", "reason"):
+            if isinstance(event.get(field), str) and event["kind"] != "node_pop":
+                event[field] = f"{event[field]}[/x]\x1b[2J\x9b31m"
+        lines.append(json.dumps(event).encode())
+    return [b"\n".join(lines)]
 
 
 @st.composite
@@ -124,6 +142,28 @@ def _harecap(args: list[str]) -> tuple[int, str, str, str | None]:
     return code, out.getvalue(), err.getvalue(), escaped
 
 
+def _command_problem(args: list[str], out: Path) -> str | None:
+    """Run one command; what broke the property, or ``None``."""
+    code, stdout, stderr, escaped = _harecap(args)
+    where = f"harecap {' '.join(args[:2])}"
+    if escaped:
+        return f"{where}: {escaped}"
+    if code not in (0, 2):
+        return f"{where}: exit code {code}"
+    if _CONTROL.search(stdout + stderr):
+        return f"{where}: a control character reached the terminal: {stdout + stderr!r:.300}"
+    if "Traceback" in stderr or "Traceback" in stdout:
+        return f"{where}: a traceback: {stderr[-300:]!r}"
+    if code == 2 and len(stderr.strip().splitlines()) != 1:
+        return f"{where}: exit 2 with {stderr!r} (one line expected)"
+    if code == 0 and args[1] != "--tree":
+        if len(stdout.strip().splitlines()) != 1 or not (out / "index.html").is_file():
+            return f"{where}: exit 0 but {stdout!r} and no site"
+        if any(not line.startswith("warning:") for line in stderr.splitlines()):
+            return f"{where}: a stderr line that is no warning: {stderr!r}"
+    return None
+
+
 def view_problem(files: list[bytes]) -> str | None:
     """Run ``harecap view`` (site, then ``--tree``) over ``files``; what broke, or ``None``."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -136,21 +176,9 @@ def view_problem(files: list[bytes]) -> str | None:
         before = _snapshot(root, out.parent)
         for args in (["view", str(root / "runs"), "-o", str(out)],
                      ["view", "--tree", str(run / "ep0.jsonl")]):  # fmt: skip
-            code, stdout, stderr, escaped = _harecap(args)
-            where = f"harecap {' '.join(args[:2])}"
-            if escaped:
-                return f"{where}: {escaped}"
-            if code not in (0, 2):
-                return f"{where}: exit code {code}"
-            if "Traceback" in stderr or "Traceback" in stdout:
-                return f"{where}: a traceback: {stderr[-300:]!r}"
-            if code == 2 and len(stderr.strip().splitlines()) != 1:
-                return f"{where}: exit 2 with {stderr!r} (one line expected)"
-            if code == 0 and args[1] != "--tree":
-                if len(stdout.strip().splitlines()) != 1 or not (out / "index.html").is_file():
-                    return f"{where}: exit 0 but {stdout!r} and no site"
-                if any(not line.startswith("warning:") for line in stderr.splitlines()):
-                    return f"{where}: a stderr line that is no warning: {stderr!r}"
+            problem = _command_problem(args, out)
+            if problem:
+                return problem
         after = _snapshot(root, out.parent)
         if after != before:
             changed = sorted(set(after) ^ set(before)) or [
