@@ -32,7 +32,10 @@ def view(
     ] = None,
     report: Annotated[
         Path | None,
-        typer.Option(help="Report folder to link to (default: RUN_DIR/report when present)."),
+        typer.Option(
+            help="Report folder to show as a page of the site (default: RUN_DIR/report or "
+            "the report folder beside the run directories, when present)."
+        ),
     ] = None,
     serve: Annotated[
         bool, typer.Option("--serve", help="Then serve the site on 127.0.0.1 until Ctrl-C.")
@@ -43,7 +46,9 @@ def view(
 
     The site needs no network or server: open index.html from the
     folder, or add --serve to look at it from another machine through
-    an SSH tunnel. --tree prints one episode's plan tree instead.
+    an SSH tunnel. The report of the runs becomes a page of the site.
+    Texts of runs are shown as text (no HTML, no terminal escape
+    codes). --tree prints one episode's plan tree instead.
 
     Example:
         harecap view runs/recap-sync runs/harecap-sync -o harecap-out/view
@@ -52,19 +57,21 @@ def view(
     from harecap.view.load import read_trace
     from harecap.view.serve import site_server
     from harecap.view.site import build_site
-    from harecap.view.terminal import episode_tree
+    from harecap.view.terminal import episode_tree, plain, shown
 
     if tree is not None:
         if not tree.is_file():
-            raise ConfigError(f"--tree {tree}: no such episode file")
+            raise ConfigError(f"--tree {plain(tree)}: no such episode file")
         console.print(episode_tree(read_trace(tree)))
         return
     if not runs:
         raise ConfigError("give run directories to view (or --tree EPISODE.jsonl)")
     site = build_site(runs, out, report=report)
     for problem in site.problems:
-        err_console.print(f"[yellow]warning:[/] {problem}", highlight=False, soft_wrap=True)
-    typer.echo(f"{site.runs} runs, {site.episodes} episodes, {site.pairs} pairs: {site.index}")
+        err_console.print(f"[yellow]warning:[/] {shown(problem)}", highlight=False, soft_wrap=True)
+    typer.echo(
+        f"{site.runs} runs, {site.episodes} episodes, {site.pairs} pairs: {plain(site.index)}"
+    )
     if not serve:
         return
     try:
