@@ -46,6 +46,8 @@ def fuzz(
     def example(**drawn: Any) -> None:
         nonlocal ran
         ran += 1
+        if ran % 500 == 0:
+            print(f"{name}: {ran} examples so far, {len(failures)} failed", flush=True)
         with tempfile.TemporaryDirectory() as work:
             try:
                 case(work=Path(work), **drawn)
