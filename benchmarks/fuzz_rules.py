@@ -64,6 +64,7 @@ def main() -> None:
     parser.add_argument("-n", "--examples", type=int, default=200, help="examples per entry")
     parser.add_argument("--seed", type=int, default=None, help="seed of the examples")
     parser.add_argument("--show", type=int, default=3, help="failures to print in full")
+    parser.add_argument("--only", choices=("trajectories", "libraries"), help="one entry only")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         run, library = play_tiny(Path(tmp))
@@ -73,6 +74,8 @@ def main() -> None:
             ("trajectories", TRAJECTORY_CASES, trajectory_case),
             ("libraries", LIBRARY_CASES, library_case),
         ):
+            if args.only not in (None, name):
+                continue
             bound = (lambda c: lambda **kw: c(run, library, **kw))(case)
             ran, failures = fuzz(name, cases, bound, args.examples, args.seed)
             print(f"{name}: {ran} examples ran, {len(failures)} failed")
