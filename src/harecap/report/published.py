@@ -10,6 +10,7 @@ published value lies inside our interval.
 
 from __future__ import annotations
 
+import functools
 import json
 import re
 from collections.abc import Callable, Sequence
@@ -19,7 +20,13 @@ from typing import Any
 
 from harecap.report.episodes import Comparison, EpisodeRow, Group, calls, tokens
 from harecap.report.group_tables import grounding_share
-from harecap.report.metrics import Interval, bootstrap_reduction, mean, paired_reduction
+from harecap.report.metrics import (
+    Interval,
+    bootstrap_reduction,
+    mean,
+    paired_reduction,
+    standard_error,
+)
 from harecap.report.tables import Cell, Column, Table
 
 PAPER_MODELS = ("qwen3.5-27b", "qwen3.5-9b", "gemma4-26b")
@@ -42,17 +49,21 @@ class Published:
     value: float
 
 
+@functools.cache
+def _document() -> dict[str, Any]:
+    text = resources.files("harecap.report").joinpath("published.json").read_text("utf-8")
+    document: dict[str, Any] = json.loads(text)
+    return document
+
+
 def published() -> tuple[Published, ...]:
     """Every row of ``published.json``."""
-    text = resources.files("harecap.report").joinpath("published.json").read_text("utf-8")
-    return tuple(Published(**row) for row in json.loads(text)["rows"])
+    return tuple(Published(**row) for row in _document()["rows"])
 
 
 def library_size() -> dict[str, Any]:
     """The paper's Robotouille library: its rules and the successful trajectories behind it."""
-    text = resources.files("harecap.report").joinpath("published.json").read_text("utf-8")
-    library: dict[str, Any] = json.loads(text)["library"]
-    return library
+    return dict(_document()["library"])
 
 
 def paper_model(name: str) -> str | None:
@@ -191,7 +202,7 @@ def _ours(
         return [
             (_reduction(figure.metric, c.pairs, resamples, seed), c.method)
             for c in comparisons
-            if c.method in picked
+            if any(c.method is g for g in picked)
         ]
     return [(_all_tasks(figure.metric, g.rows), g) for g in picked]
 
@@ -243,5 +254,5 @@ def _mean_interval(values: Sequence[float]) -> Ours:
     m = mean(values)
     if len(values) < 2:
         return m, None
-    se = (sum((v - m) ** 2 for v in values) / (len(values) - 1) / len(values)) ** 0.5
+    se = standard_error(values)
     return m, Interval(m - 1.96 * se, m + 1.96 * se)

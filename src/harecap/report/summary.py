@@ -35,15 +35,21 @@ def summary_lines(
     """
     labels = list(dict.fromkeys(g.label for g in report.groups))
     shown = len(labels)
+    cells: dict[int, str] = {}  # each comparison's bootstrap, computed once over the retries
     while True:
-        lines = _summary(report, folder, files, labels[:shown], len(labels) - shown)
+        lines = _summary(report, folder, files, labels[:shown], len(labels) - shown, cells)
         if len(lines) <= limit or shown <= 1:
             return lines[:limit]
         shown -= 1
 
 
 def _summary(
-    report: Report, folder: Path, files: Sequence[Path], labels: Sequence[str], hidden: int
+    report: Report,
+    folder: Path,
+    files: Sequence[Path],
+    labels: Sequence[str],
+    hidden: int,
+    cells: dict[int, str],
 ) -> list[str]:
     groups = list(report.groups)
     suites = list(dict.fromkeys(g.key.suite for g in groups))
@@ -71,7 +77,11 @@ def _summary(
         fires = f", {sum(r.n_rule_fires for r in group.rows)} fires"
         plans = sum(r.n_plan_reflexes for r in group.rows)
         fires += f", {plans} plan reflexes" if plans else ""
-        return "-" if c is None else _reduction(c, report.seed, report.resamples) + fires
+        if c is None:
+            return "-"
+        if id(c) not in cells:
+            cells[id(c)] = _reduction(c, report.seed, report.resamples)
+        return cells[id(c)] + fires
 
     grid("success (solved/scored)", labels, _success)
     compared = [label for label in labels if any(k[1] == label for k in comparisons)]
