@@ -6,7 +6,7 @@ that are not JSON, non-UTF-8 bytes, torn last lines) through `harecap view` and 
 --tree` exit 0 or 2, print one line (or warnings), no traceback, and write nothing outside the
 output folder. Failures are counted, not shrunk; the first few are printed.
 
-    python benchmarks/fuzz_view.py 10000
+    .venv/bin/python benchmarks/fuzz_view.py -n 10000 [--seed 1]
 """
 
 from __future__ import annotations
@@ -18,14 +18,15 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, Phase, given, seed, settings
 
 from tests.view.fuzz import runs_of_files, view_problem
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("examples", type=int, nargs="?", default=1000, help="examples to run")
+    parser.add_argument("-n", "--examples", type=int, default=1000, help="examples to run")
+    parser.add_argument("--seed", type=int, default=None, help="seed of the examples")
     parser.add_argument("--show", type=int, default=3, help="failures to print")
     args = parser.parse_args()
     ran, failures = 0, []
@@ -42,6 +43,8 @@ def main() -> int:
         if ran % 500 == 0:
             print(f"... {ran} examples, {len(failures)} failed", flush=True)
 
+    if args.seed is not None:
+        one = seed(args.seed)(one)
     started = time.perf_counter()
     one()
     for problem, files in failures[: args.show]:

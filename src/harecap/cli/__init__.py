@@ -5,6 +5,9 @@ library function and prints.
 """
 
 import sys
+from collections.abc import Callable
+from functools import cache
+from typing import Any
 
 import typer
 
@@ -65,11 +68,17 @@ serve.register(app)
 view.register(app)
 
 
+@cache
+def command() -> Callable[[], Any]:
+    """The command tree, built once per process (typer rebuilds it on every ``app()`` call)."""
+    return typer.main.get_command(app)
+
+
 def main() -> None:
     """Entry point of the ``harecap`` script."""
     show_warnings()
     try:
-        app()
+        command()()
     except HarecapError as e:
         if STATE.debug:
             raise
