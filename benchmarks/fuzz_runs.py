@@ -51,6 +51,8 @@ def main() -> None:
                     check_one(played, Path(work), change)
                 except AssertionError:
                     failures.append(f"{change}\n{traceback.format_exc(limit=2)}")
+            if ran % 500 == 0:
+                print(f"... {ran} examples, {len(failures)} failed", flush=True)
 
         if args.seed is not None:
             example = seed(args.seed)(example)
