@@ -84,6 +84,17 @@ def test_certified_grounder_fires_only_rules_with_a_small_bound() -> None:
         RuleGrounder(_library(0, 0), RT, certify=(0.01, 1.0))
 
 
+def test_a_bound_of_exactly_max_error_is_certified() -> None:
+    # "At most max_error": a rule whose bound equals it fires, one just above does not.
+    bound = clopper_pearson_upper(3, 100, 0.95)
+    assert certified(97, 100, max_error=bound, confidence=0.95)
+    assert not certified(97, 100, max_error=math.nextafter(bound, 0.0), confidence=0.95)
+    at = RuleGrounder(_library(100, 97), RT, certify=(bound, 0.95))
+    assert at.ground("pick up bread1", VALID).action == VALID[0]
+    below = RuleGrounder(_library(100, 97), RT, certify=(math.nextafter(bound, 0.0), 0.95))
+    assert below.ground("pick up bread1", VALID).reason == "uncertified"
+
+
 def test_calibration_counts_are_stored_and_validated(tmp_path: Path) -> None:
     path = tmp_path / "lib.json"
     _library(12, 11).save(path)

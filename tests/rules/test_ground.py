@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -136,6 +137,17 @@ def test_margin_is_a_setting() -> None:
     assert grounder(*rules).ground("handle bread1", VALID).reason == "ambiguous_margin"
     assert grounder(*rules, margin=0.1).ground("handle bread1", VALID).fired
     assert grounder(*rules, margin=0.0).ground("handle bread1", VALID).fired
+
+
+def test_a_gap_of_exactly_the_margin_separates() -> None:
+    # Algorithm 1 abstains when the gap is *less* than lambda: a gap equal to it fires.
+    rules = (rule("handle bread#", PICK, 10), rule("handle bread#", PLACE, 1))
+    gap = rho(10) - rho(1)
+    decision = grounder(*rules, margin=gap, min_support=1).ground("handle bread1", VALID)
+    assert decision.details["gap"] == gap
+    assert decision.action == "Pick up bread1 from table2 using robot1"
+    wider = grounder(*rules, margin=math.nextafter(gap, math.inf), min_support=1)
+    assert wider.ground("handle bread1", VALID).reason == "ambiguous_margin"
 
 
 def test_equal_scores_on_different_actions_abstain() -> None:

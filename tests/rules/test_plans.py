@@ -234,6 +234,25 @@ def test_binding_is_unique_or_nothing() -> None:
     assert planner.plan("bring tomato1 to sink1", crowd).reason == "unbound"
 
 
+def test_binders_that_pick_different_ids_abstain() -> None:
+    # Two robots in sight: robot1 is tied to the plan both as the one holding the tomato and as
+    # the one next to the sink. When those facts name different robots, nothing fires.
+    seen = (
+        "robot1 is holding tomato1\nrobot1 is next to sink1\nrobot2 is at table1\nsink1 is a sink"
+    )
+    bring = ("Move robot1 to sink1", "place tomato1 on sink1")
+    examples = [_example(e, subtasks=bring, observation=Observation(text=seen)) for e in "ab"]
+    planner = _planner(*examples)
+    (plan,) = planner.library.plans
+    assert plan.binders[0] == ("fact:{F0} is holding {P0}", "fact:{F0} is next to {P1}")
+    assert planner.plan("bring tomato1 to sink1", Observation(text=seen)).fired
+    split = (
+        "robot1 is holding tomato1\nrobot2 is next to sink1\nrobot2 is at table1\nsink1 is a sink"
+    )
+    decision = planner.plan("bring tomato1 to sink1", Observation(text=split))
+    assert (decision.fired, decision.reason) == (False, "unbound")
+
+
 def _library_with_plan() -> RuleLibrary:
     plans = learn_plans([_example("e1"), _example("e2")], RT).plans
     rule = Rule(task_key="cut onion#", action_key="cut onion# on board#", support=2)
