@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from harecap.envs.robotouille import (
@@ -35,13 +35,12 @@ from harecap.envs.robotouille import (
     load_problem,
     parse_observation,
     resolve_robotouille_dir,
-    search_plan,
 )
 from harecap.envs.robotouille.datafiles import EXAMPLES_DIR, domain_path
 from harecap.envs.robotouille.effects import Atom, Entity, split_name
-from harecap.envs.robotouille.expert import goal_parts, staged_plan
-from harecap.envs.robotouille.goal import restrict_goal
+from harecap.envs.robotouille.expert import shortest_plan
 from harecap.envs.robotouille.problem import Problem
+from harecap.envs.robotouille.recipe import recipe_plan
 from harecap.envs.robotouille.state import apply_grounding, make_state
 from harecap.envs.robotouille.suites import instruction
 from harecap.envs.robotouille.tiny import tiny_data_dir
@@ -472,79 +471,25 @@ def _robot_at(atoms: frozenset[Atom]) -> str | None:
 
 # -- planning -------------------------------------------------------------------------------
 
-PLAN_NODES = 600
-"""Expansions per search: the expert's A*, its staged search by dish and its weighted search
-each get this many before the sim splits the goal further."""
-STAGED_NODES = 4 * PLAN_NODES
-"""Expansions per dish for the expert's dish-by-dish search when the first searches give up."""
-_STAGE = {"iscut": 0, "iscooked": 0, "isfried": 0, "isboiling": 1, "addedto": 2}
-"""Goal predicates that must come before the dish is assembled, in order."""
+PLAN_NODES = 60
+"""Expansions the expert's optimal A* gets (a fraction of a second; enough for most starting
+states of the evaluation instances) before the constructive planner takes over."""
 
 
 def plan_state(state: State) -> tuple[str, ...] | None:
-    """A plan from ``state`` to its goal with the engine's expert, on a budget.
+    """A plan from ``state`` to its goal, in well under a second.
 
-    The expert's search (optimal A*, then its dish-by-dish and weighted searches) gets
-    :data:`PLAN_NODES` expansions each. If it gives up, its dish-by-dish search runs again with
-    :data:`STAGED_NODES` per dish. Failing that, the dishes (the goal's independent parts) are
-    planned one after another, each keeping the ones before, and a dish the search cannot reach
-    at once is reached one literal at a time (processing first: cutting, cooking, boiling,
-    adding; then the assembly). The result is a valid plan, not always a shortest one; ``None``
-    when even that fails.
+    The expert's optimal A* gets :data:`PLAN_NODES` expansions, so a state it solves at once gets
+    a shortest plan; otherwise the constructive planner
+    (:func:`~harecap.envs.robotouille.recipe.recipe_plan`) cooks the recipe one object at a
+    time: a valid plan, not always a shortest one. ``None`` when neither finds one (an
+    unreachable goal).
     """
-    if is_goal(state):
-        return ()
-    found = _search(state, tuple(range(len(state.goal.literals))), PLAN_NODES)
-    if found is None:
-        try:
-            found = staged_plan(state, max_nodes=STAGED_NODES, weights=(2.0,))
-        except HarecapError:  # a dish out of reach
-            found = None
-    if found is None:
-        found = _piecewise(state)
-    return found
-
-
-def _piecewise(state: State) -> tuple[str, ...] | None:
-    """The dishes one after another, a dish out of reach one literal at a time (or None)."""
-    steps: list[str] = []
-    current: State = state
-    kept: tuple[int, ...] = ()
-    for part in goal_parts(state.goal):
-        planned = _search(current, (*kept, *part), PLAN_NODES)
-        if planned is None:
-            planned = _by_literal(current, kept, tuple(part))
-        if planned is None:
-            return None
-        steps += planned
-        current = _run(current, planned)
-        kept = (*kept, *part)
-    return tuple(steps) if is_goal(current) else None
-
-
-def _by_literal(
-    state: State, kept: tuple[int, ...], part: tuple[int, ...]
-) -> tuple[str, ...] | None:
-    literals = state.goal.literals
-    order = sorted(part, key=lambda i: (_STAGE.get(literals[i].predicate, 3), i))
-    steps: list[str] = []
-    current, chosen = state, kept
-    for i in order:
-        chosen = (*chosen, i)
-        planned = _search(current, chosen, PLAN_NODES)
-        if planned is None:
-            return None
-        steps += planned
-        current = _run(current, planned)
-    return tuple(steps)
-
-
-def _search(state: State, literals: tuple[int, ...], nodes: int) -> tuple[str, ...] | None:
-    start = replace(state, goal=restrict_goal(state.goal, sorted(literals)))
     try:
-        return tuple(search_plan(start, max_nodes=nodes, fallback_weights=(2.0,)).actions)
-    except HarecapError:
+        found = shortest_plan(state, max_nodes=PLAN_NODES)
+    except HarecapError:  # unreachable
         return None
+    return found if found is not None else recipe_plan(state)
 
 
 def _run(state: State, actions: Sequence[str]) -> State:

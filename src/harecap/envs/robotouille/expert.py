@@ -137,6 +137,18 @@ def search_plan(
     return PlanResult(actions, len(actions) <= bound, weight, bound, expanded)
 
 
+def shortest_plan(state: State, *, max_nodes: int) -> tuple[str, ...] | None:
+    """A shortest plan by A* alone, or ``None`` when ``max_nodes`` expansions do not find it.
+
+    Raises:
+        NoPlanError: the goal is unreachable from ``state``.
+    """
+    if is_goal(state):
+        return ()
+    found = _astar(state, _successor_function(state.domain), make_heuristic(state), 1.0, max_nodes)
+    return found.actions
+
+
 def staged_plan(
     state: State, *, max_nodes: int = DEFAULT_MAX_NODES, weights: Sequence[float] = FALLBACK_WEIGHTS
 ) -> tuple[str, ...] | None:
