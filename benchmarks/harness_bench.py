@@ -41,13 +41,13 @@ from pathlib import Path
 
 from harecap.config import RunConfig, config_from_data
 from harecap.core import CallContext, ChatModel, Completion, Message, Task
+from harecap.experiments.experiment import DEMO_CONFIGS
 from harecap.runs.components import Components
 from harecap.runs.compose import build_components
-from harecap.runs.doubles import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
 from harecap.runs.episode import RunHeader, episode_id
-from harecap.runs.experiment import DEMO_CONFIGS
 from harecap.runs.layout import RunDir
 from harecap.runs.runner import run_suite
+from harecap.testing import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
 from harecap.trajectory import Recorder
 
 CFG: RunConfig = config_from_data(

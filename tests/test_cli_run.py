@@ -14,11 +14,11 @@ from harecap.cli import app, main
 from harecap.cli.run import flag_updates
 from harecap.config import config_from_data, load_config
 from harecap.errors import ConfigError
+from harecap.experiments.experiment import DEMO_CONFIGS
 from harecap.llm.testserver import OpenAICompatServer, Step
 from harecap.report.build import build_report
 from harecap.report.document import Report
 from harecap.report.tables import Cell
-from harecap.runs.experiment import DEMO_CONFIGS
 from harecap.sim import SimConfig
 from tests.conftest import HarecapCommand
 

@@ -17,9 +17,9 @@ from typing import Any
 import pytest
 
 from harecap.config import RunConfig, config_from_data
-from harecap.runs.doubles import EXPLODING_TASK, walk_components
 from harecap.runs.layout import EpisodeResult, RunDir
 from harecap.runs.runner import run_suite
+from harecap.testing import EXPLODING_TASK, walk_components
 from harecap.trajectory import Action, EpisodeEnd, EpisodeStart, iter_events, read_episodes
 
 EXECUTORS = ["thread", "process", pytest.param("ray", marks=pytest.mark.ray)]
@@ -242,7 +242,7 @@ INTERRUPTED_RUN = r"""
 import sys
 from pathlib import Path
 from harecap.config import config_from_data
-from harecap.runs.doubles import walk_components
+from harecap.testing import walk_components
 from harecap.runs.layout import RunDir
 from harecap.runs.runner import run_suite
 

@@ -15,9 +15,9 @@ import pytest
 from harecap.errors import LinkRefused, WriteFailed
 from harecap.files import append_whole, open_inside, write_atomic
 from harecap.llm.cache import ResponseCache
-from harecap.runs.doubles import WalkModel, walk_components, walk_tasks
 from harecap.runs.layout import RunDir
 from harecap.runs.runner import run_suite
+from harecap.testing import WalkModel, walk_components, walk_tasks
 from harecap.trajectory import JsonlRecorder
 from tests.runs.failing_writes import fail_writes
 from tests.runs.test_executors import walk_cfg

@@ -16,10 +16,10 @@ import pytest
 
 from harecap.core import CallContext, Completion, Message
 from harecap.errors import LLMError, RunStopped
-from harecap.runs.doubles import WalkEnv, WalkModel, walk_components, walk_tasks
 from harecap.runs.layout import RunDir
 from harecap.runs.lock import LOCK_NAME, RunLocked
 from harecap.runs.runner import run_suite
+from harecap.testing import WalkEnv, WalkModel, walk_components, walk_tasks
 from tests.runs.failing_writes import fail_writes
 from tests.runs.test_executors import walk_cfg
 from tests.runs.test_runner import components, make_cfg

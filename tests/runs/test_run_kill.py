@@ -16,7 +16,7 @@ SCRIPT = r"""
 import sys, threading
 from pathlib import Path
 from harecap.config import config_from_data
-from harecap.runs.doubles import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
+from harecap.testing import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
 from harecap.runs.layout import RunDir
 from harecap.runs.episode import RunHeader, episode_id
 from harecap.runs.components import Components

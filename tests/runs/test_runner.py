@@ -14,11 +14,11 @@ from harecap.config import RunConfig, config_from_data
 from harecap.core import ChatModel, Message, Task
 from harecap.errors import ConfigError
 from harecap.runs.components import Components
-from harecap.runs.doubles import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
 from harecap.runs.episode import EpisodeModel, RunHeader, episode_id, run_episode, start_event
 from harecap.runs.layout import RunDir
 from harecap.runs.progress import RunTotals
 from harecap.runs.runner import run_suite
+from harecap.testing import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
 from harecap.trajectory import (
     Action,
     EpisodeEnd,

@@ -36,18 +36,18 @@ from harecap.cli.run import (
 from harecap.config import config_hash, load_config
 from harecap.envs.robotouille.fetch import FetchError, fetch_robotouille
 from harecap.errors import ConfigError, DataNotFoundError
+from harecap.experiments.experiment import demo_parts, run_experiment
+from harecap.experiments.library_audit import audit_experiment, audit_markdown
+from harecap.experiments.protocol import library_rows
+from harecap.experiments.risk import risk_curves
+from harecap.experiments.training import LIBRARY_SOURCES, LibrarySource
 from harecap.files import write_atomic
 from harecap.report.billing import parse_prices
 from harecap.report.build import build_report, plot_writer, write_report
 from harecap.report.library_table import with_libraries
 from harecap.report.summary import summary_lines
 from harecap.rules.certify import CERTIFY_POOLS, CertifyPool
-from harecap.runs.experiment import demo_parts, run_experiment
-from harecap.runs.library_audit import audit_experiment, audit_markdown
 from harecap.runs.progress import Progress
-from harecap.runs.protocol import library_rows
-from harecap.runs.risk import risk_curves
-from harecap.runs.training import LIBRARY_SOURCES, LibrarySource
 
 DEMO_OUT = Path("harecap-out/demo")
 

@@ -13,11 +13,11 @@ from harecap.cli.common import err_console, print_report
 from harecap.cli.run import DEFAULT_ROOT, RichProgress
 from harecap.config import RunConfig, config_hash, load_config
 from harecap.errors import ConfigError
+from harecap.experiments.protocol import PAPER_PRESETS, PAPER_SUPPORTS, library_rows, run_paper
 from harecap.report.billing import Prices
 from harecap.report.build import build_report, write_report
 from harecap.report.library_table import with_libraries
 from harecap.runs.progress import Progress
-from harecap.runs.protocol import PAPER_PRESETS, PAPER_SUPPORTS, library_rows, run_paper
 
 PRESETS_DIR = Path("configs")
 """Where ``--protocol paper`` looks for the ReCAP presets by default (the repository's)."""

@@ -9,10 +9,10 @@ from typing import Annotated
 import typer
 
 from harecap.cli.common import Markdown, err_console, print_report
+from harecap.experiments.risk import risk_curves
 from harecap.report.billing import parse_prices
 from harecap.report.build import build_report, write_report
 from harecap.runs.outputs import check_output_folder
-from harecap.runs.risk import risk_curves
 
 DEFAULT_OUT = Path("harecap-out/report")
 

@@ -63,7 +63,7 @@ def build_report(
         view: The ``index.html`` of a ``harecap view`` site, as the report folder links to it
             (e.g. ``../view/index.html``); adds a table of episodes linking into it.
         risk: Computes risk-coverage curves from the episodes read
-            (:func:`harecap.runs.risk.risk_curves`: it replays libraries, which a report
+            (:func:`harecap.experiments.risk.risk_curves`: it replays libraries, which a report
             does not read itself); adds their table and plot.
         paper_model: The paper's model to hold every group against (one of
             :data:`~harecap.report.published.PAPER_MODELS`); by default each group is held

@@ -16,7 +16,8 @@ from harecap.report.tables import Cell, Column, Table
 
 LibraryRow = tuple[str, str, int | None, int, Sequence[int]]
 """One library: name, env, source trajectories (``None``: unknown), rules, and the rules left
-at each support threshold (``harecap.runs.protocol.library_rows`` reads them from the files)."""
+at each support threshold (``harecap.experiments.protocol.library_rows`` reads them from the
+files)."""
 
 
 def library_table(rows: Sequence[LibraryRow], supports: Sequence[int]) -> Table:

@@ -1,4 +1,4 @@
-"""What the report reads of a risk-coverage curve (made by :func:`harecap.runs.risk.risk_curves`).
+"""What the report reads of a risk-coverage curve (:func:`harecap.experiments.risk.risk_curves`).
 
 Structural types only: the report reads trajectories, never a library, so the curves are
 computed outside it and handed in (:func:`harecap.report.risk_table.with_risk`).

@@ -3,7 +3,8 @@
 For a HaReCAP run whose library carries calibration counts (``harecap rules calibrate``) or that
 was played with ``grounder.certify``, its library is replayed with ``certify`` at each
 ``max_error`` of a sweep on the baseline's leaf grounding calls of the same tasks
-(:func:`harecap.runs.risk.risk_curves` computes the points; the report only reads trajectories).
+(:func:`harecap.experiments.risk.risk_curves` computes the points; the report only reads
+trajectories).
 *Coverage* is fired / leaf grounding calls; *measured disagreement* is the share of firings that
 did not choose the model's action, with a 95% Wilson interval. The live figures of the run itself
 (its shadow checks, when played with ``shadow_rate > 0``) go in the table's notes.

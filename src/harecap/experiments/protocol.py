@@ -4,7 +4,7 @@ The HaReCAP paper plays ReCAP on Robotouille's synchronous and asynchronous suit
 ALFWorld, learns one Robotouille library pooled over the successful trajectories of both
 splits and one ALFWorld library, and plays HaReCAP at m = 1, 2, 4 on each suite.
 :func:`run_paper` does that from the three ReCAP presets: it plays the baselines first (each
-into ``out/<suite>/recap``), then one :func:`~harecap.runs.experiment.run_experiment` per suite
+into ``out/<suite>/recap``), then one :func:`~.experiment.run_experiment` per suite
 whose library pools the other baselines of the same environment (no held-out variant: the
 paper has none). Every step is a run directory, so rerunning resumes it.
 """
@@ -17,8 +17,8 @@ from pathlib import Path
 
 from harecap.config import RunConfig
 from harecap.errors import ConfigError
+from harecap.experiments.experiment import Experiment, ProgressFactory, run_experiment
 from harecap.rules import load_library
-from harecap.runs.experiment import Experiment, ProgressFactory, run_experiment
 from harecap.runs.layout import RunDir
 from harecap.runs.progress import Progress
 from harecap.runs.runner import run_suite

@@ -13,11 +13,11 @@
    share the label ``harecap s=<m> held-out`` and merge into one group in the report (the
    progress display names each fold: ``harecap s=2 held-out fold 1/2 (rules of fold 2)``);
 5. with ``library_from`` ``train`` or ``seeds``: plays ReCAP on tasks disjoint from the
-   evaluation (:mod:`harecap.runs.training`) into ``out/recap-<source>``, learns
+   evaluation (:mod:`harecap.experiments.training`) into ``out/recap-<source>``, learns
    ``out/rules/<source>.json`` there and plays HaReCAP on the evaluation tasks with it
    (``out/harecap-s<m>-<source>``, label ``harecap s=<m> <source>-library``);
 6. with ``certify`` (a ``max_error``): plays ReCAP on the evaluated recipes at seeds that are
-   neither evaluated nor the library source's (:func:`harecap.runs.training.calibration_tasks`)
+   neither evaluated nor the library source's (:func:`~.training.calibration_tasks`)
    into ``out/recap-calibration``, calibrates the library of step 5 (of step 2 without one) on
    it at each ``m`` (``out/rules/<name>-cal-s<m>.json``, :func:`harecap.rules.calibrate.calibrate`)
    and plays HaReCAP with ``grounder.certify`` on the evaluation tasks
@@ -46,6 +46,7 @@ from harecap import rules
 from harecap.config import RunConfig, config_from_data
 from harecap.core import Task
 from harecap.errors import ConfigError, DataNotFoundError
+from harecap.experiments.training import LibrarySource, calibration_tasks, source_tasks
 from harecap.rules.calibrate import calibrate
 from harecap.rules.certify import CertifyPool
 from harecap.runs.components import Components
@@ -54,7 +55,6 @@ from harecap.runs.layout import EpisodeResult, RunDir
 from harecap.runs.progress import Progress
 from harecap.runs.runner import run_suite
 from harecap.runs.tasks import suite_tasks
-from harecap.runs.training import LibrarySource, calibration_tasks, source_tasks
 from harecap.trajectory import read_episodes
 
 DEMO_CONFIGS: Mapping[str, Mapping[str, Any]] = MappingProxyType(

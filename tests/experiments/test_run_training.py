@@ -15,11 +15,11 @@ from harecap.cli import app, main
 from harecap.config import RunConfig, config_from_data
 from harecap.core import Task
 from harecap.errors import ConfigError
+from harecap.experiments.experiment import certify_plan, run_experiment
+from harecap.experiments.library_audit import audit_experiment, audit_markdown
+from harecap.experiments.training import calibration_tasks, source_tasks
 from harecap.rules import load_library
-from harecap.runs.experiment import certify_plan, run_experiment
-from harecap.runs.library_audit import audit_experiment, audit_markdown
 from harecap.runs.tasks import suite_tasks
-from harecap.runs.training import calibration_tasks, source_tasks
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 runner = CliRunner()

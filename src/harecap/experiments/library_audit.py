@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 from harecap import rules
 from harecap.escape import markdown_text
+from harecap.experiments.experiment import Experiment
 from harecap.rules.audit import wilson_interval
-from harecap.runs.experiment import Experiment
 from harecap.trajectory import read_episodes
 
 

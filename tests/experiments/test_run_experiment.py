@@ -12,14 +12,14 @@ import pytest
 from harecap.config import RunConfig, config_from_data
 from harecap.core import ChatModel, Task
 from harecap.errors import ConfigError
+from harecap.experiments.experiment import assign_folds, demo_parts, harecap_config, run_experiment
 from harecap.report.build import build_report
 from harecap.rules import load_library
 from harecap.runs.components import Components
 from harecap.runs.compose import library_hash
-from harecap.runs.doubles import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
 from harecap.runs.episode import RunHeader, episode_id
-from harecap.runs.experiment import assign_folds, demo_parts, harecap_config, run_experiment
 from harecap.runs.tasks import select_tasks
+from harecap.testing import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
 from harecap.trajectory import Recorder
 
 TASKS = walk_tasks(6, target=2)
@@ -120,8 +120,8 @@ def test_experiment_learns_every_library_with_its_key_settings(tmp_path: Path) -
 
 
 def test_a_stage_of_its_own_tasks_gives_the_runner_a_factory_worker_processes_can_call() -> None:
+    from harecap.experiments.experiment import _parts
     from harecap.runs.compose import build_components
-    from harecap.runs.experiment import _parts
 
     parts, factory = _parts(BASE, None, TASKS[:2])
     assert parts is None  # parts built by the caller would play in threads only

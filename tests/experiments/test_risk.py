@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from harecap.experiments.risk import risk_curves
 from harecap.report.build import build_report
 from harecap.rules import LibrarySettings, Rule, RuleLibrary
-from harecap.runs.risk import risk_curves
 from harecap.trajectory import read_episodes
 from tests.rules.conftest import RT, Leaf, write_episode_file
 

@@ -10,14 +10,14 @@ from harecap.config import config_hash, identity, load_config
 from harecap.core import Observation
 from harecap.envs.robotouille import ROBOTOUILLE_IDS
 from harecap.errors import ConfigError
+from harecap.experiments.experiment import harecap_config, run_experiment, with_plan_reflexes
 from harecap.rules.factory import GrounderConfig, make_planner
 from harecap.rules.library import LibrarySettings, PlanRule, RuleLibrary
 from harecap.rules.plans import PlanGrounder
-from harecap.runs.experiment import harecap_config, run_experiment, with_plan_reflexes
 from harecap.runs.facts import plan_line
 from tests.conftest import HarecapCommand
+from tests.experiments.test_run_experiment import BASE, Builder
 from tests.runs.test_run_config import write
-from tests.runs.test_run_experiment import BASE, Builder
 
 HARECAP = ["method=harecap", "grounder.kind=exact+rules", "grounder.library=l.json"]
 PLAN = PlanRule(
