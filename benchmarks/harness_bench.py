@@ -41,7 +41,7 @@ from pathlib import Path
 
 from harecap.config import RunConfig, config_from_data
 from harecap.core import CallContext, ChatModel, Completion, Message, Task
-from harecap.experiments.experiment import DEMO_CONFIGS
+from harecap.experiments.demo import DEMO_CONFIGS
 from harecap.runs.components import Components
 from harecap.runs.compose import build_components
 from harecap.runs.episode import RunHeader, episode_id

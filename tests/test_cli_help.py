@@ -41,10 +41,21 @@ def test_every_command_and_group_has_an_example_and_shows_flags_as_flags(
 
 
 def test_run_and_experiment_group_their_options_into_panels() -> None:
-    for command in ("run", "experiment"):
+    for command, panels in (
+        ("run", ("Task selection", "Model", "Method", "Execution", "Output")),
+        ("experiment", ("Task selection", "Model", "Execution", "Output")),
+    ):
         shown = RUNNER.invoke(app, [command, "--help"], terminal_width=100).output
-        for panel in ("Task selection", "Model", "Method", "Execution", "Output"):
+        for panel in panels:
             assert f"─ {panel} " in shown, (command, panel)
+
+
+def test_experiment_keeps_a_dozen_options_that_apply_to_every_plan() -> None:
+    shown = RUNNER.invoke(app, ["experiment", "--help"], terminal_width=100).output
+    options = [line for line in shown.splitlines() if line.lstrip("│ ").startswith("-")]
+    assert 8 <= len(options) <= 12, options  # --help included
+    assert "--dry-run" in shown
+    assert "--support" not in shown  # a plan field now (grounder.supports)
 
 
 def test_version() -> None:

@@ -10,6 +10,7 @@ import pytest
 from tests.conftest import HarecapCommand
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "recap-robotouille-sync.yaml"
+PLAN = CONFIG.parent / "experiments" / "default.yaml"
 
 
 @pytest.mark.parametrize(
@@ -54,10 +55,14 @@ def test_a_bad_value_names_the_set_and_the_key_as_written(
 def test_keys_under_free_mappings_and_experiment_are_checked_the_same_way(
     harecap: HarecapCommand, tmp_path: Path
 ) -> None:
-    done = harecap("experiment", CONFIG, "--model", "sim", "--set", "agent.max_callz=3",
+    done = harecap("experiment", PLAN, "--model", "sim", "--set", "baseline.agent.max_callz=3",
                    "-o", tmp_path / "exp")  # fmt: skip
     assert done.code == 2
     assert "did you mean agent.max_calls?" in done.err_line
+    done = harecap("experiment", PLAN, "--set", "grounder.suports=[2]", "-o", tmp_path / "exp")
+    assert done.code == 2
+    assert "invalid experiment plan: grounder.suports: Extra inputs" in done.err_line
+    assert not (tmp_path / "exp").exists()
 
 
 def test_a_set_of_the_sim_models_own_setting_is_applied_not_dropped(

@@ -14,7 +14,7 @@ from harecap.cli import app, main
 from harecap.cli.run import flag_updates
 from harecap.config import config_from_data, load_config
 from harecap.errors import ConfigError
-from harecap.experiments.experiment import DEMO_CONFIGS
+from harecap.experiments.demo import DEMO_CONFIGS
 from harecap.llm.testserver import OpenAICompatServer, Step
 from harecap.report.build import build_report
 from harecap.report.document import Report
@@ -57,7 +57,7 @@ def test_demo_presets_are_the_demo_baselines(name: str) -> None:
 
 @pytest.mark.parametrize(
     "command",
-    [["experiment", str(CONFIGS / "recap-robotouille-sync.yaml"), "--model", "sim"], ["demo"]],
+    [["experiment", str(CONFIGS / "experiments" / "default.yaml"), "--model", "sim"], ["demo"]],
 )
 def test_without_matplotlib_experiment_and_demo_stop_before_any_run(
     tmp_path: Path,
@@ -213,18 +213,17 @@ def test_experiment_runs_every_stage_and_prints_the_report(
 ) -> None:
     args = [
         "experiment",
-        str(CONFIGS / "recap-robotouille-sync.yaml"),
+        str(CONFIGS / "experiments" / "default.yaml"),
         "--base-url", server.base_url,
         "--model", "test-model",
-        "--set", f"env.data_dir={robotouille_data}",
-        "--set", "model.tokenizer=none",
-        "--set", "limits.max_calls=2",
+        "--set", f"baseline.env.data_dir={robotouille_data}",
+        "--set", "baseline.model.tokenizer=none",
+        "--set", "baseline.limits.max_calls=2",
         "--tasks", "synchronous/0_*",
         "--limit", "2",
-        "--support", "1",
-        "--support", "2",
+        "--set", "grounder.supports=[1, 2]",
         "-o", str(tmp_path / "exp"),
-        "-q", "--markdown",
+        "-q", "--set", "report.markdown=true",
     ]  # fmt: skip
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
@@ -266,9 +265,10 @@ def test_sim_flags_on_a_sim_config_and_their_errors(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_experiment_with_model_sim(tmp_path: Path, robotouille_data: Path) -> None:
-    args = ["experiment", str(CONFIGS / "recap-robotouille-sync.yaml"), "--model", "sim",
-            "--sim-seed", "3", "--set", f"env.data_dir={robotouille_data}",
-            "--tasks", "synchronous/0_*", "--limit", "2", "--support", "1", "--no-heldout",
+    args = ["experiment", str(CONFIGS / "experiments" / "default.yaml"), "--model", "sim",
+            "--set", "baseline.model.seed=3", "--set", f"baseline.env.data_dir={robotouille_data}",
+            "--tasks", "synchronous/0_*", "--limit", "2", "--set", "grounder.supports=[1]",
+            "--set", 'libraries=[{"source": "in_sample"}]',
             "-o", str(tmp_path / "exp"), "-q"]  # fmt: skip
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output

@@ -10,7 +10,9 @@ from harecap.config import config_hash, identity, load_config
 from harecap.core import Observation
 from harecap.envs.robotouille import ROBOTOUILLE_IDS
 from harecap.errors import ConfigError
-from harecap.experiments.experiment import harecap_config, run_experiment, with_plan_reflexes
+from harecap.experiments.experiment import Players, run_experiment
+from harecap.experiments.plan import Design, GrounderSettings
+from harecap.experiments.stages import harecap_config, with_plan_reflexes
 from harecap.rules.factory import GrounderConfig, make_planner
 from harecap.rules.library import LibrarySettings, PlanRule, RuleLibrary
 from harecap.rules.plans import PlanGrounder
@@ -106,15 +108,12 @@ def test_cli_flags_need_a_harecap_config(tmp_path: Path, harecap: HarecapCommand
     done = harecap("run", write(tmp_path), "--plan-reflexes", "-o", tmp_path / "r")
     assert done.code == 2
     assert "plan_reflexes needs a rule library" in done.err_line
-    done = harecap("experiment", "--protocol", "paper", "--plan-reflexes", "-o", tmp_path / "e")
-    assert done.code == 2
-    assert "drop --plan-reflexes" in done.err_line
 
 
 def test_experiment_turns_plan_reflexes_on_in_every_harecap_stage(tmp_path: Path) -> None:
     builder = Builder()
-    experiment = run_experiment(BASE, tmp_path / "exp", supports=(2,), build=builder,
-                                plan_reflexes=True)  # fmt: skip
+    design = Design(grounder=GrounderSettings(supports=(2,), plan_reflexes=True))
+    experiment = run_experiment(BASE, tmp_path / "exp", design, players=Players(build=builder))
     assert [s.label for s in experiment.stages] == [
         "recap", "harecap s=2 +plans", *["harecap s=2 held-out +plans"] * 2
     ]  # fmt: skip

@@ -12,7 +12,10 @@ import pytest
 from harecap.config import RunConfig, config_from_data
 from harecap.core import ChatModel, Task
 from harecap.errors import ConfigError
-from harecap.experiments.experiment import assign_folds, demo_parts, harecap_config, run_experiment
+from harecap.experiments.demo import demo_parts
+from harecap.experiments.experiment import Players, run_experiment
+from harecap.experiments.plan import Design, GrounderSettings, LibrarySettings
+from harecap.experiments.stages import assign_folds, harecap_config
 from harecap.report.build import build_report
 from harecap.rules import load_library
 from harecap.runs.components import Components
@@ -32,6 +35,11 @@ BASE = config_from_data(
         "grounder": {"kind": "exact"},
     }
 )
+
+
+def supports(*m: int) -> Design:
+    """The default design (in-sample and held-out libraries) at these thresholds."""
+    return Design(grounder=GrounderSettings(supports=m))
 
 
 class Builder:
@@ -70,7 +78,7 @@ class Builder:
 def test_experiment_plays_every_stage_and_resumes(tmp_path: Path) -> None:
     out = tmp_path / "exp"
     builder = Builder()
-    experiment = run_experiment(BASE, out, supports=(1, 2), build=builder)
+    experiment = run_experiment(BASE, out, supports(1, 2), players=Players(build=builder))
     labels = [stage.label for stage in experiment.stages]
     assert labels == ["recap", "harecap s=1", "harecap s=2", *["harecap s=2 held-out"] * 2]
     assert [p.name for p in experiment.run_dirs] == [
@@ -100,9 +108,9 @@ def test_experiment_plays_every_stage_and_resumes(tmp_path: Path) -> None:
     assert groups == {"recap": 6, "harecap s=1": 6, "harecap s=2": 6, "harecap s=2 held-out": 6}
 
     calls = builder.model.calls
-    run_experiment(BASE, out, supports=(1, 2), build=Builder())
+    run_experiment(BASE, out, supports(1, 2), players=Players(build=Builder()))
     again = Builder()
-    run_experiment(BASE, out, supports=(1, 2), build=again)
+    run_experiment(BASE, out, supports(1, 2), players=Players(build=again))
     assert again.model.calls == 0  # everything resumed
     assert calls == builder.model.calls
     manifest = json.loads((out / "harecap-s2" / "manifest.json").read_text())
@@ -111,9 +119,9 @@ def test_experiment_plays_every_stage_and_resumes(tmp_path: Path) -> None:
 
 def test_experiment_learns_every_library_with_its_key_settings(tmp_path: Path) -> None:
     out = tmp_path / "exp"
-    run_experiment(
-        BASE, out, supports=(2,), build=Builder(), typed_ids=False, type_words=True
-    )  # fmt: skip
+    keys = LibrarySettings(typed_ids=False, type_words=True)
+    design = Design(grounder=GrounderSettings(supports=(2,)), library=keys)
+    run_experiment(BASE, out, design, players=Players(build=Builder()))
     for name in ("all", "fold1", "fold2"):
         settings = load_library(out / "rules" / f"{name}.json").settings
         assert (settings.typed_ids, settings.type_words) == (False, True)
@@ -136,7 +144,7 @@ def test_a_stage_of_its_own_tasks_gives_the_runner_a_factory_worker_processes_ca
 def test_experiment_needs_a_recap_baseline(tmp_path: Path) -> None:
     cfg = harecap_config(BASE, library=tmp_path / "l.json", min_support=2)
     with pytest.raises(ConfigError, match="starts from a ReCAP config"):
-        run_experiment(cfg, tmp_path, build=Builder())
+        run_experiment(cfg, tmp_path, players=Players(build=Builder()))
 
 
 def test_harecap_twin_keeps_everything_but_the_grounder() -> None:
@@ -169,9 +177,8 @@ def test_progress_lines_name_each_held_out_fold_and_its_run_folder(tmp_path: Pat
     def progress(label: str, run_dir: Path) -> None:
         shown.append((label, run_dir))
 
-    experiment = run_experiment(
-        BASE, tmp_path / "exp", supports=(1,), build=Builder(), progress=progress
-    )
+    players = Players(build=Builder(), progress=progress)
+    experiment = run_experiment(BASE, tmp_path / "exp", supports(1), players=players)
     assert [label for label, _ in shown] == [
         "recap",
         "harecap s=1",

@@ -25,11 +25,17 @@ PRESETS = {  # small stand-ins for configs/recap-*.yaml: the simulated LLM on ti
 }  # fmt: skip
 
 
+PAPER = Path(__file__).resolve().parents[2] / "configs" / "experiments" / "paper.yaml"
+
+
 def _presets(folder: Path) -> Path:
-    folder.mkdir()
+    """The paper's plan beside stand-ins for the three ReCAP presets it names."""
+    (folder / "experiments").mkdir(parents=True)
     for name, text in PRESETS.items():
         (folder / name).write_text(text, encoding="utf-8")
-    return folder
+    plan = folder / "experiments" / "paper.yaml"
+    plan.write_text(PAPER.read_text(encoding="utf-8"), encoding="utf-8")
+    return plan
 
 
 def _successes(run_dir: Path) -> int:
@@ -38,8 +44,8 @@ def _successes(run_dir: Path) -> int:
 
 @pytest.mark.slow
 def test_protocol_paper_plays_the_whole_design(tmp_path: Path) -> None:
-    presets, out = _presets(tmp_path / "configs"), tmp_path / "paper"
-    args = ["experiment", "--protocol", "paper", str(presets), "--limit", "2", "-o", str(out)]
+    plan, out = _presets(tmp_path / "configs"), tmp_path / "paper"
+    args = ["experiment", str(plan), "--limit", "2", "-o", str(out)]
     result = CliRunner().invoke(app, [*args, "--quiet"])
     assert result.exit_code == 0, result.output
     suites = ("robotouille-sync", "robotouille-async", "alfworld")
@@ -65,10 +71,8 @@ def test_protocol_paper_plays_the_whole_design(tmp_path: Path) -> None:
 
 
 def test_protocol_paper_needs_the_presets(tmp_path: Path) -> None:
-    presets = tmp_path / "configs"
-    presets.mkdir()
-    result = CliRunner().invoke(app, ["experiment", "--protocol", "paper", str(presets)])
+    plan = _presets(tmp_path / "configs")
+    (tmp_path / "configs" / "recap-alfworld.yaml").unlink()
+    result = CliRunner().invoke(app, ["experiment", str(plan), "--dry-run"])
     assert isinstance(result.exception, ConfigError)  # the entry point exits 2 with the line
-    assert "recap-robotouille-sync.yaml is missing" in str(result.exception)
-    result = CliRunner().invoke(app, ["experiment", "--protocol", "nope", str(presets)])
-    assert "choose single or paper" in str(result.exception)
+    assert "recap-alfworld.yaml: cannot read the config" in str(result.exception)

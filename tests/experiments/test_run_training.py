@@ -15,13 +15,16 @@ from harecap.cli import app, main
 from harecap.config import RunConfig, config_from_data
 from harecap.core import Task
 from harecap.errors import ConfigError
-from harecap.experiments.experiment import certify_plan, run_experiment
+from harecap.experiments.experiment import run_experiment
 from harecap.experiments.library_audit import audit_experiment, audit_markdown
+from harecap.experiments.plan import Calibration, Design, GrounderSettings, Library
+from harecap.experiments.stages import certify_plan
 from harecap.experiments.training import calibration_tasks, source_tasks
 from harecap.rules import load_library
 from harecap.runs.tasks import suite_tasks
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+PLANS = CONFIGS / "experiments"
 runner = CliRunner()
 
 
@@ -100,9 +103,9 @@ def test_experiment_learns_a_library_on_other_seeds_and_plays_with_it(
     robotouille_data: Path, tmp_path: Path
 ) -> None:
     cfg = _robotouille(robotouille_data, ["synchronous/0_*"], seeds=[42, 84])
-    done = run_experiment(
-        cfg, tmp_path, supports=(1,), heldout_supports=(), library_from="seeds", library_size=2
-    )
+    libraries = (Library(source="in_sample"), Library(source="seeds", size=2))
+    design = Design(libraries=libraries, grounder=GrounderSettings(supports=(1,)))
+    done = run_experiment(cfg, tmp_path, design)
     labels = [s.label for s in done.stages]
     assert labels == ["recap", "harecap s=1", "recap (seeds tasks)", "harecap s=1 seeds-library"]
     source = done.stages[2]
@@ -168,23 +171,33 @@ def test_certify_is_refused_on_alfworld() -> None:
 
 
 def test_certify_plan_names_one_certified_stage_per_threshold() -> None:
-    plan = certify_plan("seeds", [1, 2], 0.01, "action_key")
+    rules = Path("rules")
+    design = Design(
+        libraries=(Library(source="in_sample"), Library(source="seeds")),
+        grounder=GrounderSettings(supports=(1, 2)),
+        calibration=Calibration(max_error=0.01, pool="action_key"),
+    )
+    plan = certify_plan(design, rules)
     assert [(s.name, s.label, s.library, s.calibrated, s.min_support) for s in plan] == [
-        ("harecap-s1-seeds-certified", "harecap s=1 seeds-library certified 0.01", "seeds",
-         "seeds-cal-s1", 1),
-        ("harecap-s2-seeds-certified", "harecap s=2 seeds-library certified 0.01", "seeds",
-         "seeds-cal-s2", 2),
+        ("harecap-s1-seeds-certified", "harecap s=1 seeds-library certified 0.01",
+         rules / "seeds.json", rules / "seeds-cal-s1.json", 1),
+        ("harecap-s2-seeds-certified", "harecap s=2 seeds-library certified 0.01",
+         rules / "seeds.json", rules / "seeds-cal-s2.json", 2),
     ]  # fmt: skip
     assert plan[0].certify == {"max_error": 0.01, "pool": "action_key"}
-    (in_sample,) = certify_plan("eval", [2], 0.05)
-    assert (in_sample.name, in_sample.library) == ("harecap-s2-certified", "all")
+    in_sample_only = Design(
+        grounder=GrounderSettings(supports=(2,)), calibration=Calibration(max_error=0.05)
+    )
+    (in_sample,) = certify_plan(in_sample_only, rules)
+    assert (in_sample.name, in_sample.library) == ("harecap-s2-certified", rules / "all.json")
 
 
 def test_experiment_refuses_certify_before_playing_anything(
     alfworld_engine: None, tmp_path: Path
 ) -> None:
+    design = Design(calibration=Calibration(max_error=0.01))
     with pytest.raises(ConfigError, match="ALFWorld games have none"):
-        run_experiment(_alfworld("alfworld/tiny"), tmp_path, certify=0.01)
+        run_experiment(_alfworld("alfworld/tiny"), tmp_path, design)
     assert not list(tmp_path.iterdir())
 
 
@@ -193,12 +206,12 @@ def test_experiment_certify_calibrates_away_from_the_evaluation_and_reports_risk
 ) -> None:
     out = tmp_path / "exp"
     args = [
-        "experiment", str(CONFIGS / "recap-robotouille-sync.yaml"), "--model", "sim",
-        "--set", f"env.data_dir={robotouille_data}",
-        "--set", f"model.robotouille_dir={robotouille_data}",
-        "--tasks", "synchronous/0_*", "--limit", "1", "--support", "1", "--no-heldout",
-        "--library-from", "seeds", "--library-size", "1",
-        "--certify", "0.5", "--certify-pool", "library", "--calibration-size", "2",
+        "experiment", str(PLANS / "default.yaml"), "--model", "sim",
+        "--set", f"baseline.env.data_dir={robotouille_data}",
+        "--set", f"baseline.model.robotouille_dir={robotouille_data}",
+        "--tasks", "synchronous/0_*", "--limit", "1", "--set", "grounder.supports=[1]",
+        "--set", 'libraries=[{"source": "in_sample"}, {"source": "seeds", "size": 1}]',
+        "--set", 'calibration={"max_error": 0.5, "pool": "library", "size": 2}',
         "-w", "2", "-o", str(out), "-q",
     ]  # fmt: skip
     result = runner.invoke(app, args)
@@ -230,8 +243,9 @@ def test_experiment_certify_on_alfworld_exits_2(
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    args = ["experiment", str(CONFIGS / "demo-alfworld.yaml"),
-            "--certify", "0.01", "-o", str(tmp_path / "exp"), "-q"]  # fmt: skip
+    args = ["experiment", str(PLANS / "default.yaml"),
+            "--set", f"baseline={CONFIGS / 'demo-alfworld.yaml'}",
+            "--set", "calibration.max_error=0.01", "-o", str(tmp_path / "exp"), "-q"]  # fmt: skip
     monkeypatch.setattr(sys, "argv", ["harecap", *args])
     with pytest.raises(SystemExit) as exit_info:
         main()
