@@ -55,7 +55,7 @@ def test_a_dry_run_counts_each_stage_s_episodes(
     data: None, harecap: HarecapCommand, tmp_path: Path
 ) -> None:
     done = harecap("experiment", PLANS / "default.yaml", "--model", "sim", "--dry-run",
-                   "--tasks", "synchronous/0_*", "--limit", "3", "-o", tmp_path / "exp")  # fmt: skip
+                   "--tasks", "synchronous/0_*", "--limit", "3", "-o", tmp_path)  # fmt: skip
     counts = {line.split()[1].rsplit("/", 1)[1]: line.split()[-2] for line in
               done.out.splitlines() if line.startswith("play ")}  # fmt: skip
     assert counts["recap"] == counts["harecap-s1"] == "3"
