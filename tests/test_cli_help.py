@@ -52,7 +52,7 @@ def test_run_and_experiment_group_their_options_into_panels() -> None:
 
 def test_experiment_keeps_a_dozen_options_that_apply_to_every_plan() -> None:
     shown = RUNNER.invoke(app, ["experiment", "--help"], terminal_width=100).output
-    options = [line for line in shown.splitlines() if line.lstrip("│ ").startswith("-")]
+    options = [line for line in shown.splitlines() if line.startswith("│ -")]
     assert 8 <= len(options) <= 12, options  # --help included
     assert "--dry-run" in shown
     assert "--support" not in shown  # a plan field now (grounder.supports)
