@@ -96,18 +96,14 @@ def experiment(
 ) -> None:
     """Play an experiment plan: ReCAP baselines, rule libraries, HaReCAP stages, the report.
 
-    The report (report/, report/libraries.md) covers every stage in the folder, also those
-    of earlier plans. Rerunning resumes every stage. Exit codes as for `harecap run` (1 when
-    an episode of any stage errored).
+    The report covers every stage in the folder, also earlier plans'. Rerunning resumes every
+    stage. Exit codes as for `harecap run` (1: an episode of some stage errored).
 
     Example:
         harecap experiment configs/experiments/default.yaml --model sim --limit 6
 
         harecap experiment configs/experiments/paper.yaml --base-url http://localhost:8000/v1
-            --model Qwen/Qwen3.5-27B -w 8
-
-        harecap experiment configs/experiments/away.yaml --model sim --dry-run
-            --set 'libraries=[{"source": "train", "size": 20}]'
+            --model Qwen/Qwen3.5-27B -w 8 --set 'libraries=[{"source": "train"}]' --dry-run
     """
     updates = flag_updates(
         workers=workers, executor=executor, limit=limit, tasks=tasks, base_url=base_url, model=model

@@ -66,55 +66,65 @@ def risk_curves(
     curves: list[RiskCurve] = []
     notes: list[str] = []
     for (suite, model, label), played in runs.items():
-        grounder: dict[str, Any] = played[0].start.settings["grounder"]
-        path = Path(str(grounder["library"]))
-        try:
-            library = load_library(path)
-        except HarecapError as e:
-            notes.append(f"'{label}' on {suite}: no risk-coverage curve ({e})")
-            continue
-        certify = grounder.get("certify") or {}
-        if not certify and not any(r.checks for r in library):
-            continue
-        tasks = {e.start.task_id for e in played}
-        baseline = [
-            e
-            for e in episodes
-            if e.start.method == "recap"
-            and e.start.suite == suite
-            and e.start.model == model
-            and e.finished
-            and e.start.task_id in tasks
-        ]
-        if not baseline:
-            notes.append(f"'{label}' on {suite}: no risk-coverage curve, no ReCAP baseline runs")
-            continue
-        confidence = float(certify.get("confidence", 0.95))
-        pool: CertifyPool = next(
-            (p for p in CERTIFY_POOLS if p == certify.get("pool", "rule")), "rule"
-        )
-        points = risk_coverage(
-            library,
-            baseline,
-            max_errors=max_errors,
-            confidence=confidence,
-            min_support=int(grounder.get("min_support", 2)),
-            margin=float(grounder.get("margin", 1.0)),
-            order_aware=bool(grounder.get("order_aware", False)),
-            pool=pool,
-        )
-        tally = shadow_tally(played)
-        curves.append(
-            RiskCurve(
-                label=label,
-                suite=suite,
-                library=str(path),
-                confidence=confidence,
-                pool=pool,
-                episodes=len(baseline),
-                points=tuple(points),
-                live=tally if tally.checks else None,
-                max_error=float(certify["max_error"]) if "max_error" in certify else None,
-            )
-        )
+        curve = _curve(label, suite, model, played, episodes, max_errors)
+        if isinstance(curve, str):
+            notes.append(curve)
+        elif curve is not None:
+            curves.append(curve)
     return curves, notes
+
+
+def _curve(
+    label: str,
+    suite: str,
+    model: str,
+    played: Sequence[Episode],
+    episodes: Sequence[Episode],
+    max_errors: Sequence[float],
+) -> RiskCurve | str | None:
+    """One run's curve, a note on why it has none, or ``None``: neither calibrated nor certified."""
+    grounder: dict[str, Any] = played[0].start.settings["grounder"]
+    path = Path(str(grounder["library"]))
+    try:
+        library = load_library(path)
+    except HarecapError as e:
+        return f"'{label}' on {suite}: no risk-coverage curve ({e})"
+    certify = grounder.get("certify") or {}
+    if not certify and not any(r.checks for r in library):
+        return None
+    tasks = {e.start.task_id for e in played}
+    baseline = [
+        e
+        for e in episodes
+        if e.start.method == "recap"
+        and e.start.suite == suite
+        and e.start.model == model
+        and e.finished
+        and e.start.task_id in tasks
+    ]
+    if not baseline:
+        return f"'{label}' on {suite}: no risk-coverage curve, no ReCAP baseline runs"
+    confidence = float(certify.get("confidence", 0.95))
+    pool: CertifyPool = next((p for p in CERTIFY_POOLS if p == certify.get("pool", "rule")), "rule")
+    points = risk_coverage(
+        library,
+        baseline,
+        max_errors=max_errors,
+        confidence=confidence,
+        min_support=int(grounder.get("min_support", 2)),
+        margin=float(grounder.get("margin", 1.0)),
+        order_aware=bool(grounder.get("order_aware", False)),
+        pool=pool,
+    )
+    tally = shadow_tally(played)
+    return RiskCurve(
+        label=label,
+        suite=suite,
+        library=str(path),
+        confidence=confidence,
+        pool=pool,
+        episodes=len(baseline),
+        points=tuple(points),
+        live=tally if tally.checks else None,
+        max_error=float(certify["max_error"]) if "max_error" in certify else None,
+    )
