@@ -161,7 +161,7 @@ def test_calibration_seeds_avoid_the_evaluation_and_the_library_source(tmp_path:
     assert {t.suite for t in tasks} == {"robotouille/synchronous@calibration"}
     played = {t.seed for t in (*evaluation, *sources)}
     assert not played & {t.seed for t in tasks}
-    with pytest.raises(ConfigError, match="calibration-size must be >= 1"):
+    with pytest.raises(ConfigError, match=r"calibration\.size must be >= 1"):
         calibration_tasks(cfg, 0, evaluation=evaluation)
 
 

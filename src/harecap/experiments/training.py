@@ -1,7 +1,7 @@
 """Libraries learned away from the evaluation: the tasks a library-source run plays.
 
-``harecap experiment --library-from train`` plays ReCAP on tasks disjoint from the evaluation
-suite and learns the library there, so no evaluated task ever contributed a rule:
+An experiment plan's ``{source: train}`` library plays ReCAP on tasks disjoint from the
+evaluation suite and learns the library there, so no evaluated task ever contributed a rule:
 
 * ``train``: the benchmark's training tasks. Robotouille: the in-context example task of the
   split (``robotouille/<split>_train``) at ``size`` seeds (26, 27, ... skipping the evaluation
@@ -13,9 +13,9 @@ suite and learns the library there, so no evaluated task ever contributed a rule
 The tasks keep their env and budget; their suite is renamed (``..._train``, ``...@seeds``) so a
 report never mixes them with the evaluation episodes.
 
-:func:`calibration_tasks` chooses the tasks of ``harecap experiment --certify``'s calibration run
-the same way: the evaluated recipes (suite ``...@calibration``) at seeds that are neither
-evaluation seeds nor the library source's.
+:func:`calibration_tasks` chooses the tasks of a plan's ``calibration`` run the same way: the
+evaluated recipes (suite ``...@calibration``) at seeds that are neither evaluation seeds nor the
+library source's.
 """
 
 from __future__ import annotations
@@ -62,13 +62,13 @@ def source_tasks(
             is also evaluated (e.g. the tiny ALFWorld games on both sides).
     """
     if size < 1:
-        raise ConfigError(f"--library-size must be >= 1, got {size}")
+        raise ConfigError(f"libraries: size must be >= 1, got {size}")
     if isinstance(cfg.env, envs.RobotouilleEnvConfig):
         tasks = _robotouille(cfg, source, size, evaluation)
     elif source == "train":
         tasks = _alfworld_train(cfg, size)
     else:
-        raise ConfigError(f"--library-from {source}: ALFWorld has no seeds; use train")
+        raise ConfigError(f"libraries: source {source}: ALFWorld has no seeds; use train")
     clash = _clash(tasks, evaluation)
     if clash is not None:
         raise ConfigError(
@@ -96,10 +96,10 @@ def calibration_tasks(
             calibration task that is evaluated or a library-source task.
     """
     if size < 1:
-        raise ConfigError(f"--calibration-size must be >= 1, got {size}")
+        raise ConfigError(f"calibration.size must be >= 1, got {size}")
     if not isinstance(cfg.env, envs.RobotouilleEnvConfig):
         raise ConfigError(
-            "--certify calibrates on the evaluated recipes at other seeds, and ALFWorld games "
+            "calibration calibrates on the evaluated recipes at other seeds, and ALFWorld games "
             "have none: calibrate by hand on other games (harecap rules calibrate LIB RUN_DIR)"
         )
     from harecap.envs.robotouille.suites import EVAL_SEEDS, TRAIN_SEED
