@@ -236,8 +236,8 @@ def plan_from_data(
 
 
 def _union_tag(part: str | int) -> bool:
-    """Pydantic's names of union members in an error location (``baseline.dict[str,any]``)."""
-    return isinstance(part, str) and (part in ("function-after[_positive()]",) or "[" in part)
+    """Pydantic's names of union members in an error location (``dict[str,any]``), not fields."""
+    return isinstance(part, str) and "[" in part
 
 
 def _for_runs(override: str) -> bool:
