@@ -125,3 +125,24 @@ def test_a_second_plan_into_the_same_folder_keeps_every_stage_in_the_report(
         assert label in report, label
         assert label in libraries, label
     assert "| fold1 |" in report  # the library table lists the held-out folds' libraries too
+
+
+def test_shadow_checks_and_a_given_library_get_stages_of_their_own(tmp_path: Path) -> None:
+    from harecap.experiments.experiment import plan_steps
+    from harecap.experiments.plan import Design, GrounderSettings, Library
+    from harecap.experiments.stages import Play
+    from tests.experiments.test_run_experiment import BASE, Builder
+
+    given = tmp_path / "mine.json"
+    design = Design(
+        libraries=(Library(source="in_sample"), Library(source="file", path=given)),
+        grounder=GrounderSettings(supports=(2,), shadow_rate=0.25),
+    )
+    plays = [s for s in plan_steps(BASE, tmp_path, design, build=Builder()) if isinstance(s, Play)]
+    assert [(p.name, p.label) for p in plays] == [
+        ("recap", "recap"),
+        ("harecap-s2-shadow", "harecap s=2 +shadow"),
+        ("harecap-s2-mine-shadow", "harecap s=2 mine-library +shadow"),
+    ]
+    assert [p.config.grounder.shadow_rate for p in plays] == [0.0, 0.25, 0.25]
+    assert plays[2].config.grounder.library == given
