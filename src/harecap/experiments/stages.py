@@ -113,56 +113,53 @@ def _library_steps(
     selected: Sequence[Task],
     away: AwayTasks,
 ) -> list[Step]:
+    """One library's steps: its source run and learning when it has them, then its stages."""
     supports = library.thresholds(grounder)
-    count = len(selected) * baseline.repeats
-    if library.source == "in_sample":
-        return [
-            _harecap(baseline, f"harecap-s{m}", rules / "all.json", m, episodes=count)
-            for m in supports
-        ]
     if library.source == "heldout":
         return _heldout_steps(baseline, rules, supports, selected)
+    count = len(selected) * baseline.repeats
+    if library.source == "in_sample":
+        return _stages(baseline, rules / "all.json", supports, count)
     if library.source == "file":
         assert library.path is not None  # the plan's validator saw to it
-        name = library.key
-        return [
-            _harecap(
-                baseline,
-                f"harecap-s{m}-{name}",
-                library.path,
-                m,
-                episodes=count,
-                label=f"harecap s={m} {name}-library",
-            )
-            for m in supports
-        ]
+        return _stages(baseline, library.path, supports, count, name=library.key)
     source = library.source
     tasks = away.sources[source]
     run = f"recap-{source}"
     cfg = source_config(baseline, source, tasks)
-    steps: list[Step] = [
+    played = len(tasks) * cfg.repeats
+    return [
         Play(
             name=run,
             label=cfg.display_label,
             shown=cfg.display_label,
             config=cfg,
             tasks=tuple(tasks),
-            episodes=len(tasks) * cfg.repeats,
+            episodes=played,
         ),
         Learn(path=rules / f"{source}.json", run=run),
+        *_stages(baseline, rules / f"{source}.json", supports, count, name=source),
     ]
-    steps += [
+
+
+def _stages(
+    baseline: RunConfig, library: Path, supports: Sequence[int], count: int, name: str = ""
+) -> list[Step]:
+    """HaReCAP with ``library`` at each threshold, in ``harecap-s<m>[-<name>]``.
+
+    Labelled ``harecap s=<m> <name>-library``; the in-sample stages keep the derived label.
+    """
+    return [
         _harecap(
             baseline,
-            f"harecap-s{m}-{source}",
-            rules / f"{source}.json",
+            f"harecap-s{m}-{name}" if name else f"harecap-s{m}",
+            library,
             m,
             episodes=count,
-            label=f"harecap s={m} {source}-library",
+            label=f"harecap s={m} {name}-library" if name else "",
         )
         for m in supports
     ]
-    return steps
 
 
 def _heldout_steps(
