@@ -58,6 +58,7 @@ def test_keys_under_free_mappings_and_experiment_are_checked_the_same_way(
     done = harecap("experiment", PLAN, "--model", "sim", "--set", "baseline.agent.max_callz=3",
                    "-o", tmp_path / "exp")  # fmt: skip
     assert done.code == 2
+    assert "--set 'baseline.agent.max_callz=3': agent has no key" in done.err_line
     assert "did you mean agent.max_calls?" in done.err_line
     done = harecap("experiment", PLAN, "--set", "grounder.suports=[2]", "-o", tmp_path / "exp")
     assert done.code == 2

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.markup import escape
@@ -24,11 +24,12 @@ from harecap.cli.run import (
     Workers,
     flag_updates,
 )
+from harecap.config import RunConfig
 from harecap.envs.robotouille.fetch import FetchError, fetch_robotouille
-from harecap.errors import DataNotFoundError
+from harecap.errors import ConfigError, DataNotFoundError
 from harecap.experiments.demo import demo_parts, run_demo
 from harecap.experiments.experiment import Players, ProgressFactory
-from harecap.experiments.plan import load_plan
+from harecap.experiments.plan import BASELINE_PREFIX, ExperimentPlan, load_plan
 from harecap.experiments.protocol import (
     default_folder,
     dry_run_lines,
@@ -109,8 +110,7 @@ def experiment(
         workers=workers, executor=executor, limit=limit, tasks=tasks, base_url=base_url, model=model
     )
     loaded, run_overrides = load_plan(plan, overrides or [])
-    run_overrides, updates = reconcile(run_overrides, updates)
-    baselines = load_baselines(loaded, run_overrides, updates)
+    baselines = _baselines(loaded, run_overrides, updates)
     folder = out or DEFAULT_ROOT / default_folder(plan, loaded, baselines)
     if dry_run:
         for line in dry_run_lines(loaded, baselines, folder):
@@ -135,6 +135,17 @@ def experiment(
             "--retry-errors to play them again"
         )
         raise typer.Exit(1)
+
+
+def _baselines(
+    plan: ExperimentPlan, overrides: list[str], updates: dict[str, Any]
+) -> dict[str, RunConfig]:
+    """The plan's baseline configs; an error names each ``--set`` as typed (``baseline.*``)."""
+    try:
+        overrides, updates = reconcile(overrides, updates)
+        return load_baselines(plan, overrides, updates)
+    except ConfigError as e:
+        raise ConfigError(str(e).replace("--set '", f"--set '{BASELINE_PREFIX}")) from None
 
 
 def _stage_progress(quiet: bool) -> ProgressFactory:
