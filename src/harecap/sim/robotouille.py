@@ -471,7 +471,7 @@ def _robot_at(atoms: frozenset[Atom]) -> str | None:
 
 # -- planning -------------------------------------------------------------------------------
 
-PLAN_NODES = 60
+PLAN_NODES = 30
 """Expansions the expert's optimal A* gets (a fraction of a second; enough for most starting
 states of the evaluation instances) before the constructive planner takes over."""
 
