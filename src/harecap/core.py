@@ -196,7 +196,14 @@ class GroundDecision:
     rule_id: str | None = None
     score: float | None = None
     details: Mapping[str, Any] = field(default_factory=dict)
-    """Audit data: candidates, scores, the canonical keys that were compared."""
+    """Audit data: candidates, scores, the canonical keys that were compared. Written to the
+    trajectory as is; the agent reads none of it."""
+    source: ActionSource = "rule"
+    """Where a fired action comes from, as the executed action records it."""
+    shadow: bool = False
+    """A fired action the agent also asks the model about (a ``shadow_check``)."""
+    silent: bool = False
+    """An abstention of a grounder that never grounds (ReCAP without one): no event records it."""
 
     @property
     def fired(self) -> bool:

@@ -397,10 +397,13 @@ def test_rule_reminder_can_be_disabled(tiny: Any, drive: Any) -> None:
 
 
 class FixedGrounder:
-    """Maps one subtask to one action; optional shadow flag."""
+    """Maps one subtask to one action; optional shadow flag and audit details."""
 
-    def __init__(self, task: str, action: str, *, shadow: bool = False) -> None:
+    def __init__(
+        self, task: str, action: str, *, shadow: bool = False, details: dict[str, Any] | None = None
+    ) -> None:
         self.task, self.action, self.shadow = task, action, shadow
+        self.details = details or {}
         self.asked: list[tuple[str, tuple[str, ...]]] = []
 
     @property
@@ -411,14 +414,14 @@ class FixedGrounder:
         self.asked.append((subtask, tuple(valid_actions)))
         if subtask != self.task:
             return GroundDecision(action=None, grounder="rules", reason="no_rule")
-        details = {"shadow": True} if self.shadow else {}
         return GroundDecision(
             action=self.action,
             grounder="rules",
             reason="fired",
             rule_id="r1",
             score=2.0,
-            details=details,
+            details=self.details,
+            shadow=self.shadow,
         )
 
 
@@ -478,6 +481,17 @@ def test_shadow_mode_asks_the_model_without_touching_history(tiny: Any, drive: A
     leaf_up_request = model.calls[2]
     assert PLACE not in [m.content for m in leaf_up_request if m.role == "assistant"][-1]
     assert json.loads(leaf_up_request[-2].content)["subtasks"] == [PICK]
+
+
+def test_shadow_check_follows_the_decision_not_its_audit_details(tiny: Any, drive: Any) -> None:
+    # The audit details are data for the trajectory: a "shadow" entry there asks for nothing.
+    rules = FixedGrounder("pick up the bread", PICK, details={"shadow": True})
+    agent, model, recorder = make([plan("pick up the bread", "x"), plan()], rules)
+    drive(agent, tiny(ACTIONS, (PICK,)))
+    assert [c.prompt_kind for c in calls(recorder)] == ["init"]
+    assert events(recorder, ShadowCheck) == []
+    (fire,) = events(recorder, GroundFire)
+    assert fire.details == {"shadow": True}
 
 
 def test_grounder_returning_an_invalid_action_is_an_error(tiny: Any, drive: Any) -> None:

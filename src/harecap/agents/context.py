@@ -8,16 +8,20 @@ prompt) are never dropped. Two limits apply before each call:
 * the token budget of the HaReCAP paper: the request plus the tokens reserved for the reply must
   fit ``max_context_tokens``; the oldest unpinned messages are dropped until they do
   (:func:`fit_tokens`).
+
+:class:`ChatContext` holds such a history and applies both limits in one place, for the requests
+that keep their result (ReCAP's asks) and for those that read a copy (its shadow calls).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 from harecap.core import Message
 from harecap.errors import BudgetExceeded
+from harecap.trajectory import Deviation, Recorder, WindowTrim
 
 TokenCounter = Callable[[Sequence[Message]], int]
 """Counts the prompt tokens of a request, e.g. by rendering the model's chat template."""
@@ -102,3 +106,85 @@ def approx_tokens(messages: Sequence[Message]) -> int:
     6
     """
     return sum(math.ceil(len(m.content) / 3) + 4 for m in messages)
+
+
+class ChatContext:
+    """A chat history held to the message window and the token budget.
+
+    The history starts with the demo (if any) and the initial prompt, which stay pinned.
+
+    Args:
+        ctx_len: the message window (:func:`trim_window`).
+        max_context_tokens: the token budget (:func:`fit_tokens`); ``None`` turns it off.
+        reserve: tokens kept free for the reply.
+        count: counts a request's prompt tokens.
+        recorder: takes the ``window_trim`` events and the ``token_budget_trim`` deviation.
+    """
+
+    def __init__(
+        self,
+        *,
+        ctx_len: int,
+        max_context_tokens: int | None,
+        reserve: int,
+        count: TokenCounter,
+        recorder: Recorder,
+    ) -> None:
+        self.ctx_len = ctx_len
+        self.max_context_tokens = max_context_tokens
+        self.reserve = reserve
+        self.count = count
+        self.recorder = recorder
+        self.history: list[Message] = []
+        """The shared chat history (the original's ``history``)."""
+        self.pinned = 1
+        """Messages at the start of the history that are never dropped."""
+
+    def reset(self, demo: Message | None) -> None:
+        """Start an episode: the demo (if any), then room for the pinned initial prompt."""
+        self.history = [demo] if demo else []
+        self.pinned = len(self.history) + 1
+
+    def add(self, *messages: Message) -> None:
+        """Append messages to the history (replies, error feedback, synthetic turns)."""
+        self.history += messages
+
+    def request(self, prompt: str, *, keep: bool) -> list[Message]:
+        """The messages to send with ``prompt``: the window trimmed, then fitted to the budget.
+
+        With ``keep`` the history becomes the request and each trim is recorded; without, the
+        history is left as it is (a shadow call's copy).
+
+        Raises:
+            BudgetExceeded: even the pinned messages and the prompt do not fit the budget.
+        """
+        trimmed = trim_window(self.history, ctx_len=self.ctx_len, pinned=self.pinned)
+        if keep and trimmed.dropped:
+            n_messages = len(trimmed.messages) + 1
+            self._trimmed("ctx_len", trimmed.dropped, n_messages)
+        request = [*trimmed.messages, Message("user", prompt)]
+        if keep:
+            self.history = request
+        if self.max_context_tokens is None:
+            return request
+        fitted = fit_tokens(
+            request,
+            pinned=self.pinned,
+            max_context_tokens=self.max_context_tokens,
+            reserve=self.reserve,
+            count=self.count,
+        )
+        if keep and fitted.dropped:
+            self.history = fitted.messages
+            self._trimmed("token_budget", fitted.dropped, len(fitted.messages))
+            self.recorder.record(
+                Deviation(
+                    name="token_budget_trim",
+                    detail=f"dropped {fitted.dropped} oldest unpinned messages to fit "
+                    f"max_context_tokens={self.max_context_tokens}",
+                )
+            )
+        return fitted.messages
+
+    def _trimmed(self, reason: Literal["ctx_len", "token_budget"], dropped: int, n: int) -> None:
+        self.recorder.record(WindowTrim(reason=reason, n_dropped=dropped, n_messages=n))

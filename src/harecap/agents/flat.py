@@ -110,7 +110,7 @@ class FlatAgent:
         )
 
     def _feedback(self, reply: StepReply) -> Message:
-        if reply.thought_only and self.pack.info.env == "alfworld":
+        if reply.thought_only and self.pack.info.thought_feedback:
             return Message("user", self.pack.template("thought_ok"))
         return Message("user", self.pack.template("step_error", action=reply.action))
 

@@ -8,6 +8,7 @@ Undefined template variables are errors (``StrictUndefined``).
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -62,7 +63,31 @@ class PackInfo:
     """What the original code does on a failed grounding at the root."""
     substring_driver: bool = False
     """The original driver maps the chosen string to the first valid action inside it."""
+    server_trim_drops_init: bool = False
+    """The original's trim after a context refusal deletes the initial prompt too (Robotouille);
+    harecap keeps it pinned, a logged deviation."""
+    thought_feedback: bool = False
+    """A baseline's reply with a thought and no action gets the ``thought_ok`` answer (ALFWorld)
+    instead of the step error."""
+    root_task_pattern: str | None = None
+    """Where ReCAP reads its root task: group 1 of this regex in the first observation
+    (ALFWorld's ``Your task is to: ...``); ``None``: the goal as given."""
     parent_name: str = "the parent task"
+
+    def root_task(self, goal: str, observation: Observation) -> str:
+        """The root task ReCAP states: the goal, or the task the pattern reads in the observation.
+
+        The original ALFWorld code matches ``Your task is to: <letters and spaces>``, which stops
+        at the period that ends the task; without a match the goal stands, its period dropped.
+
+        >>> start = Observation(text="A room. Your task is to: put a mug in desk.")
+        >>> PACKS["alfworld"].root_task("g", start), PACKS["robotouille_sync"].root_task("g", start)
+        ('put a mug in desk', 'g')
+        """
+        if self.root_task_pattern is None:
+            return goal
+        found = re.search(self.root_task_pattern, observation.text)
+        return found.group(1).strip() if found else goal.strip().removesuffix(".")
 
 
 PACKS: dict[PackName, PackInfo] = {
@@ -72,6 +97,7 @@ PACKS: dict[PackName, PackInfo] = {
         directory="robotouille",
         rule_reminder=True,
         substring_driver=True,
+        server_trim_drops_init=True,
     ),
     "robotouille_async": PackInfo(
         name="robotouille_async",
@@ -80,15 +106,28 @@ PACKS: dict[PackName, PackInfo] = {
         asynchronous=True,
         rule_reminder=True,
         substring_driver=True,
+        server_trim_drops_init=True,
     ),
     "alfworld": PackInfo(
         name="alfworld",
         env="alfworld",
         directory="alfworld",
         original_root_fail="crash",
+        thought_feedback=True,
+        root_task_pattern=r"Your\stask\sis\sto:\s*([a-zA-Z\s]+)",
         parent_name="the previous stage",
     ),
 }
+
+
+def root_task(goal: str, observation: Observation, env: EnvName) -> str:
+    """The root task ReCAP states in ``env`` (:meth:`PackInfo.root_task` of its packs).
+
+    >>> root_task("g", Observation(text="Your task is to: heat an egg."), "alfworld")
+    'heat an egg'
+    """
+    info = next(p for p in PACKS.values() if p.env == env)
+    return info.root_task(goal, observation)
 
 
 def _environment() -> jinja2.Environment:

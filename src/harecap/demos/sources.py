@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from harecap.agents.recap import root_task
+from harecap.agents.prompts import root_task
 from harecap.core import Task, TextEnv
 from harecap.demos.build import ExpertStep, ExpertTrace
 from harecap.errors import HarecapError

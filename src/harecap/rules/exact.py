@@ -21,7 +21,9 @@ class ExactGrounder:
 
     def ground(self, subtask: str, valid_actions: Sequence[str]) -> GroundDecision:
         if subtask in valid_actions:
-            return GroundDecision(action=subtask, grounder=self.name, reason="fired")
+            return GroundDecision(
+                action=subtask, grounder=self.name, reason="fired", source="exact_shortcut"
+            )
         return GroundDecision(action=None, grounder=self.name, reason="not_a_valid_action")
 
 
@@ -31,7 +33,7 @@ class NoGrounder:
     name = "none"
 
     def ground(self, subtask: str, valid_actions: Sequence[str]) -> GroundDecision:
-        return GroundDecision(action=None, grounder=self.name, reason="disabled")
+        return GroundDecision(action=None, grounder=self.name, reason="disabled", silent=True)
 
 
 class ChainGrounder:
@@ -50,13 +52,17 @@ class ChainGrounder:
     def ground(self, subtask: str, valid_actions: Sequence[str]) -> GroundDecision:
         """The first decision that fires, else the last abstention.
 
-        Every abstention of the chain is listed in ``details["abstained"]``.
+        Every abstention of the chain is listed in ``details["abstained"]``; the chain is silent
+        when all its grounders are.
         """
         abstained: list[dict[str, str]] = []
         decision = GroundDecision(action=None, grounder=self.name, reason="no_grounder")
+        silent = bool(self.grounders)
         for grounder in self.grounders:
             decision = grounder.ground(subtask, valid_actions)
             if decision.fired:
                 return decision
             abstained.append({"grounder": decision.grounder, "reason": decision.reason})
-        return replace(decision, details={**decision.details, "abstained": abstained})
+            silent = silent and decision.silent
+        details = {**decision.details, "abstained": abstained}
+        return replace(decision, details=details, silent=silent)

@@ -81,7 +81,7 @@ class RuleGrounder:
         margin: ``lambda``: the score gap that separates two candidates naming different actions.
         order_aware: Also require a candidate action to put the task's ids at the positions the
             rule's examples put them (resolves ``stack patty1 on patty2`` versus the reverse).
-        shadow_rate: Fraction of firings marked ``details["shadow"] = True``, so the agent also
+        shadow_rate: Fraction of firings marked ``shadow`` (also in ``details``), so the agent also
             asks the model and records whether it agrees (a deterministic sample).
         shadow_seed: Seed of that sample.
         certify: ``(max_error, confidence)``: fire the chosen rule only when the one-sided
@@ -183,7 +183,8 @@ class RuleGrounder:
                 return self._abstain("ambiguous_margin", details)
         if not self._certified(top.rule, details):
             return self._abstain("uncertified", details)
-        details["shadow"] = self._is_shadow(subtask, valid_actions)
+        shadow = self._is_shadow(subtask, valid_actions)
+        details["shadow"] = shadow
         return GroundDecision(
             action=top.action,
             grounder=self.name,
@@ -191,6 +192,7 @@ class RuleGrounder:
             rule_id=top.rule.id,
             score=top.score,
             details=details,
+            shadow=shadow,
         )
 
     def _certified(self, rule: Rule, details: dict[str, Any]) -> bool:
