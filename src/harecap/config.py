@@ -40,7 +40,7 @@ from harecap.agents.config import AgentConfig
 from harecap.envs import AlfworldEnvConfig, Budget, EnvConfig, RobotouilleEnvConfig
 from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig
-from harecap.rules.factory import GrounderConfig
+from harecap.rules.factory import GrounderConfig, kind_uses_library
 from harecap.sim.config import SimConfig
 
 __all__ = [
@@ -124,10 +124,12 @@ class SuiteConfig(_Config):
 
 
 class LimitsConfig(_Config):
-    """Caps enforced by the runner, on top of the agent's own ``max_calls``."""
+    """Caps enforced by the runner; the per-episode call cap is the agent's ``max_calls``."""
 
-    max_calls: int | None = Field(default=None, ge=1)
-    """Model calls allowed in one episode; the episode then ends with ``max_calls``."""
+    max_calls: None = None
+    """Not a setting: the one per-episode call cap is ``agent.max_calls``, and a value here is
+    refused with that advice. The key stays so that run directories written before keep loading
+    and keep their config hash."""
     max_tokens: int | None = Field(default=None, ge=1)
     """Prompt plus completion tokens allowed in one episode (checked before each call)."""
     run_max_calls: int | None = Field(default=None, ge=1)
@@ -135,6 +137,15 @@ class LimitsConfig(_Config):
     are recorded as ``not_run`` and a resume with a higher cap plays them."""
     run_max_tokens: int | None = Field(default=None, ge=1)
     """Same, for prompt plus completion tokens."""
+
+    @field_validator("max_calls", mode="before")
+    @classmethod
+    def _one_call_cap(cls, value: object) -> None:
+        if value is not None:
+            raise ValueError(
+                "not a setting: the per-episode call cap is agent.max_calls; set that instead"
+            )
+        return None
 
 
 class RunConfig(_Config):
@@ -176,7 +187,7 @@ class RunConfig(_Config):
         if agent_kind in ("react", "cot"):
             return {**data, "method": agent_kind}
         if agent_kind == "recap":
-            rules = "rules" in str(_kind_of(data.get("grounder")) or "none")
+            rules = kind_uses_library(_kind_of(data.get("grounder")) or "none")
             return {**data, "method": "harecap" if rules else "recap"}
         return data  # the agent's own validation names the problem
 
@@ -195,7 +206,7 @@ class RunConfig(_Config):
                 f"method {self.method!r} needs agent.kind {agent_kind[self.method]!r}, "
                 f"got {self.agent.kind!r}"
             )
-        uses_rules = "rules" in self.grounder.kind
+        uses_rules = self.grounder.uses_library
         if self.method == "harecap" and not uses_rules:
             raise ValueError(
                 "method 'harecap' needs a rule library: grounder.kind 'rules' or 'exact+rules'"

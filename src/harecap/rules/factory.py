@@ -20,6 +20,23 @@ GrounderKind = Literal["none", "exact", "rules", "exact+rules"]
 (ReCAP on Robotouille). ``rules``: the rule grounder alone (HaReCAP on ALFWorld). ``exact+rules``:
 the shortcut, then the rule grounder (HaReCAP on Robotouille)."""
 
+_USES: dict[str, tuple[bool, bool]] = {
+    "none": (False, False),
+    "exact": (True, False),
+    "rules": (False, True),
+    "exact+rules": (True, True),
+}
+"""What each kind uses: (the exact-name shortcut, a rule library)."""
+
+
+def kind_uses_library(kind: object) -> bool:
+    """Whether a grounder kind, as written in a config, grounds with a rule library.
+
+    >>> kind_uses_library("exact+rules"), kind_uses_library("exact"), kind_uses_library(None)
+    (True, False, False)
+    """
+    return isinstance(kind, str) and _USES.get(kind, (False, False))[1]
+
 
 class CertifyConfig(BaseModel):
     """Fire only rules whose calibrated disagreement with the model is bounded (beyond the paper).
@@ -74,11 +91,21 @@ class GrounderConfig(BaseModel):
     """Reuse the library's learned decompositions at new non-leaf nodes instead of their DOWN
     calls (plan reflexes, beyond the paper; off by default). Needs a rules kind."""
 
+    @property
+    def uses_exact(self) -> bool:
+        """The exact-name shortcut answers first (``exact``, ``exact+rules``)."""
+        return _USES[self.kind][0]
+
+    @property
+    def uses_library(self) -> bool:
+        """A rule library grounds the leaves the shortcut leaves (``rules``, ``exact+rules``)."""
+        return _USES[self.kind][1]
+
     @model_validator(mode="after")
     def _library_when_needed(self) -> GrounderConfig:
-        if self.kind in ("rules", "exact+rules") and self.library is None:
+        if self.uses_library and self.library is None:
             raise ValueError(f"grounder kind {self.kind!r} needs a library file (library: ...)")
-        if self.plan_reflexes and self.kind not in ("rules", "exact+rules"):
+        if self.plan_reflexes and not self.uses_library:
             raise ValueError(
                 f"plan_reflexes needs a rule library: set grounder kind rules or exact+rules "
                 f"with a library (kind is {self.kind!r})"
@@ -100,10 +127,8 @@ def make_grounder(
     Raises:
         ConfigError: the library is missing or invalid, or was learned for another id syntax.
     """
-    if config.kind == "none":
-        return NoGrounder()
-    if config.kind == "exact":
-        return ExactGrounder()
+    if not config.uses_library:
+        return ExactGrounder() if config.uses_exact else NoGrounder()
     library = _library(config, base_dir, env)
     rules = RuleGrounder(
         library,
@@ -118,9 +143,7 @@ def make_grounder(
         else (config.certify.max_error, config.certify.confidence),
         certify_pool="rule" if config.certify is None else config.certify.pool,
     )
-    if config.kind == "rules":
-        return rules
-    return ChainGrounder([ExactGrounder(), rules])
+    return ChainGrounder([ExactGrounder(), rules]) if config.uses_exact else rules
 
 
 def make_planner(
