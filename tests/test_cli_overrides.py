@@ -17,6 +17,9 @@ CONFIG = Path(__file__).resolve().parents[1] / "configs" / "recap-robotouille-sy
     [
         (["--set", "agent.max_callz=3"], "--set 'agent.max_callz=3': agent has no key "
          "'max_callz'; did you mean agent.max_calls?"),
+        (["--set", "limits.max_calls=2"], "limits.max_calls: Value error, not a setting: the "
+         "per-episode call cap is agent.max_calls; set that instead (from --set "
+         "'limits.max_calls=2')"),
         (["--set", "modl.model=x"], "--set 'modl.model=x': the config has no key 'modl'; did "
          "you mean model?"),
         (["--set", "model.max_tokens=abc", "--model", "sim"], "--set 'model.max_tokens=abc': "

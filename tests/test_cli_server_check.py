@@ -25,7 +25,7 @@ def args(base_url: str, data: Path, out: Path, *extra: str, model: str = "test-m
         "--set", f"env.data_dir={data}",
         "--set", "model.tokenizer=none",
         "--set", "model.max_retries=0",
-        "--set", "limits.max_calls=2",
+        "--set", "agent.max_calls=2",
         "--tasks", "synchronous/0_*",
         "--workers", "1",
         "-q", "-o", str(out),

@@ -141,7 +141,7 @@ def test_config_hash_ignores_selection_workers_caps_and_transport(tmp_path: Path
     )  # fmt: skip
     assert config_hash(same) == base
     for change in ["agent.ctx_len=16", "model.model=other", "suite.max_steps=5",
-                   "limits.max_calls=9", "model.temperature=0.5", "repeats=2"]:  # fmt: skip
+                   "agent.max_calls=9", "model.temperature=0.5", "repeats=2"]:  # fmt: skip
         assert config_hash(load_config(write(tmp_path), [change])) != base, change
     assert "workers" not in identity(same)
     assert len(base) == 16

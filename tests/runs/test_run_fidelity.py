@@ -37,9 +37,8 @@ def _run(
             "suite": {"name": "robotouille/synchronous", "limit": 1},
             "model": {"kind": "openai", "base_url": server.base_url, "model": server.model,
                       "api_key_env": "HARECAP_NO_KEY", "max_retries": 0, "tokenizer": "qwen3.5"},
-            "agent": {"kind": kind, "prompt_pack": "robotouille_sync", **agent},
+            "agent": {"kind": kind, "prompt_pack": "robotouille_sync", "max_calls": 16, **agent},
             "grounder": {"kind": "exact" if kind == "recap" else "none"},
-            "limits": {"max_calls": 16},
         }
     )  # fmt: skip
     run_dir = RunDir(tmp_path / f"run-{kind}-{len(list(tmp_path.iterdir()))}")

@@ -49,9 +49,8 @@ def test_run_against_a_faulty_server_finishes_every_episode(
                           "tasks": ["synchronous/0_cheese_sandwich/*"], "limit": 3},
                 "model": {"kind": "openai", "base_url": server.base_url, "model": "test-model",
                           "timeout_s": 0.5, "max_retries": 2, "api_key_env": "HARECAP_NO_KEY"},
-                "agent": {"kind": "recap", "prompt_pack": "robotouille_sync"},
+                "agent": {"kind": "recap", "prompt_pack": "robotouille_sync", "max_calls": 3},
                 "grounder": {"kind": "exact"},
-                "limits": {"max_calls": 3},
             }
         )  # fmt: skip
         run_dir = RunDir(tmp_path / "run")

@@ -126,11 +126,6 @@ def test_run_episode_unparsable_replies_end_with_parse_error() -> None:
     assert end.error is not None
 
 
-def test_run_episode_call_cap_ends_with_max_calls() -> None:
-    _, end = play(walk_tasks(1, target=9)[0], WalkModel(), max_calls=2)
-    assert (end.termination, end.steps, end.n_calls) == ("max_calls", 2, 2)
-
-
 def test_run_episode_token_cap_ends_with_max_tokens() -> None:
     _, end = play(walk_tasks(1, target=9)[0], WalkModel(), max_tokens=1)
     assert (end.termination, end.n_calls) == ("max_tokens", 1)
@@ -219,13 +214,13 @@ def test_run_suite_recovers_a_finished_episode_whose_row_was_lost(tmp_path: Path
 def test_run_suite_refuses_a_run_dir_of_another_config(tmp_path: Path) -> None:
     run_dir = RunDir(tmp_path / "run")
     run_suite(make_cfg(), run_dir, components=components(walk_tasks(1)))
-    other = make_cfg(limits={"max_calls": 7})
+    other = make_cfg(limits={"max_tokens": 7})
     with pytest.raises(ConfigError, match="another config"):
         run_suite(other, run_dir, components=components(walk_tasks(1)))
     run_suite(other, run_dir, components=components(walk_tasks(1)), force=True)
     # Selection, workers and run caps are not part of the identity: no error.
     run_suite(
-        make_cfg(limits={"max_calls": 7, "run_max_calls": 100}, workers=3,
+        make_cfg(limits={"max_tokens": 7, "run_max_calls": 100}, workers=3,
                  suite={"name": "robotouille/walk", "limit": 1}),
         run_dir,
         components=components(walk_tasks(1)),
@@ -321,7 +316,7 @@ def test_run_suite_reports_progress_with_calls_tokens_and_successes(tmp_path: Pa
 
 
 def test_episode_model_counts_calls_and_forwards_the_name() -> None:
-    model = EpisodeModel(WalkModel(name="m"), max_calls=1)
+    model = EpisodeModel(WalkModel(name="m"))
     model.complete([Message("user", "Valid actions: wait")])
     assert (model.name, model.calls) == ("m", 1)
 

@@ -268,7 +268,9 @@ def deviation_counts(events: Sequence[Event]) -> dict[str, int]:
 
 
 class EpisodeModel:
-    """The shared model as one episode sees it: enforces per-episode caps, feeds the run meter.
+    """The shared model as one episode sees it: enforces the token cap, feeds the run meter.
+
+    The call cap is the agent's own (``agent.max_calls``, :class:`harecap.agents.calls.ModelCalls`).
 
     It holds no connection of its own, so every episode still shares the underlying model's
     connection limit.
@@ -279,12 +281,10 @@ class EpisodeModel:
         model: ChatModel,
         *,
         meter: CallMeter | None = None,
-        max_calls: int | None = None,
         max_tokens: int | None = None,
     ) -> None:
         self.model = model
         self.meter = meter
-        self.max_calls = max_calls
         self.max_tokens = max_tokens
         self.calls = 0
         self.tokens = 0
@@ -296,11 +296,6 @@ class EpisodeModel:
     def complete(
         self, messages: Sequence[Message], *, context: CallContext | None = None
     ) -> Completion:
-        if self.max_calls is not None and self.calls >= self.max_calls:
-            raise BudgetExceeded(
-                f"the episode used its {self.max_calls} model calls (limits.max_calls)",
-                limit="max_calls",
-            )
         if self.max_tokens is not None and self.tokens >= self.max_tokens:
             raise BudgetExceeded(
                 f"the episode used {self.tokens} tokens, over limits.max_tokens={self.max_tokens}",

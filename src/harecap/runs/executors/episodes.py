@@ -52,12 +52,7 @@ def play_one(
     """
     started = time.monotonic()
     try:
-        model = EpisodeModel(
-            components.model,
-            meter=meter,
-            max_calls=cfg.limits.max_calls,
-            max_tokens=cfg.limits.max_tokens,
-        )
+        model = EpisodeModel(components.model, meter=meter, max_tokens=cfg.limits.max_tokens)
         agent = components.make_agent(model, recorder, task, sample_index)
         return run_episode(
             envs.get(),
