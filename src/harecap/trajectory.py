@@ -365,21 +365,50 @@ class Deviation(_Event):
     detail: str = ""
 
 
-class EpisodeEnd(_Event):
-    """The last line of a finished episode, with its totals."""
+class EpisodeCounts(BaseModel):
+    """The episode counters, declared once.
+
+    ``episode_end`` (:class:`EpisodeEnd`), the results row
+    (:class:`harecap.runs.layout.EpisodeResult`) and :class:`Totals` derive from this class, so
+    they carry the same counters, in this order, under these names.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    n_calls: int = 0
+    """Model calls that got a reply (``llm_call`` events, shadow calls included)."""
+    n_failed_calls: int = 0
+    """``llm_error`` events: calls that got no reply (not counted in ``n_calls``)."""
+    n_grounding_calls: int = 0
+    """Strict leaf grounding calls (paper Figure 1): a DOWN or INIT reply of one valid action."""
+    n_rule_fires: int = 0
+    """Executed actions a learned rule chose."""
+    n_shortcuts: int = 0
+    """Executed actions the exact-name shortcut chose."""
+    n_plan_reflexes: int = 0
+    """``plan_reflex`` events: DOWN calls replaced by a reused decomposition."""
+
+    def counts(self) -> dict[str, Any]:
+        """The counters alone, by name, to build another holder of them.
+
+        >>> EpisodeCounts(n_calls=2).counts()["n_calls"]
+        2
+        """
+        return {name: getattr(self, name) for name in EpisodeCounts.model_fields}
+
+
+class _EndHead(_Event):
+    """The fields of ``episode_end`` that come before its counters in the file."""
 
     kind: Literal["episode_end"] = "episode_end"
     success: bool
     steps: int
     termination: Termination
-    n_calls: int = 0
-    n_failed_calls: int = 0
-    """``llm_error`` events: calls that got no reply (not counted in ``n_calls``)."""
-    n_grounding_calls: int = 0
-    n_rule_fires: int = 0
-    n_shortcuts: int = 0
-    n_plan_reflexes: int = 0
-    """``plan_reflex`` events: DOWN calls replaced by a reused decomposition."""
+
+
+class EpisodeEnd(EpisodeCounts, _EndHead):
+    """The last line of a finished episode, with its totals (counters: :class:`EpisodeCounts`)."""
+
     usage: UsageRecord = Field(default_factory=UsageRecord)
     local_prompt_tokens: int | None = None
     n_local_usage_calls: int = 0
@@ -420,18 +449,12 @@ Event = Annotated[
 EVENT: TypeAdapter[Event] = TypeAdapter(Event)
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Totals:
-    """What an episode's events add up to: the numbers ``episode_end`` and reports carry."""
+class Totals(EpisodeCounts):
+    """What an episode's events add up to: the numbers ``episode_end`` and reports carry.
 
-    n_calls: int
-    n_failed_calls: int
-    """Calls that got no reply (``llm_error`` events)."""
-    n_grounding_calls: int
-    n_rule_fires: int
-    n_shortcuts: int
-    n_plan_reflexes: int
-    """DOWN calls a plan reflex replaced (``plan_reflex`` events)."""
+    The counters are :class:`EpisodeCounts`'; the rest are sums of the calls.
+    """
+
     usage: UsageRecord
     """Summed server usage; cached/reasoning tokens are ``None`` if no call reported them."""
     calls_reporting_cache: int

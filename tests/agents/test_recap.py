@@ -486,7 +486,7 @@ def test_shadow_mode_asks_the_model_without_touching_history(tiny: Any, drive: A
 def test_shadow_check_follows_the_decision_not_its_audit_details(tiny: Any, drive: Any) -> None:
     # The audit details are data for the trajectory: a "shadow" entry there asks for nothing.
     rules = FixedGrounder("pick up the bread", PICK, details={"shadow": True})
-    agent, model, recorder = make([plan("pick up the bread", "x"), plan()], rules)
+    agent, _, recorder = make([plan("pick up the bread", "x"), plan()], rules)
     drive(agent, tiny(ACTIONS, (PICK,)))
     assert [c.prompt_kind for c in calls(recorder)] == ["init"]
     assert events(recorder, ShadowCheck) == []

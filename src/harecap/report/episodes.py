@@ -38,11 +38,13 @@ class EpisodeRow:
     termination: str
     steps: int
     n_calls: int
+    """This and the next five: the episode counters
+    (:class:`~harecap.trajectory.EpisodeCounts`)."""
+    n_failed_calls: int
     n_grounding_calls: int
     n_rule_fires: int
     n_shortcuts: int
     n_plan_reflexes: int
-    """DOWN calls a plan reflex replaced (``plan_reflex`` events)."""
     prompt_tokens: int
     completion_tokens: int
     cached_tokens: int | None
@@ -153,11 +155,7 @@ def episode_row(episode: Episode) -> EpisodeRow:
         success=episode.end.success,
         termination=episode.end.termination,
         steps=episode.end.steps,
-        n_calls=sums.n_calls,
-        n_grounding_calls=sums.n_grounding_calls,
-        n_rule_fires=sums.n_rule_fires,
-        n_shortcuts=sums.n_shortcuts,
-        n_plan_reflexes=sums.n_plan_reflexes,
+        **sums.counts(),
         prompt_tokens=sums.usage.prompt_tokens,
         completion_tokens=sums.usage.completion_tokens,
         cached_tokens=sums.usage.cached_tokens,

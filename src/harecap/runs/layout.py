@@ -44,6 +44,7 @@ from harecap.files import (
 from harecap.trajectory import (
     Deviation,
     Episode,
+    EpisodeCounts,
     EpisodeEnd,
     EpisodeStart,
     Event,
@@ -60,8 +61,8 @@ before the episode was scheduled (a resume runs it)."""
 MANIFEST_FORMAT = 1
 
 
-class EpisodeResult(BaseModel):
-    """One row of ``results.jsonl``: the outcome and totals of one episode."""
+class _ResultHead(BaseModel):
+    """The fields of a results row that come before its counters."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -72,15 +73,15 @@ class EpisodeResult(BaseModel):
     success: bool = False
     termination: Termination
     steps: int = 0
-    n_calls: int = 0
-    n_failed_calls: int = 0
-    """Calls that got no reply (the trajectory's ``llm_error`` events)."""
-    n_grounding_calls: int = 0
-    """Strict leaf grounding calls (paper Figure 1)."""
-    n_rule_fires: int = 0
-    n_shortcuts: int = 0
-    n_plan_reflexes: int = 0
-    """DOWN calls replaced by a reused decomposition (plan reflexes)."""
+
+
+class EpisodeResult(EpisodeCounts, _ResultHead):
+    """One row of ``results.jsonl``: the outcome and totals of one episode.
+
+    Its counters are the trajectory's :class:`~harecap.trajectory.EpisodeCounts`, copied from
+    ``episode_end``.
+    """
+
     prompt_tokens: int = 0
     completion_tokens: int = 0
     cached_tokens: int | None = None
@@ -132,12 +133,7 @@ class EpisodeResult(BaseModel):
             success=end.success,
             termination=end.termination,
             steps=end.steps,
-            n_calls=end.n_calls,
-            n_failed_calls=end.n_failed_calls,
-            n_grounding_calls=end.n_grounding_calls,
-            n_rule_fires=end.n_rule_fires,
-            n_shortcuts=end.n_shortcuts,
-            n_plan_reflexes=end.n_plan_reflexes,
+            **end.counts(),
             prompt_tokens=end.usage.prompt_tokens,
             completion_tokens=end.usage.completion_tokens,
             cached_tokens=end.usage.cached_tokens,
