@@ -24,6 +24,7 @@ from harecap.rules import (
     learn_from_leaves,
     load_library,
 )
+from harecap.rules.settings import GroundingSettings
 
 IDS = IdSyntax(pattern=r"\b([a-z][a-z_]*?)(\d+)\b")
 VERBS = ["pick up", "place", "cut", "cook", "fry", "stack", "unstack", "fill", "boil", "add"]
@@ -128,7 +129,7 @@ def main() -> None:
         f"(built in {time.perf_counter() - start:.2f} s)"
     )
 
-    grounder = RuleGrounder(library, IDS, min_support=1)
+    grounder = RuleGrounder(library, IDS, GroundingSettings(min_support=1))
     calls = []
     for _ in range(args.calls):
         task, action = rng.choice(templates)
@@ -139,8 +140,11 @@ def main() -> None:
                 valid_set(rng, templates, args.valid, action.format(a=a, b=b, r=1)),
             )
         )
-    fired = sum(RuleGrounder(library, IDS, min_support=1).ground(t, v).fired for t, v in calls)
-    fresh = RuleGrounder(library, IDS, min_support=1)
+    fired = sum(
+        RuleGrounder(library, IDS, GroundingSettings(min_support=1)).ground(t, v).fired
+        for t, v in calls
+    )
+    fresh = RuleGrounder(library, IDS, GroundingSettings(min_support=1))
     cold = iter(calls)
     report(
         f"ground, known key, new actions ({args.valid + 1} valid)",

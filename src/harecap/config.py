@@ -140,12 +140,12 @@ class LimitsConfig(_Config):
 
     @field_validator("max_calls", mode="before")
     @classmethod
-    def _one_call_cap(cls, value: object) -> None:
+    def _one_call_cap(cls, value: object) -> object:
         if value is not None:
             raise ValueError(
                 "not a setting: the per-episode call cap is agent.max_calls; set that instead"
             )
-        return None
+        return value
 
 
 class RunConfig(_Config):

@@ -7,6 +7,7 @@ import pytest
 
 from harecap.core import IdSyntax
 from harecap.rules import LibrarySettings, Rule, RuleLibrary, audit_library, wilson_interval
+from harecap.rules.settings import GroundingSettings
 from harecap.trajectory import (
     EpisodeEnd,
     EpisodeStart,
@@ -152,7 +153,12 @@ def test_audit_includes_training_episodes_unless_held_out_only(run_dir: Path) ->
 
 
 def test_audit_settings_change_the_replay(run_dir: Path) -> None:
-    report = audit_library(LIBRARY, read_episodes([run_dir]), min_support=1, held_out_only=True)
+    report = audit_library(
+        LIBRARY,
+        read_episodes([run_dir]),
+        held_out_only=True,
+        settings=GroundingSettings(min_support=1),
+    )
     assert (report.n_fired, report.n_agree) == (4, 3)
     assert report.to_dict()["precision"] == pytest.approx(0.75)
     assert report.to_dict()["min_support"] == 1

@@ -15,6 +15,7 @@ from harecap.errors import ConfigError
 from harecap.rules import LibrarySettings, Rule, RuleGrounder, RuleLibrary, load_library
 from harecap.rules.calibrate import calibrate, risk_coverage
 from harecap.rules.certify import binomial_cdf, certified, clopper_pearson_upper
+from harecap.rules.settings import Certification, GroundingSettings
 from harecap.trajectory import read_episodes
 from tests.rules.conftest import WriteEpisode
 
@@ -72,16 +73,32 @@ def _library(checks: int, agree: int) -> RuleLibrary:
 def test_certified_grounder_fires_only_rules_with_a_small_bound() -> None:
     plain = RuleGrounder(_library(0, 0), RT)
     assert plain.ground("pick up bread1", VALID).fired  # without certify: the paper's grounder
-    strict = RuleGrounder(_library(0, 0), RT, certify=(0.05, 0.95))
+    strict = RuleGrounder(
+        _library(0, 0),
+        RT,
+        GroundingSettings(certify=Certification(max_error=0.05, confidence=0.95)),
+    )
     decision = strict.ground("pick up bread1", VALID)
     assert decision.reason == "uncertified"
     assert decision.details["error_bound"] == 1.0
-    sure = RuleGrounder(_library(100, 100), RT, certify=(0.05, 0.95))
+    sure = RuleGrounder(
+        _library(100, 100),
+        RT,
+        GroundingSettings(certify=Certification(max_error=0.05, confidence=0.95)),
+    )
     assert sure.ground("pick up bread1", VALID).action == VALID[0]
-    shaky = RuleGrounder(_library(100, 97), RT, certify=(0.05, 0.95))
+    shaky = RuleGrounder(
+        _library(100, 97),
+        RT,
+        GroundingSettings(certify=Certification(max_error=0.05, confidence=0.95)),
+    )
     assert shaky.ground("pick up bread1", VALID).reason == "uncertified"
     with pytest.raises(ConfigError, match="certify"):
-        RuleGrounder(_library(0, 0), RT, certify=(0.01, 1.0))
+        RuleGrounder(
+            _library(0, 0),
+            RT,
+            GroundingSettings(certify=Certification(max_error=0.01, confidence=1.0)),
+        )
 
 
 def test_calibration_counts_are_stored_and_validated(tmp_path: Path) -> None:
@@ -159,20 +176,39 @@ def _pair(picks: int, grabs: int) -> RuleLibrary:
 
 def test_a_pooled_bound_sums_the_rules_of_one_action_template() -> None:
     # 200 and 150 agreeing checks: neither reaches 299 alone, their pool of 350 does.
-    per_rule = RuleGrounder(_pair(200, 150), RT, certify=(0.01, 0.95))
+    per_rule = RuleGrounder(
+        _pair(200, 150),
+        RT,
+        GroundingSettings(certify=Certification(max_error=0.01, confidence=0.95)),
+    )
     assert per_rule.ground("grab bread1", VALID).reason == "uncertified"
     for pool in ("action_key", "library"):
-        pooled = RuleGrounder(_pair(200, 150), RT, certify=(0.01, 0.95), certify_pool=pool)
+        pooled = RuleGrounder(
+            _pair(200, 150),
+            RT,
+            GroundingSettings(certify=Certification(max_error=0.01, confidence=0.95, pool=pool)),
+        )
         decision = pooled.ground("grab bread1", VALID)
         assert decision.action == VALID[0]
         assert decision.details["error_bound"] == pytest.approx(1 - 0.05 ** (1 / 350))
     # A rule the calibration never saw does not fire on its pool's counts.
-    unseen = RuleGrounder(_pair(400, 0), RT, certify=(0.01, 0.95), certify_pool="action_key")
+    unseen = RuleGrounder(
+        _pair(400, 0),
+        RT,
+        GroundingSettings(
+            certify=Certification(max_error=0.01, confidence=0.95, pool="action_key")
+        ),
+    )
     assert unseen.ground("pick up bread1", VALID).fired
     assert unseen.ground("grab bread1", VALID).reason == "uncertified"
     with pytest.raises(ConfigError, match="certify pool"):
-        RuleGrounder(_pair(1, 1), RT, certify=(0.01, 0.95), certify_pool="task")  # type: ignore[arg-type]
-    points = risk_coverage(_pair(200, 150), [], max_errors=(0.01,), pool="action_key")
+        Certification(max_error=0.01, pool="task")  # type: ignore[arg-type]
+    points = risk_coverage(
+        _pair(200, 150),
+        [],
+        max_errors=(0.01,),
+        settings=GroundingSettings(certify=Certification(max_error=1.0, pool="action_key")),
+    )
     assert points[0].certified_rules == 2
     assert risk_coverage(_pair(200, 150), [], max_errors=(0.01,))[0].certified_rules == 0
 

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 from pydantic import ValidationError
@@ -19,6 +20,7 @@ from harecap.rules import (
     make_grounder,
     rho,
 )
+from harecap.rules.settings import GroundingSettings
 
 RT = IdSyntax(pattern=r"\b([a-z]+)(\d+)\b")
 AW = IdSyntax(pattern=r"\b([a-z]+) (\d+)\b")
@@ -37,8 +39,8 @@ def rule(task_key: str, action_key: str, support: int, **kw: object) -> Rule:
     return Rule(task_key=task_key, action_key=action_key, support=support, **kw)  # type: ignore[arg-type]
 
 
-def grounder(*rules: Rule, **kw: object) -> RuleGrounder:
-    return RuleGrounder(RuleLibrary(rules), RT, **kw)  # type: ignore[arg-type]
+def grounder(*rules: Rule, **kw: Any) -> RuleGrounder:
+    return RuleGrounder(RuleLibrary(rules), RT, GroundingSettings(**kw))
 
 
 def test_fires_on_a_unique_match() -> None:
@@ -166,30 +168,30 @@ def test_order_aware_binding_resolves_the_stacking_order() -> None:
     ]
     plain = RuleGrounder(RuleLibrary([stack]), RT)
     assert plain.ground("stack patty1 on patty2", valid).reason == "no_unique_match"
-    aware = RuleGrounder(RuleLibrary([stack]), RT, order_aware=True)
+    aware = RuleGrounder(RuleLibrary([stack]), RT, GroundingSettings(order_aware=True))
     assert aware.ground("stack patty1 on patty2", valid).action == valid[0]
     assert aware.ground("stack patty2 on patty1", valid).action == valid[1]
     # a lone action in the reverse order contradicts the binding: abstain, not fire it
     assert aware.ground("stack patty1 on patty2", valid[1:]).reason == "no_unique_match"
     # without a binding, order-aware grounding behaves as the paper
     unbound = Rule(task_key=stack.task_key, action_key=stack.action_key, support=3)
-    loose = RuleGrounder(RuleLibrary([unbound]), RT, order_aware=True)
+    loose = RuleGrounder(RuleLibrary([unbound]), RT, GroundingSettings(order_aware=True))
     assert loose.ground("stack patty1 on patty2", valid).reason == "no_unique_match"
 
 
 def test_shadow_sample_is_deterministic_and_near_its_rate() -> None:
     library = RuleLibrary([rule("pick up bread#", PICK, 3)])
-    g = RuleGrounder(library, RT, shadow_rate=0.3, shadow_seed=7)
+    g = RuleGrounder(library, RT, GroundingSettings(shadow_rate=0.3, shadow_seed=7))
     tasks = [f"pick up bread{i}" for i in range(400)]
     valid = [[f"Pick up bread{i} from table2 using robot1"] for i in range(400)]
     flags = [g.ground(t, v).details["shadow"] for t, v in zip(tasks, valid, strict=True)]
     assert flags == [g.ground(t, v).details["shadow"] for t, v in zip(tasks, valid, strict=True)]
     assert 0.22 < sum(flags) / len(flags) < 0.38
-    other_seed = RuleGrounder(library, RT, shadow_rate=0.3, shadow_seed=8)
+    other_seed = RuleGrounder(library, RT, GroundingSettings(shadow_rate=0.3, shadow_seed=8))
     assert flags != [
         other_seed.ground(t, v).details["shadow"] for t, v in zip(tasks, valid, strict=True)
     ]
-    always = RuleGrounder(library, RT, shadow_rate=1.0)
+    always = RuleGrounder(library, RT, GroundingSettings(shadow_rate=1.0))
     assert always.ground(tasks[0], valid[0]).details["shadow"] is True
 
 
@@ -201,9 +203,9 @@ def test_shadow_sample_is_deterministic_and_near_its_rate() -> None:
         ({"shadow_rate": 1.5}, "shadow_rate"),
     ],
 )
-def test_bad_settings_are_config_errors(kw: dict[str, object], message: str) -> None:
+def test_bad_settings_are_config_errors(kw: dict[str, Any], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
-        RuleGrounder(RuleLibrary([]), RT, **kw)  # type: ignore[arg-type]
+        GroundingSettings(**kw)
 
 
 def test_library_of_another_id_syntax_is_refused() -> None:
@@ -240,7 +242,7 @@ def test_make_grounder_kinds(tmp_path: Path) -> None:
         base_dir=tmp_path,
     )
     assert isinstance(rules, RuleGrounder)
-    assert (rules.min_support, rules.margin) == (3, 0.5)
+    assert (rules.settings.min_support, rules.settings.margin) == (3, 0.5)
     chain = make_grounder(GrounderConfig(kind="exact+rules", library=path), RT)
     assert isinstance(chain, ChainGrounder)
     assert chain.name == "exact_shortcut+rules"

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import Any
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from harecap.core import GroundDecision, IdSyntax
 from harecap.rules import Rule, RuleGrounder, RuleLibrary, canonical_leaf_text, rho
+from harecap.rules.settings import GroundingSettings
 
 RT = IdSyntax(pattern=r"\b([a-z]+)(\d+)\b")
 ID = re.compile(RT.pattern)
@@ -109,10 +111,10 @@ def shape(decision: GroundDecision, valid: list[str]) -> Shape:
 @settings(max_examples=200, suppress_health_check=[HealthCheck.too_slow])  # CI machines are shared
 @given(scenarios(), grounder_settings)
 def test_never_returns_an_action_outside_the_valid_set(
-    scenario: tuple[RuleLibrary, str, list[str]], kw: dict[str, object]
+    scenario: tuple[RuleLibrary, str, list[str]], kw: dict[str, Any]
 ) -> None:
     library, task, valid = scenario
-    decision = RuleGrounder(library, RT, **kw).ground(task, valid)  # type: ignore[arg-type]
+    decision = RuleGrounder(library, RT, GroundingSettings(**kw)).ground(task, valid)
     assert decision.action is None or decision.action in valid
     assert decision.fired == (decision.reason == "fired")
 
@@ -121,7 +123,7 @@ def test_never_returns_an_action_outside_the_valid_set(
 @given(scenarios(), grounder_settings, st.permutations(range(1, 10)), st.permutations(range(1, 10)))
 def test_renaming_ids_consistently_keeps_the_decision_shape(
     scenario: tuple[RuleLibrary, str, list[str]],
-    kw: dict[str, object],
+    kw: dict[str, Any],
     perm_a: list[int],
     perm_b: list[int],
 ) -> None:
@@ -134,7 +136,7 @@ def test_renaming_ids_consistently_keeps_the_decision_shape(
 
         return ID.sub(one, text)
 
-    g = RuleGrounder(library, RT, **kw)  # type: ignore[arg-type]
+    g = RuleGrounder(library, RT, GroundingSettings(**kw))
     renamed_valid = [rename(a) for a in valid]
     assert shape(g.ground(task, valid), valid) == shape(
         g.ground(rename(task), renamed_valid), renamed_valid
@@ -151,7 +153,7 @@ def test_a_rule_matching_several_valid_actions_abstains(
             [Rule(task_key=key("handle {item}"), action_key=key(ACTIONS[0]), support=support)]
         ),
         RT,
-        min_support=1,
+        GroundingSettings(min_support=1),
     )
     item = f"bread{data.draw(st.integers(1, 3))}"
     stations = data.draw(st.lists(st.integers(1, 5), min_size=2, max_size=4, unique=True))
@@ -170,7 +172,7 @@ def test_close_candidates_on_different_actions_abstain(a: int, b: int, margin: f
         ]
     )
     valid = ["Pick up bread1 from table1 using robot1", "Cut bread1 on table1 using robot1"]
-    decision = RuleGrounder(library, RT, min_support=1, margin=margin).ground(
+    decision = RuleGrounder(library, RT, GroundingSettings(min_support=1, margin=margin)).ground(
         "handle bread1", valid
     )
     assert decision.fired == (abs(rho(a) - rho(b)) >= margin)
@@ -184,8 +186,12 @@ def test_raising_m_never_adds_firings_without_the_margin_test(
     scenario: tuple[RuleLibrary, str, list[str]], m: int, extra: int, order_aware: bool
 ) -> None:
     library, task, valid = scenario
-    low = RuleGrounder(library, RT, min_support=m, margin=0.0, order_aware=order_aware)
-    high = RuleGrounder(library, RT, min_support=m + extra, margin=0.0, order_aware=order_aware)
+    low = RuleGrounder(
+        library, RT, GroundingSettings(min_support=m, margin=0.0, order_aware=order_aware)
+    )
+    high = RuleGrounder(
+        library, RT, GroundingSettings(min_support=m + extra, margin=0.0, order_aware=order_aware)
+    )
     at_high = high.ground(task, valid)
     if at_high.fired:
         assert low.ground(task, valid).action == at_high.action
@@ -194,13 +200,13 @@ def test_raising_m_never_adds_firings_without_the_margin_test(
 @settings(max_examples=200, suppress_health_check=[HealthCheck.too_slow])  # CI machines are shared
 @given(scenarios(), st.integers(1, 6), st.integers(0, 6), grounder_settings)
 def test_raising_m_never_changes_a_fired_action(
-    scenario: tuple[RuleLibrary, str, list[str]], m: int, extra: int, kw: dict[str, object]
+    scenario: tuple[RuleLibrary, str, list[str]], m: int, extra: int, kw: dict[str, Any]
 ) -> None:
     library, task, valid = scenario
     kw = {**kw, "min_support": m}
-    low = RuleGrounder(library, RT, **kw).ground(task, valid)  # type: ignore[arg-type]
+    low = RuleGrounder(library, RT, GroundingSettings(**kw)).ground(task, valid)
     kw["min_support"] = m + extra
-    high = RuleGrounder(library, RT, **kw).ground(task, valid)  # type: ignore[arg-type]
+    high = RuleGrounder(library, RT, GroundingSettings(**kw)).ground(task, valid)
     if low.fired and high.fired:
         assert low.action == high.action
     if high.fired and not low.fired:
@@ -216,7 +222,11 @@ def test_raising_m_can_add_a_firing_through_the_margin_test() -> None:
         ]
     )
     valid = ["Pick up bread1 from table1 using robot1", "Cut bread1 on table1 using robot1"]
-    assert RuleGrounder(library, RT, min_support=1).ground("handle bread1", valid).reason == (
-        "ambiguous_margin"
+    assert RuleGrounder(library, RT, GroundingSettings(min_support=1)).ground(
+        "handle bread1", valid
+    ).reason == ("ambiguous_margin")
+    assert (
+        RuleGrounder(library, RT, GroundingSettings(min_support=2))
+        .ground("handle bread1", valid)
+        .fired
     )
-    assert RuleGrounder(library, RT, min_support=2).ground("handle bread1", valid).fired

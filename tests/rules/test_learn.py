@@ -15,6 +15,7 @@ from harecap.rules import (
     learn_from_leaves,
     learn_library,
 )
+from harecap.rules.settings import GroundingSettings
 from harecap.trajectory import read_episodes
 
 RT = IdSyntax(pattern=r"\b([a-z]+)(\d+)\b")
@@ -123,9 +124,9 @@ def test_binding_is_learned_for_order_aware_grounding(
     (rule,) = library
     assert rule.binding == (0, 1)
     assert rule.support == 2
-    g = RuleGrounder(library, RT, min_support=2, order_aware=True)
+    g = RuleGrounder(library, RT, GroundingSettings(min_support=2, order_aware=True))
     assert g.ground("Stack patty2 on patty1", VALID).action == VALID[3]
-    assert RuleGrounder(library, RT, min_support=2).ground(
+    assert RuleGrounder(library, RT, GroundingSettings(min_support=2)).ground(
         "Stack patty2 on patty1", VALID
     ).reason == ("no_unique_match")
 

@@ -17,6 +17,7 @@ from harecap.cli.rules import Margin, MinSupport, OrderAware, app
 from harecap.rules import load_library
 from harecap.rules.calibrate import DEFAULT_SWEEP, RiskPoint, calibrate, risk_coverage
 from harecap.rules.certify import CERTIFY_POOLS
+from harecap.rules.settings import Certification, GroundingSettings
 from harecap.trajectory import read_episodes
 
 Runs = Annotated[
@@ -46,9 +47,7 @@ def calibrate_command(
     calibrated = calibrate(
         library,
         read_episodes(runs),
-        min_support=min_support,
-        margin=margin,
-        order_aware=order_aware,
+        settings=GroundingSettings(min_support=min_support, margin=margin, order_aware=order_aware),
     )
     calibrated.save(out)
     rules = [r for r in calibrated if r.checks]
@@ -104,11 +103,12 @@ def risk_command(
         load_library(library_file),
         read_episodes(runs),
         max_errors=tuple(max_error or DEFAULT_SWEEP),
-        confidence=confidence,
-        min_support=min_support,
-        margin=margin,
-        order_aware=order_aware,
-        pool=pool,
+        settings=GroundingSettings(
+            min_support=min_support,
+            margin=margin,
+            order_aware=order_aware,
+            certify=Certification(max_error=1.0, confidence=confidence, pool=pool),
+        ),
     )
     echo_text("\n".join(risk_lines(points, confidence, pool)))
     if json_out is not None:

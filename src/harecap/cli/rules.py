@@ -35,6 +35,7 @@ from harecap.rules import (
 from harecap.rules.learn import with_plans
 from harecap.rules.library import FORMAT as LIBRARY_FORMAT
 from harecap.rules.plan_audit import audit_plans
+from harecap.rules.settings import GroundingSettings
 from harecap.runs.outputs import check_output_file, json_with_key
 from harecap.trajectory import read_episodes
 
@@ -286,9 +287,8 @@ def ground(
     ids = env_ids(env) or library.settings.id_syntax
     if ids is None:
         raise ConfigError(f"{library_file}: the library records no id syntax; pass --env")
-    grounder = RuleGrounder(
-        library, ids, min_support=min_support, margin=margin, order_aware=order_aware
-    )
+    settings = GroundingSettings(min_support=min_support, margin=margin, order_aware=order_aware)
+    grounder = RuleGrounder(library, ids, settings)
     decision = grounder.ground(task, _read_valid_actions(valid_actions))
     echo_text(decision.action if decision.action is not None else f"ABSTAIN: {decision.reason}")
     if details:
@@ -339,9 +339,7 @@ def audit(
         library,
         episodes,
         ids=env_ids(env),
-        min_support=min_support,
-        margin=margin,
-        order_aware=order_aware,
+        settings=GroundingSettings(min_support=min_support, margin=margin, order_aware=order_aware),
         held_out_only=held_out_only,
     )
     lines = list(format_report(report, show_disagreements))

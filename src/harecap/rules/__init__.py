@@ -7,7 +7,7 @@ Typical use::
 
     library = learn_library(read_episodes([run_dir]))
     library.save(Path("lib.json"))
-    grounder = RuleGrounder(library, ids, min_support=2)
+    grounder = RuleGrounder(library, ids, GroundingSettings(min_support=2))
     decision = grounder.ground("Pick up bread1", valid_actions)
 
 See ``docs/rules.md``.
@@ -43,6 +43,7 @@ from harecap.rules.library import (
     rule_id,
 )
 from harecap.rules.plans import PlanGrounder, learn_plans
+from harecap.rules.settings import Certification, GroundingSettings
 
 __all__ = [
     "DEFAULT_SOURCES",
@@ -50,10 +51,12 @@ __all__ = [
     "AuditCase",
     "AuditReport",
     "Canonical",
+    "Certification",
     "ChainGrounder",
     "ExactGrounder",
     "GrounderConfig",
     "GrounderKind",
+    "GroundingSettings",
     "IdMatcher",
     "LeafEvent",
     "LibrarySettings",

@@ -18,9 +18,9 @@ from typing import Any
 
 from harecap.core import GroundDecision, IdSyntax
 from harecap.errors import ConfigError
-from harecap.rules.certify import CertifyPool
 from harecap.rules.ground import RuleGrounder
 from harecap.rules.library import RuleLibrary
+from harecap.rules.settings import DEFAULT_SETTINGS, GroundingSettings
 from harecap.trajectory import Action, Episode, GroundFire, LLMCall, NodePush, ShadowCheck
 
 _Z95 = 1.959963984540054
@@ -134,12 +134,8 @@ def audit_library(
     episodes: Iterable[Episode],
     *,
     ids: IdSyntax | None = None,
-    min_support: int = 2,
-    margin: float = 1.0,
-    order_aware: bool = False,
+    settings: GroundingSettings = DEFAULT_SETTINGS,
     held_out_only: bool = False,
-    certify: tuple[float, float] | None = None,
-    certify_pool: CertifyPool = "rule",
 ) -> AuditReport:
     """Replay every strict leaf grounding call of ``episodes`` through the rule grounder.
 
@@ -147,12 +143,8 @@ def audit_library(
         library: The library under audit.
         episodes: Trajectories, ideally not the ones the library was learned from.
         ids: Id syntax; defaults to the one the library records.
-        min_support: Support gate ``m`` of the replayed grounder.
-        margin: ``lambda`` of the replayed grounder.
-        order_aware: Order-aware binding in the replayed grounder.
+        settings: The replayed grounder's settings (its shadow sample plays no part).
         held_out_only: Skip episodes that the library was learned from.
-        certify: ``(max_error, confidence)`` of the replayed grounder (certified rules only).
-        certify_pool: Whose counts bound a rule (see :mod:`harecap.rules.certify`).
 
     Raises:
         ConfigError: neither ``ids`` nor the library gives an id syntax.
@@ -160,15 +152,7 @@ def audit_library(
     syntax = ids or library.settings.id_syntax
     if syntax is None:
         raise ConfigError("the library records no id syntax; pass ids= (CLI: --env)")
-    grounder = RuleGrounder(
-        library,
-        syntax,
-        min_support=min_support,
-        margin=margin,
-        order_aware=order_aware,
-        certify=certify,
-        certify_pool=certify_pool,
-    )
+    grounder = RuleGrounder(library, syntax, settings)
     learned_from = {_COPY_SUFFIX.sub("", e) for rule in library for e in rule.episodes}
     tally = _Tally()
     for episode in episodes:
@@ -182,9 +166,9 @@ def audit_library(
             tally.add_decision(episode.start.episode_id, call, task, action, decision)
     return AuditReport(
         library_size=len(library),
-        min_support=min_support,
-        margin=margin,
-        order_aware=order_aware,
+        min_support=settings.min_support,
+        margin=settings.margin,
+        order_aware=settings.order_aware,
         n_episodes=tally.counts["episodes"],
         n_overlap_episodes=tally.counts["overlap"],
         n_leaf_calls=tally.counts["leaf_calls"],

@@ -25,8 +25,9 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 
 from harecap.rules.audit import audit_library, wilson_interval
-from harecap.rules.certify import CertifyPool, error_bounds
+from harecap.rules.certify import error_bounds
 from harecap.rules.library import RuleLibrary
+from harecap.rules.settings import DEFAULT_SETTINGS, Certification, GroundingSettings
 from harecap.trajectory import Action, Episode, ShadowCheck
 
 DEFAULT_SWEEP: tuple[float, ...] = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
@@ -37,15 +38,14 @@ def calibrate(
     library: RuleLibrary,
     episodes: Iterable[Episode],
     *,
-    min_support: int = 2,
-    margin: float = 1.0,
-    order_aware: bool = False,
+    settings: GroundingSettings = DEFAULT_SETTINGS,
 ) -> RuleLibrary:
-    """The library with each rule's ``checks`` and ``agree`` measured on ``episodes``."""
+    """The library with each rule's ``checks`` and ``agree`` measured on ``episodes``.
+
+    The replay runs with ``settings`` uncertified: every rule's firings are counted.
+    """
     episodes = list(episodes)
-    report = audit_library(
-        library, episodes, min_support=min_support, margin=margin, order_aware=order_aware
-    )
+    report = audit_library(library, episodes, settings=settings.uncertified())
     checks: Counter[str] = Counter({r.rule_id: r.fired for r in report.per_rule})
     agree: Counter[str] = Counter({r.rule_id: r.agreed for r in report.per_rule})
     for episode in episodes:
@@ -134,26 +134,18 @@ def risk_coverage(
     episodes: Iterable[Episode],
     *,
     max_errors: Sequence[float] = DEFAULT_SWEEP,
-    confidence: float = 0.95,
-    min_support: int = 2,
-    margin: float = 1.0,
-    order_aware: bool = False,
-    pool: CertifyPool = "rule",
+    settings: GroundingSettings = DEFAULT_SETTINGS,
 ) -> list[RiskPoint]:
-    """Coverage and measured disagreement of ``library`` certified at each ``max_error``."""
+    """Coverage and measured disagreement of ``library`` certified at each ``max_error``.
+
+    The confidence and pool are those of ``settings.certify`` (default: 0.95, per rule).
+    """
     episodes = list(episodes)
-    bounds = error_bounds(library, confidence=confidence, pool=pool).values()
+    certify = settings.certify or Certification(max_error=1.0)
+    bounds = error_bounds(library, confidence=certify.confidence, pool=certify.pool).values()
     points = []
     for max_error in max_errors:
-        report = audit_library(
-            library,
-            episodes,
-            min_support=min_support,
-            margin=margin,
-            order_aware=order_aware,
-            certify=(max_error, confidence),
-            certify_pool=pool,
-        )
+        report = audit_library(library, episodes, settings=settings.certified(max_error))
         points.append(
             RiskPoint(
                 max_error=max_error,

@@ -14,6 +14,7 @@ from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
 from harecap.rules.ground import RuleGrounder
 from harecap.rules.library import RuleLibrary, load_library
 from harecap.rules.plans import PlanGrounder
+from harecap.rules.settings import Certification, GroundingSettings
 
 GrounderKind = Literal["none", "exact", "rules", "exact+rules"]
 """``none``: every leaf calls the model (ReCAP on ALFWorld). ``exact``: ReCAP's exact-name shortcut
@@ -92,6 +93,27 @@ class GrounderConfig(BaseModel):
     calls (plan reflexes, beyond the paper; off by default). Needs a rules kind."""
 
     @property
+    def settings(self) -> GroundingSettings:
+        """The rule grounder's settings, as one value.
+
+        >>> GrounderConfig(margin=0.5, certify=CertifyConfig()).settings.certify.max_error
+        0.01
+        """
+        certify = self.certify
+        return GroundingSettings(
+            min_support=self.min_support,
+            margin=self.margin,
+            order_aware=self.order_aware,
+            certify=None
+            if certify is None
+            else Certification(
+                max_error=certify.max_error, confidence=certify.confidence, pool=certify.pool
+            ),
+            shadow_rate=self.shadow_rate,
+            shadow_seed=self.shadow_seed,
+        )
+
+    @property
     def uses_exact(self) -> bool:
         """The exact-name shortcut answers first (``exact``, ``exact+rules``)."""
         return _USES[self.kind][0]
@@ -130,19 +152,7 @@ def make_grounder(
     if not config.uses_library:
         return ExactGrounder() if config.uses_exact else NoGrounder()
     library = _library(config, base_dir, env)
-    rules = RuleGrounder(
-        library,
-        ids,
-        min_support=config.min_support,
-        margin=config.margin,
-        order_aware=config.order_aware,
-        shadow_rate=config.shadow_rate,
-        shadow_seed=config.shadow_seed,
-        certify=None
-        if config.certify is None
-        else (config.certify.max_error, config.certify.confidence),
-        certify_pool="rule" if config.certify is None else config.certify.pool,
-    )
+    rules = RuleGrounder(library, ids, config.settings)
     return ChainGrounder([ExactGrounder(), rules]) if config.uses_exact else rules
 
 

@@ -22,8 +22,9 @@ from typing import Any
 from harecap.core import GroundDecision, IdSyntax
 from harecap.errors import ConfigError
 from harecap.rules.canonical import Canonical, IdMatcher
-from harecap.rules.certify import CERTIFY_POOLS, CertifyPool, error_bounds
+from harecap.rules.certify import error_bounds
 from harecap.rules.library import Rule, RuleLibrary
+from harecap.rules.settings import DEFAULT_SETTINGS, GroundingSettings
 
 _MAX_TRACE = 20
 """At most this many rules are listed in a decision's details."""
@@ -77,22 +78,16 @@ class RuleGrounder:
     Args:
         library: The rules.
         ids: The env's id syntax; must equal the one the library was learned with, if recorded.
-        min_support: Support gate ``m``: rules with lower support are ignored.
-        margin: ``lambda``: the score gap that separates two candidates naming different actions.
-        order_aware: Also require a candidate action to put the task's ids at the positions the
-            rule's examples put them (resolves ``stack patty1 on patty2`` versus the reverse).
-        shadow_rate: Fraction of firings marked ``shadow`` (also in ``details``), so the agent also
-            asks the model and records whether it agrees (a deterministic sample).
-        shadow_seed: Seed of that sample.
-        certify: ``(max_error, confidence)``: fire the chosen rule only when the one-sided
-            Clopper-Pearson upper bound on its calibrated disagreement rate (the library's
-            ``checks`` and ``agree``) is at most ``max_error``; else abstain ``uncertified``.
-        certify_pool: Whose counts bound a rule (:mod:`harecap.rules.certify`): its own
-            (``rule``, the default), those of the rules sharing its action template
-            (``action_key``) or of the whole library (``library``).
+        settings: How to decide (:class:`~harecap.rules.settings.GroundingSettings`): the
+            support gate ``m``, the margin ``lambda``, order-aware binding, certification
+            (fire the chosen rule only when the one-sided Clopper-Pearson upper bound on its
+            calibrated disagreement rate, the library's ``checks`` and ``agree`` pooled as
+            :mod:`harecap.rules.certify` says, is at most ``max_error``; else abstain
+            ``uncertified``) and the shadow sample (firings marked ``shadow``, also in
+            ``details``, so the agent also asks the model and records whether it agrees).
 
     Raises:
-        ConfigError: a setting is out of range, or the id syntax differs from the library's.
+        ConfigError: the id syntax differs from the library's.
     """
 
     name = "rules"
@@ -101,29 +96,8 @@ class RuleGrounder:
         self,
         library: RuleLibrary,
         ids: IdSyntax,
-        *,
-        min_support: int = 2,
-        margin: float = 1.0,
-        order_aware: bool = False,
-        shadow_rate: float = 0.0,
-        shadow_seed: int = 0,
-        certify: tuple[float, float] | None = None,
-        certify_pool: CertifyPool = "rule",
+        settings: GroundingSettings = DEFAULT_SETTINGS,
     ) -> None:
-        if min_support < 1:
-            raise ConfigError(f"min_support must be >= 1, got {min_support}")
-        if margin < 0:
-            raise ConfigError(f"margin must be >= 0, got {margin}")
-        if not 0.0 <= shadow_rate <= 1.0:
-            raise ConfigError(f"shadow_rate must be in [0, 1], got {shadow_rate}")
-        if certify is not None and not (0.0 <= certify[0] <= 1.0 and 0.0 < certify[1] < 1.0):
-            raise ConfigError(
-                f"certify needs max_error in [0, 1] and confidence in (0, 1), got {certify}"
-            )
-        if certify_pool not in CERTIFY_POOLS:
-            raise ConfigError(
-                f"certify pool must be one of {', '.join(CERTIFY_POOLS)}, got {certify_pool!r}"
-            )
         recorded = library.settings.id_syntax
         if recorded is not None and recorded != ids:
             raise ConfigError(
@@ -133,17 +107,12 @@ class RuleGrounder:
             )
         self.library = library
         self.ids = ids
-        self.min_support = min_support
-        self.margin = margin
-        self.order_aware = order_aware
-        self.shadow_rate = shadow_rate
-        self.shadow_seed = shadow_seed
-        self.certify = certify
-        self.certify_pool = certify_pool
+        self.settings = settings
+        certify = settings.certify
         self._bounds = (
             {}
             if certify is None
-            else error_bounds(library, confidence=certify[1], pool=certify_pool)
+            else error_bounds(library, confidence=certify.confidence, pool=certify.pool)
         )
         self._matcher = IdMatcher(ids, typed=library.settings.typed_ids)
         self._scanned: dict[str, Canonical] = {}
@@ -159,7 +128,7 @@ class RuleGrounder:
         rules = self.library.for_task(task.key)
         if not rules:
             return self._abstain("no_rule", details)
-        eligible = [r for r in rules if r.support >= self.min_support]
+        eligible = [r for r in rules if r.support >= self.settings.min_support]
         trace: list[dict[str, Any]] = [
             {"rule_id": r.id, "action_key": r.action_key, "support": r.support, "outcome": ""}
             for r in rules[:_MAX_TRACE]
@@ -168,7 +137,7 @@ class RuleGrounder:
         if len(rules) > _MAX_TRACE:
             details["n_rules"] = len(rules)
         for entry in trace:
-            if entry["support"] < self.min_support:
+            if entry["support"] < self.settings.min_support:
                 entry["outcome"] = "below_support"
         if not eligible:
             return self._abstain("below_support", details)
@@ -179,7 +148,7 @@ class RuleGrounder:
         top = candidates[0]
         if len(candidates) > 1 and candidates[1].action != top.action:
             details["gap"] = top.score - candidates[1].score
-            if details["gap"] < self.margin:
+            if details["gap"] < self.settings.margin:
                 return self._abstain("ambiguous_margin", details)
         if not self._certified(top.rule, details):
             return self._abstain("uncertified", details)
@@ -197,11 +166,12 @@ class RuleGrounder:
 
     def _certified(self, rule: Rule, details: dict[str, Any]) -> bool:
         """True without ``certify``; else whether the rule's error bound is within it."""
-        if self.certify is None:
+        certify = self.settings.certify
+        if certify is None:
             return True
         bound = self._bounds.get(rule.id, 1.0)
         details["error_bound"] = bound
-        return bound <= self.certify[0]
+        return bound <= certify.max_error
 
     def _candidates(
         self,
@@ -243,13 +213,13 @@ class RuleGrounder:
                     if needed <= set(scanned.occurrences)
                 ]
             n_covering = len(matches)
-            if self.order_aware and rule.binding is not None and not by_type:
+            if self.settings.order_aware and rule.binding is not None and not by_type:
                 binding = rule.binding
                 matches = [m for m in matches if _bound(binding, task, m[1])]
             entry = outcome.get(rule.id)
             if entry is not None:
                 entry["matches"] = n_covering
-                if self.order_aware and rule.binding is not None and not by_type:
+                if self.settings.order_aware and rule.binding is not None and not by_type:
                     entry["matches_bound"] = len(matches)
             if len(matches) != 1:
                 if entry is not None:
@@ -302,13 +272,13 @@ class RuleGrounder:
 
     def _is_shadow(self, subtask: str, valid_actions: Sequence[str]) -> bool:
         """Deterministic sample of firings for shadow checks, from the seed and the call inputs."""
-        if self.shadow_rate <= 0.0:
+        if self.settings.shadow_rate <= 0.0:
             return False
-        if self.shadow_rate >= 1.0:
+        if self.settings.shadow_rate >= 1.0:
             return True
-        text = "\0".join((str(self.shadow_seed), subtask, *valid_actions))
+        text = "\0".join((str(self.settings.shadow_seed), subtask, *valid_actions))
         draw = int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "big") / 2.0**64
-        return draw < self.shadow_rate
+        return draw < self.settings.shadow_rate
 
 
 def _bound(binding: Sequence[int], task: Canonical, action: Canonical) -> bool:

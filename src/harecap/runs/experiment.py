@@ -354,9 +354,7 @@ def _certified(
         calibrate(
             rules.load_library(out / "rules" / f"{step.library}.json"),
             played,
-            min_support=step.min_support,
-            margin=grounder.margin,
-            order_aware=grounder.order_aware,
+            settings=replace(grounder.settings, min_support=step.min_support),
         ).save(calibrated)
         cfg = harecap_config(
             baseline,

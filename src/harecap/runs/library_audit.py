@@ -55,7 +55,7 @@ def audit_experiment(done: Experiment) -> list[LibraryAudit]:
         report = rules.audit_library(
             library,
             [e for e in episodes if e.start.task_id in tasks],
-            min_support=stage.min_support,
+            settings=rules.GroundingSettings(min_support=stage.min_support),
         )
         before = pooled.get(stage.label)
         pooled[stage.label] = LibraryAudit(

@@ -24,6 +24,7 @@ from harecap.rules.calibrate import (
     shadow_tally,
 )
 from harecap.rules.certify import CERTIFY_POOLS, CertifyPool
+from harecap.rules.settings import Certification, GroundingSettings
 from harecap.trajectory import Episode
 
 REPORT_SWEEP: tuple[float, ...] = DEFAULT_SWEEP
@@ -97,11 +98,12 @@ def risk_curves(
             library,
             baseline,
             max_errors=max_errors,
-            confidence=confidence,
-            min_support=int(grounder.get("min_support", 2)),
-            margin=float(grounder.get("margin", 1.0)),
-            order_aware=bool(grounder.get("order_aware", False)),
-            pool=pool,
+            settings=GroundingSettings(
+                min_support=int(grounder.get("min_support", 2)),
+                margin=float(grounder.get("margin", 1.0)),
+                order_aware=bool(grounder.get("order_aware", False)),
+                certify=Certification(max_error=1.0, confidence=confidence, pool=pool),
+            ),
         )
         tally = shadow_tally(played)
         curves.append(
