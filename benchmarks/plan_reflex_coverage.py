@@ -24,6 +24,7 @@ from harecap.rules.audit import wilson_interval
 from harecap.rules.library import RuleLibrary
 from harecap.rules.plan_audit import PlanAuditReport, audit_plans
 from harecap.rules.plans import episode_down_examples, learn_plans
+from harecap.rules.settings import LearningSettings
 from harecap.trajectory import Episode, read_episodes
 
 TYPED = [True]
@@ -31,13 +32,17 @@ TYPED = [True]
 
 
 def learn(episodes: Sequence[Episode], ids: IdSyntax) -> RuleLibrary:
-    return learn_plans(episode_down_examples(episodes), ids, typed_ids=TYPED[0])
+    return learn_plans(
+        episode_down_examples(episodes), ids, settings=LearningSettings(typed_ids=TYPED[0])
+    )
 
 
 def in_sample(episodes: Sequence[Episode], ids: IdSyntax, gates: Sequence[int]) -> list[str]:
     """What the learner keeps of these episodes' DOWN calls, every example kept per plan."""
     library = learn_plans(
-        episode_down_examples(episodes), ids, max_examples=1 << 30, typed_ids=TYPED[0]
+        episode_down_examples(episodes),
+        ids,
+        settings=LearningSettings(max_examples=1 << 30, typed_ids=TYPED[0]),
     )
     stats = library.stats
     lines = [

@@ -15,7 +15,7 @@ from harecap.rules import (
     learn_from_leaves,
     learn_library,
 )
-from harecap.rules.settings import GroundingSettings
+from harecap.rules.settings import GroundingSettings, LearningSettings
 from harecap.trajectory import read_episodes
 
 RT = IdSyntax(pattern=r"\b([a-z]+)(\d+)\b")
@@ -89,8 +89,10 @@ def test_sources_setting(write_episode: WriteEpisode, tmp_path: Path) -> None:
     assert keys(default) == {("place bread# on table# using robot#",) * 2: 1}
     assert default.settings.sources == ("llm", "exact_shortcut")
     assert default.stats["skipped_source"] == 1
-    assert len(learn_library(episodes, sources=("llm",))) == 0
-    everything = learn_library(episodes, sources=("llm", "exact_shortcut", "rule"))
+    assert len(learn_library(episodes, settings=LearningSettings(sources=("llm",)))) == 0
+    everything = learn_library(
+        episodes, settings=LearningSettings(sources=("llm", "exact_shortcut", "rule"))
+    )
     assert len(everything) == 2
     assert everything.settings.sources == ("llm", "exact_shortcut", "rule")
 
@@ -99,7 +101,9 @@ def test_min_episodes_and_settings(write_episode: WriteEpisode, tmp_path: Path) 
     write_episode("a", episode_id="a", success=True, leaves=[PICK, PLACE])
     write_episode("b", episode_id="b", success=True, leaves=[PICK])
     library = learn_library(
-        read_episodes([tmp_path / "run"]), min_episodes=2, source_runs=["runs/x"]
+        read_episodes([tmp_path / "run"]),
+        source_runs=["runs/x"],
+        settings=LearningSettings(min_episodes=2),
     )
     assert keys(library) == {PICK_KEYS: 2}
     assert library.stats["rules_below_min_episodes"] == 1

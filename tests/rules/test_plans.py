@@ -18,6 +18,7 @@ from harecap.rules.canonical import IdMatcher
 from harecap.rules.library import PlanRule, Rule, RuleLibrary, from_data, to_json
 from harecap.rules.plan_audit import audit_plans
 from harecap.rules.plans import DownExample, PlanGrounder, down_examples, learn_plans
+from harecap.rules.settings import LearningSettings
 from harecap.trajectory import (
     Action,
     EpisodeEnd,
@@ -144,7 +145,9 @@ def test_learn_library_learns_plans_with_episode_level_support(tmp_path: Path) -
     assert bring.binders[0] == ("fact:{F0} is holding {P0}", "only:robot")
     assert library.stats["plan_skipped_failed_episode"] == 2
     assert library.stats["plans"] == 2
-    assert not learn_library(read_episodes([tmp_path / "run"]), plans=False).plans
+    assert not learn_library(
+        read_episodes([tmp_path / "run"]), settings=LearningSettings(plans=False)
+    ).plans
 
 
 def test_support_counts_episodes_not_calls() -> None:

@@ -7,6 +7,7 @@ from pathlib import Path
 from harecap.core import IdSyntax
 from harecap.rules import RuleGrounder, learn_library, load_library
 from harecap.rules.canonical import IdMatcher
+from harecap.rules.settings import LearningSettings
 from harecap.trajectory import read_episodes
 from tests.rules.conftest import WriteEpisode
 
@@ -51,7 +52,7 @@ def test_an_untyped_library_fires_on_object_types_it_never_saw(
 ) -> None:
     episodes = read_episodes([_run(write_episode)])
     typed = learn_library(episodes)
-    untyped = learn_library(episodes, typed_ids=False)
+    untyped = learn_library(episodes, settings=LearningSettings(typed_ids=False))
     assert not untyped.settings.typed_ids
     assert {r.task_key for r in untyped} == {"stack # on #", "go to #"}
     path = tmp_path / "lib.json"

@@ -22,6 +22,7 @@ from harecap.rules import (
 )
 from harecap.rules.canonical import IdMatcher
 from harecap.rules.library import LibrarySettings
+from harecap.rules.settings import LearningSettings
 from harecap.trajectory import read_episodes
 from tests.rules.conftest import WriteEpisode
 
@@ -79,10 +80,10 @@ def _run(write_episode: WriteEpisode) -> Path:
 
 def test_learning_binds_type_words_only_with_the_setting(write_episode: WriteEpisode) -> None:
     episodes = read_episodes([_run(write_episode)])
-    paper = learn_library(episodes, typed_ids=False)
+    paper = learn_library(episodes, settings=LearningSettings(typed_ids=False))
     assert len(paper) == 0
     assert paper.stats["rejected_no_ids"] == 6
-    library = learn_library(episodes, typed_ids=False, type_words=True)
+    library = learn_library(episodes, settings=LearningSettings(typed_ids=False, type_words=True))
     assert library.settings.type_words
     assert {(r.task_key, r.action_key, r.support, r.binding) for r in library} == {
         ("grab the #", "pick up # from # using #", 2, (0,)),
@@ -98,10 +99,10 @@ def test_the_grounder_binds_a_type_word_at_the_rules_position(
 ) -> None:
     episodes = read_episodes([_run(write_episode)])
     path = tmp_path / "lib.json"
-    learn_library(episodes, typed_ids=False, type_words=True).save(path)
+    learn_library(episodes, settings=LearningSettings(typed_ids=False, type_words=True)).save(path)
     assert '"type_words": true' in path.read_text()
     grounder = RuleGrounder(load_library(path), RT)
-    paper = RuleGrounder(learn_library(episodes, typed_ids=False), RT)
+    paper = RuleGrounder(learn_library(episodes, settings=LearningSettings(typed_ids=False)), RT)
     valid = [
         "Pick up lettuce1 from board1 using robot1",
         "Move robot1 from board1 to stove2",
@@ -214,5 +215,5 @@ def test_leaf_events_learn_type_words_too() -> None:
         for e in ("a", "b")
     ]  # fmt: skip
     assert len(learn_from_leaves(leaves)) == 0
-    (rule,) = learn_from_leaves(leaves, type_words=True).rules
+    (rule,) = learn_from_leaves(leaves, settings=LearningSettings(type_words=True)).rules
     assert (rule.task_key, rule.support, rule.binding) == ("grab the cheese#", 2, (0,))

@@ -35,7 +35,7 @@ from harecap.rules import (
 from harecap.rules.learn import with_plans
 from harecap.rules.library import FORMAT as LIBRARY_FORMAT
 from harecap.rules.plan_audit import audit_plans
-from harecap.rules.settings import GroundingSettings
+from harecap.rules.settings import GroundingSettings, LearningSettings
 from harecap.runs.outputs import check_output_file, json_with_key
 from harecap.trajectory import read_episodes
 
@@ -144,31 +144,20 @@ def learn(
     ids = env_ids(env or _named_env(from_files))
     origin = [str(p) for p in [*runs, *files]]
     episodes = read_episodes(runs)
+    settings = LearningSettings(
+        sources=chosen,
+        min_episodes=min_episodes,
+        max_examples=max_examples,
+        typed_ids=not untyped_ids,
+        type_words=type_words,
+    )
     if files:
         leaves = chain(leaf_events(episodes), from_files)
-        library = learn_from_leaves(
-            leaves,
-            sources=chosen,
-            ids=ids,
-            min_episodes=min_episodes,
-            max_examples=max_examples,
-            source_runs=origin,
-            typed_ids=not untyped_ids,
-            type_words=type_words,
-        )
+        library = learn_from_leaves(leaves, settings, ids=ids, source_runs=origin)
         if episodes:
             library = with_plans(library, episodes, ids=ids)
     else:
-        library = learn_library(
-            episodes,
-            sources=chosen,
-            ids=ids,
-            min_episodes=min_episodes,
-            max_examples=max_examples,
-            source_runs=origin,
-            typed_ids=not untyped_ids,
-            type_words=type_words,
-        )
+        library = learn_library(episodes, settings, ids=ids, source_runs=origin)
     library.save(out)
     stats = library.stats
     echo_text(

@@ -25,7 +25,6 @@ from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
 from harecap.rules.factory import GrounderConfig, GrounderKind, make_grounder, make_planner
 from harecap.rules.ground import RuleGrounder, rho
 from harecap.rules.learn import (
-    DEFAULT_SOURCES,
     LeafEvent,
     leaf_events,
     learn_from_leaf_events,
@@ -43,7 +42,12 @@ from harecap.rules.library import (
     rule_id,
 )
 from harecap.rules.plans import PlanGrounder, learn_plans
-from harecap.rules.settings import Certification, GroundingSettings
+from harecap.rules.settings import (
+    DEFAULT_SOURCES,
+    Certification,
+    GroundingSettings,
+    LearningSettings,
+)
 
 __all__ = [
     "DEFAULT_SOURCES",
@@ -59,6 +63,7 @@ __all__ = [
     "GroundingSettings",
     "IdMatcher",
     "LeafEvent",
+    "LearningSettings",
     "LibrarySettings",
     "NoGrounder",
     "PlanGrounder",

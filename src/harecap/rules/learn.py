@@ -26,9 +26,9 @@ from harecap.files import JSONTextError, loads_json
 from harecap.rules.canonical import Canonical, IdMatcher
 from harecap.rules.library import LibrarySettings, Rule, RuleLibrary
 from harecap.rules.plans import episode_down_examples, learn_plans
+from harecap.rules.settings import DEFAULT_LEARNING, LearningSettings
 from harecap.trajectory import Action, Episode
 
-DEFAULT_SOURCES: tuple[str, ...] = ("llm", "exact_shortcut")
 """Learn from model groundings and ReCAP's exact shortcut; never from rule firings."""
 
 
@@ -119,32 +119,21 @@ def read_leaf_events(path: Path) -> list[LeafEvent]:
 
 def learn_library(
     episodes: Iterable[Episode],
+    settings: LearningSettings = DEFAULT_LEARNING,
     *,
-    sources: Sequence[str] = DEFAULT_SOURCES,
     ids: IdSyntax | None = None,
-    min_episodes: int = 1,
-    max_examples: int = 3,
     source_runs: Sequence[str] = (),
-    typed_ids: bool = True,
-    type_words: bool = False,
-    plans: bool = True,
 ) -> RuleLibrary:
     """Learn a library from the successful episodes among harecap trajectories.
 
-    With ``plans`` (the default) it also learns plan rules from the episodes' DOWN calls
-    (:func:`harecap.rules.plans.learn_plans`, the library's ``plans`` section).
+    With ``settings.plans`` (the default) it also learns plan rules from the episodes' DOWN
+    calls (:func:`harecap.rules.plans.learn_plans`, the library's ``plans`` section).
 
     Args:
         episodes: Episodes, e.g. ``trajectory.read_episodes([run_dir])``.
-        sources: Action sources to learn from (recorded in the library's settings).
+        settings: What to learn from and what to keep (recorded in the library's settings).
         ids: Id syntax for episodes whose ``episode_start`` records none.
-        min_episodes: Leave out rules supported by fewer successful episodes.
-        max_examples: Raw ``(task, action)`` examples kept per rule.
         source_runs: Where the episodes came from, recorded in the settings.
-        typed_ids: Keys keep the ids' types (the paper); ``False``: bare ``#`` placeholders.
-        type_words: Also learn from id-free leaf tasks whose whole words name the type of
-            exactly one id of the action (``grab the cheese`` -> ``Pick up cheese1 ...``).
-        plans: Learn plan rules too.
 
     Raises:
         ConfigError: an episode has no id syntax and ``ids`` is not given, or the episodes
@@ -153,17 +142,13 @@ def learn_library(
     counted = _EpisodeCounter()
     kept: list[Episode] = []
     library = _learn(
-        leaf_events(counted.count(_keep(episodes, kept if plans else None))),
-        sources=sources,
+        leaf_events(counted.count(_keep(episodes, kept if settings.plans else None))),
+        settings,
         ids=ids,
-        min_episodes=min_episodes,
-        max_examples=max_examples,
         source_runs=source_runs,
         episode_counts=counted,
-        typed_ids=typed_ids,
-        type_words=type_words,
     )
-    return with_plans(library, kept, ids=ids) if plans else library
+    return with_plans(library, kept, ids=ids) if settings.plans else library
 
 
 def with_plans(
@@ -181,9 +166,11 @@ def with_plans(
     learned = learn_plans(
         episode_down_examples(episodes),
         syntax,
-        typed_ids=settings.typed_ids,
-        min_episodes=settings.min_episodes,
-        max_examples=settings.max_examples,
+        LearningSettings(
+            typed_ids=settings.typed_ids,
+            min_episodes=settings.min_episodes,
+            max_examples=settings.max_examples,
+        ),
         stats=stats,
     )
     return RuleLibrary(library.rules, settings=settings, stats=dict(stats), plans=learned.plans)
@@ -206,24 +193,15 @@ def _recorded_syntax(episodes: Sequence[Episode]) -> IdSyntax | None:
 
 def learn_from_leaf_events(
     path: Path,
+    settings: LearningSettings = DEFAULT_LEARNING,
     *,
-    sources: Sequence[str] = DEFAULT_SOURCES,
     ids: IdSyntax | None = None,
-    min_episodes: int = 1,
-    max_examples: int = 3,
 ) -> RuleLibrary:
     """Learn a library from a leaf-events JSONL file (see :class:`LeafEvent`, ``docs/rules.md``).
 
     Arguments are those of :func:`learn_library`; the file is recorded as the source run.
     """
-    return learn_from_leaves(
-        read_leaf_events(path),
-        sources=sources,
-        ids=ids,
-        min_episodes=min_episodes,
-        max_examples=max_examples,
-        source_runs=(str(path),),
-    )
+    return learn_from_leaves(read_leaf_events(path), settings, ids=ids, source_runs=(str(path),))
 
 
 @dataclass
@@ -280,56 +258,34 @@ class _Group:
 
 def learn_from_leaves(
     leaves: Iterable[LeafEvent],
+    settings: LearningSettings = DEFAULT_LEARNING,
     *,
-    sources: Sequence[str] = DEFAULT_SOURCES,
     ids: IdSyntax | None = None,
-    min_episodes: int = 1,
-    max_examples: int = 3,
     source_runs: Sequence[str] = (),
-    typed_ids: bool = True,
-    type_words: bool = False,
 ) -> RuleLibrary:
     """Learn a library from leaf events (the core of :func:`learn_library`).
 
     Raises:
         ConfigError: see :func:`learn_library`.
     """
-    return _learn(
-        leaves,
-        sources=sources,
-        ids=ids,
-        min_episodes=min_episodes,
-        max_examples=max_examples,
-        source_runs=source_runs,
-        episode_counts=None,
-        typed_ids=typed_ids,
-        type_words=type_words,
-    )
+    return _learn(leaves, settings, ids=ids, source_runs=source_runs, episode_counts=None)
 
 
 def _learn(
     leaves: Iterable[LeafEvent],
+    settings: LearningSettings,
     *,
-    sources: Sequence[str],
     ids: IdSyntax | None,
-    min_episodes: int,
-    max_examples: int,
     source_runs: Sequence[str],
     episode_counts: _EpisodeCounter | None,
-    typed_ids: bool = True,
-    type_words: bool = False,
 ) -> RuleLibrary:
-    if min_episodes < 1:
-        raise ConfigError(f"min_episodes must be >= 1, got {min_episodes}")
-    if max_examples < 0:
-        raise ConfigError(f"max_examples must be >= 0, got {max_examples}")
-    wanted = frozenset(sources)
+    wanted = frozenset(settings.sources)
     stats: Counter[str] = Counter()
     groups: dict[tuple[str, str], _Group] = {}
     episodes: set[str] = set()
     successful: set[str] = set()
     envs: set[str] = set()
-    syntax = _SyntaxChoice(ids, typed=typed_ids)
+    syntax = _SyntaxChoice(ids, typed=settings.typed_ids)
     for leaf in leaves:
         stats["leaf_events"] += 1
         episodes.add(leaf.episode_id)
@@ -344,7 +300,7 @@ def _learn(
             stats["skipped_source"] += 1
             continue
         task, action = matcher.scan(leaf.task), matcher.scan(leaf.action)
-        if type_words and task.key and not task.occurrences:
+        if settings.type_words and task.key and not task.occurrences:
             task = matcher.scan_type_words(leaf.task, matcher.referents(action, unique=True))
             stats["type_word_events"] += bool(task.occurrences)
         reason = _rejection(task, action)
@@ -357,28 +313,34 @@ def _learn(
     if len(envs) > 1:
         raise ConfigError(f"a library is learned from one env; the events come from {sorted(envs)}")
     rules = [
-        group.rule(task_key, action_key, max_examples)
+        group.rule(task_key, action_key, settings.max_examples)
         for (task_key, action_key), group in groups.items()
-        if len(group.episodes) >= min_episodes
+        if len(group.episodes) >= settings.min_episodes
     ]
     stats["rules_below_min_episodes"] = len(groups) - len(rules)
     stats["rules"] = len(rules)
     stats["episodes"] = episode_counts.episodes if episode_counts else len(episodes)
     stats["successful_episodes"] = episode_counts.successful if episode_counts else len(successful)
-    chosen = syntax.chosen
-    settings = LibrarySettings(
-        env=next(iter(envs), ""),
+    recorded = _recorded(settings, next(iter(envs), ""), syntax.chosen, source_runs)
+    return RuleLibrary(rules, settings=recorded, stats=dict(stats))
+
+
+def _recorded(
+    settings: LearningSettings, env: str, chosen: IdSyntax | None, source_runs: Sequence[str]
+) -> LibrarySettings:
+    """What the library file says about how it was learned."""
+    return LibrarySettings(
+        env=env,
         id_pattern=chosen.pattern if chosen else "",
         id_type_group=chosen.type_group if chosen else 1,
-        typed_ids=typed_ids,
-        type_words=type_words,
-        sources=tuple(sources),
-        min_episodes=min_episodes,
-        max_examples=max_examples,
+        typed_ids=settings.typed_ids,
+        type_words=settings.type_words,
+        sources=tuple(settings.sources),
+        min_episodes=settings.min_episodes,
+        max_examples=settings.max_examples,
         source_runs=tuple(source_runs),
         harecap_version=__version__,
     )
-    return RuleLibrary(rules, settings=settings, stats=dict(stats))
 
 
 def _rejection(task: Canonical, action: Canonical) -> str | None:

@@ -57,6 +57,7 @@ from harecap.core import IdSyntax, Observation, PlanDecision
 from harecap.errors import ConfigError
 from harecap.rules.canonical import IdMatcher
 from harecap.rules.library import LibrarySettings, PlanExample, PlanRule, RuleLibrary
+from harecap.rules.settings import DEFAULT_LEARNING, LearningSettings
 from harecap.trajectory import Action, Episode, LLMCall, NodePush
 
 NAME = "plans"
@@ -315,10 +316,8 @@ class _PlanGroup:
 def learn_plans(
     examples: Iterable[DownExample],
     ids: IdSyntax,
+    settings: LearningSettings = DEFAULT_LEARNING,
     *,
-    typed_ids: bool = True,
-    min_episodes: int = 1,
-    max_examples: int = 3,
     stats: Counter[str] | None = None,
 ) -> RuleLibrary:
     """Learn plan rules from DOWN examples; a library holding only ``plans`` (see the module).
@@ -326,13 +325,13 @@ def learn_plans(
     Args:
         examples: E.g. ``episode_down_examples(read_episodes([run_dir]))``.
         ids: The env's id syntax.
-        typed_ids: Parent task keys keep the ids' types (the library's ``typed_ids``).
-        min_episodes: Leave out plans supported by fewer successful episodes.
-        max_examples: Examples kept per plan.
+        settings: ``typed_ids`` (parent task keys keep the ids' types), ``min_episodes``
+            (leave out plans supported by fewer successful episodes) and ``max_examples``
+            (examples kept per plan); the other fields are the leaf learner's.
         stats: Counts are added here (``plan_*`` keys) when given.
     """
     counts = stats if stats is not None else Counter()
-    matcher, untyped = IdMatcher(ids, typed=typed_ids), IdMatcher(ids, typed=False)
+    matcher, untyped = IdMatcher(ids, typed=settings.typed_ids), IdMatcher(ids, typed=False)
     groups: dict[tuple[str, int, tuple[str, ...]], _PlanGroup] = {}
     for example in examples:
         counts["plan_down_calls"] += 1
@@ -347,7 +346,7 @@ def learn_plans(
         groups.setdefault(learned.key, _PlanGroup()).add(example, learned)
     plans: list[PlanRule] = []
     for (task_key, parents, keys), group in groups.items():
-        if len(group.episodes) < min_episodes:
+        if len(group.episodes) < settings.min_episodes:
             counts["plans_below_min_episodes"] += 1
             continue
         if group.binders and not all(group.binders):
@@ -364,14 +363,14 @@ def learn_plans(
                 conditions=tuple(sorted(group.conditions or ())),
                 support=len(group.episodes),
                 episodes=tuple(sorted(group.episodes)),
-                examples=tuple(sorted(group.examples)[:max_examples]),
+                examples=tuple(sorted(group.examples)[: settings.max_examples]),
             )
         )
     counts["plans"] = len(plans)
-    settings = LibrarySettings(
-        id_pattern=ids.pattern, id_type_group=ids.type_group, typed_ids=typed_ids
+    recorded = LibrarySettings(
+        id_pattern=ids.pattern, id_type_group=ids.type_group, typed_ids=settings.typed_ids
     )
-    return RuleLibrary((), settings=settings, stats=dict(counts), plans=plans)
+    return RuleLibrary((), settings=recorded, stats=dict(counts), plans=plans)
 
 
 class _Learned(NamedTuple):

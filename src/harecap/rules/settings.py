@@ -85,3 +85,42 @@ class GroundingSettings:
 
 DEFAULT_SETTINGS = GroundingSettings()
 """The defaults: the paper's HaReCAP with ``m = 2``, ``lambda = 1``, nothing beyond it."""
+
+
+DEFAULT_SOURCES: tuple[str, ...] = ("llm", "exact_shortcut")
+"""The executed-action sources learned from by default: model calls and the exact shortcut."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LearningSettings:
+    """How a library is learned: what every learner (leaf rules, plan rules) takes.
+
+    The library records them in its :class:`~harecap.rules.library.LibrarySettings`.
+
+    >>> LearningSettings().sources, LearningSettings(typed_ids=False).min_episodes
+    (('llm', 'exact_shortcut'), 1)
+    """
+
+    sources: tuple[str, ...] = DEFAULT_SOURCES
+    """Action sources to learn from."""
+    min_episodes: int = 1
+    """Leave out rules (and plans) supported by fewer successful episodes."""
+    max_examples: int = 3
+    """Raw examples kept per rule (and per plan)."""
+    typed_ids: bool = True
+    """Keys keep the ids' types (the paper); ``False``: bare ``#`` placeholders."""
+    type_words: bool = False
+    """Also learn from id-free leaf tasks whose whole words name the type of exactly one id of
+    the action (``grab the cheese`` -> ``Pick up cheese1 ...``)."""
+    plans: bool = True
+    """Learn plan rules from the DOWN calls too (learners given episodes)."""
+
+    def __post_init__(self) -> None:
+        if self.min_episodes < 1:
+            raise ConfigError(f"min_episodes must be >= 1, got {self.min_episodes}")
+        if self.max_examples < 0:
+            raise ConfigError(f"max_examples must be >= 0, got {self.max_examples}")
+
+
+DEFAULT_LEARNING = LearningSettings()
+"""The defaults: every rule seen once, typed keys, plan rules learned too."""

@@ -568,7 +568,6 @@ def _learn(
     ]
     episodes += [e for e in read_episodes(list(pool)) if e.finished]
     sources = (run_dir.name, *(f"{p.parent.name}/{p.name}" for p in pool))
-    library = rules.learn_library(
-        episodes, source_runs=sources, typed_ids=keys.typed_ids, type_words=keys.type_words
-    )
+    settings = rules.LearningSettings(typed_ids=keys.typed_ids, type_words=keys.type_words)
+    library = rules.learn_library(episodes, settings, source_runs=sources)
     library.save(path)
