@@ -161,3 +161,22 @@ def test_totals_add_up_calls_usage_and_action_sources() -> None:
     assert out.usage.total_tokens == 18
     assert out.usage.cached_tokens == 4
     assert out.calls_reporting_cache == 1
+
+
+def test_the_episode_counters_are_declared_once_and_written_in_place() -> None:
+    from harecap.runs.layout import EpisodeResult
+    from harecap.trajectory import EpisodeCounts, Totals
+
+    counters = list(EpisodeCounts.model_fields)
+    assert counters == ["n_calls", "n_failed_calls", "n_grounding_calls", "n_rule_fires",
+                        "n_shortcuts", "n_plan_reflexes"]  # fmt: skip
+    for holder in (EpisodeEnd, EpisodeResult, Totals):
+        assert issubclass(holder, EpisodeCounts)
+    end = EpisodeEnd(success=True, steps=3, termination="goal", n_calls=4, n_plan_reflexes=1)
+    keys = list(json.loads(end.model_dump_json()))
+    assert keys[keys.index("termination") + 1 : keys.index("usage")] == counters
+    row = EpisodeResult.of(_start(), end, episode_file="e.jsonl")
+    assert row.counts() == end.counts() == {**dict.fromkeys(counters, 0), "n_calls": 4,
+                                            "n_plan_reflexes": 1}  # fmt: skip
+    keys = list(json.loads(row.model_dump_json()))
+    assert keys[keys.index("steps") + 1 : keys.index("prompt_tokens")] == counters
