@@ -23,8 +23,8 @@ from harecap.trajectory import Deviation, LLMCall, Recorder
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class Reply:
-    """A model reply to a plan prompt: the plan, or ``None`` when it did not parse."""
+class ShadowReply:
+    """The model's reply to a shadow call: its plan (``None`` when it did not parse) and call id."""
 
     plan: PlanReply | None
     call_id: int
@@ -101,13 +101,13 @@ class PlanCalls:
         self.last_call = call_id
         return reply
 
-    def shadow(self, prompt: str, node: PlanNode, *, down: bool) -> Reply:
+    def shadow(self, prompt: str, node: PlanNode, *, down: bool) -> ShadowReply:
         """Ask the model the pending prompt on a copy of the history, and record its reply."""
         request = self.context.request(prompt, keep=False)
         completion, call_id, sent = self._complete(request, "shadow", node)
         reply, error = _parse(completion.text)
         self._record(call_id, "shadow", node, sent, completion, reply, error, False, down)
-        return Reply(plan=reply, call_id=call_id)
+        return ShadowReply(plan=reply, call_id=call_id)
 
     def _retry_after(self, error: PlanParseError, kind: str) -> None:
         self.failures += 1
