@@ -15,15 +15,18 @@ from pathlib import Path
 from typing import Any
 
 from harecap.errors import TrajectoryError
-from harecap.trajectory import Episode, EpisodeStart, FailedCall, totals
+from harecap.trajectory import Episode, EpisodeCounts, EpisodeStart, FailedCall, totals
 
 METHOD_ORDER: Mapping[str, int] = {"cot": 0, "react": 1, "recap": 2, "harecap": 3}
 """The paper's row order."""
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class EpisodeRow:
-    """The numbers of one finished episode, computed from its events."""
+class EpisodeRow(EpisodeCounts):
+    """The numbers of one finished episode, computed from its events.
+
+    Its counters (``n_calls`` ... ``n_plan_reflexes``) are those of
+    :class:`~harecap.trajectory.EpisodeCounts`.
+    """
 
     task_id: str
     sample_index: int
@@ -37,14 +40,6 @@ class EpisodeRow:
     success: bool
     termination: str
     steps: int
-    n_calls: int
-    """This and the next five: the episode counters
-    (:class:`~harecap.trajectory.EpisodeCounts`)."""
-    n_failed_calls: int
-    n_grounding_calls: int
-    n_rule_fires: int
-    n_shortcuts: int
-    n_plan_reflexes: int
     prompt_tokens: int
     completion_tokens: int
     cached_tokens: int | None
