@@ -15,6 +15,7 @@ from harecap.rules import (
     learn_from_leaves,
     learn_library,
 )
+from harecap.rules.settings import GroundingSettings, LearningSettings
 from harecap.trajectory import read_episodes
 
 RT = IdSyntax(pattern=r"\b([a-z]+)(\d+)\b")
@@ -88,8 +89,10 @@ def test_sources_setting(write_episode: WriteEpisode, tmp_path: Path) -> None:
     assert keys(default) == {("place bread# on table# using robot#",) * 2: 1}
     assert default.settings.sources == ("llm", "exact_shortcut")
     assert default.stats["skipped_source"] == 1
-    assert len(learn_library(episodes, sources=("llm",))) == 0
-    everything = learn_library(episodes, sources=("llm", "exact_shortcut", "rule"))
+    assert len(learn_library(episodes, settings=LearningSettings(sources=("llm",)))) == 0
+    everything = learn_library(
+        episodes, settings=LearningSettings(sources=("llm", "exact_shortcut", "rule"))
+    )
     assert len(everything) == 2
     assert everything.settings.sources == ("llm", "exact_shortcut", "rule")
 
@@ -98,7 +101,9 @@ def test_min_episodes_and_settings(write_episode: WriteEpisode, tmp_path: Path) 
     write_episode("a", episode_id="a", success=True, leaves=[PICK, PLACE])
     write_episode("b", episode_id="b", success=True, leaves=[PICK])
     library = learn_library(
-        read_episodes([tmp_path / "run"]), min_episodes=2, source_runs=["runs/x"]
+        read_episodes([tmp_path / "run"]),
+        source_runs=["runs/x"],
+        settings=LearningSettings(min_episodes=2),
     )
     assert keys(library) == {PICK_KEYS: 2}
     assert library.stats["rules_below_min_episodes"] == 1
@@ -123,9 +128,9 @@ def test_binding_is_learned_for_order_aware_grounding(
     (rule,) = library
     assert rule.binding == (0, 1)
     assert rule.support == 2
-    g = RuleGrounder(library, RT, min_support=2, order_aware=True)
+    g = RuleGrounder(library, RT, GroundingSettings(min_support=2, order_aware=True))
     assert g.ground("Stack patty2 on patty1", VALID).action == VALID[3]
-    assert RuleGrounder(library, RT, min_support=2).ground(
+    assert RuleGrounder(library, RT, GroundingSettings(min_support=2)).ground(
         "Stack patty2 on patty1", VALID
     ).reason == ("no_unique_match")
 

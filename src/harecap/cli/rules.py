@@ -35,6 +35,7 @@ from harecap.rules import (
 from harecap.rules.learn import with_plans
 from harecap.rules.library import FORMAT as LIBRARY_FORMAT
 from harecap.rules.plan_audit import audit_plans
+from harecap.rules.settings import GroundingSettings, LearningSettings
 from harecap.runs.outputs import check_output_file, json_with_key
 from harecap.trajectory import read_episodes
 
@@ -143,31 +144,20 @@ def learn(
     ids = env_ids(env or _named_env(from_files))
     origin = [str(p) for p in [*runs, *files]]
     episodes = read_episodes(runs)
+    settings = LearningSettings(
+        sources=chosen,
+        min_episodes=min_episodes,
+        max_examples=max_examples,
+        typed_ids=not untyped_ids,
+        type_words=type_words,
+    )
     if files:
         leaves = chain(leaf_events(episodes), from_files)
-        library = learn_from_leaves(
-            leaves,
-            sources=chosen,
-            ids=ids,
-            min_episodes=min_episodes,
-            max_examples=max_examples,
-            source_runs=origin,
-            typed_ids=not untyped_ids,
-            type_words=type_words,
-        )
+        library = learn_from_leaves(leaves, settings, ids=ids, source_runs=origin)
         if episodes:
             library = with_plans(library, episodes, ids=ids)
     else:
-        library = learn_library(
-            episodes,
-            sources=chosen,
-            ids=ids,
-            min_episodes=min_episodes,
-            max_examples=max_examples,
-            source_runs=origin,
-            typed_ids=not untyped_ids,
-            type_words=type_words,
-        )
+        library = learn_library(episodes, settings, ids=ids, source_runs=origin)
     library.save(out)
     stats = library.stats
     echo_text(
@@ -286,9 +276,8 @@ def ground(
     ids = env_ids(env) or library.settings.id_syntax
     if ids is None:
         raise ConfigError(f"{library_file}: the library records no id syntax; pass --env")
-    grounder = RuleGrounder(
-        library, ids, min_support=min_support, margin=margin, order_aware=order_aware
-    )
+    settings = GroundingSettings(min_support=min_support, margin=margin, order_aware=order_aware)
+    grounder = RuleGrounder(library, ids, settings)
     decision = grounder.ground(task, _read_valid_actions(valid_actions))
     echo_text(decision.action if decision.action is not None else f"ABSTAIN: {decision.reason}")
     if details:
@@ -339,9 +328,7 @@ def audit(
         library,
         episodes,
         ids=env_ids(env),
-        min_support=min_support,
-        margin=margin,
-        order_aware=order_aware,
+        settings=GroundingSettings(min_support=min_support, margin=margin, order_aware=order_aware),
         held_out_only=held_out_only,
     )
     lines = list(format_report(report, show_disagreements))

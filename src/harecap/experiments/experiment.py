@@ -178,9 +178,7 @@ def _calibrate(step: Calibrate, out: Path, baseline: RunConfig) -> None:
     calibrate(
         rules.load_library(step.library),
         played,
-        min_support=step.min_support,
-        margin=grounder.margin,
-        order_aware=grounder.order_aware,
+        settings=replace(grounder.settings, min_support=step.min_support),
     ).save(step.target)
 
 
@@ -215,7 +213,6 @@ def _learn(run_dir: Path, step: Learn, design: Design) -> None:
     episodes += [e for e in read_episodes(list(step.pool)) if e.finished]
     sources = (run_dir.name, *(f"{p.parent.name}/{p.name}" for p in step.pool))
     keys = design.library
-    library = rules.learn_library(
-        episodes, source_runs=sources, typed_ids=keys.typed_ids, type_words=keys.type_words
-    )
+    settings = rules.LearningSettings(typed_ids=keys.typed_ids, type_words=keys.type_words)
+    library = rules.learn_library(episodes, settings, source_runs=sources)
     library.save(step.path)

@@ -15,15 +15,18 @@ from pathlib import Path
 from typing import Any
 
 from harecap.errors import TrajectoryError
-from harecap.trajectory import Episode, EpisodeStart, FailedCall, totals
+from harecap.trajectory import Episode, EpisodeCounts, EpisodeStart, FailedCall, totals
 
 METHOD_ORDER: Mapping[str, int] = {"cot": 0, "react": 1, "recap": 2, "harecap": 3}
 """The paper's row order."""
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class EpisodeRow:
-    """The numbers of one finished episode, computed from its events."""
+class EpisodeRow(EpisodeCounts):
+    """The numbers of one finished episode, computed from its events.
+
+    Its counters (``n_calls`` ... ``n_plan_reflexes``) are those of
+    :class:`~harecap.trajectory.EpisodeCounts`.
+    """
 
     task_id: str
     sample_index: int
@@ -37,12 +40,6 @@ class EpisodeRow:
     success: bool
     termination: str
     steps: int
-    n_calls: int
-    n_grounding_calls: int
-    n_rule_fires: int
-    n_shortcuts: int
-    n_plan_reflexes: int
-    """DOWN calls a plan reflex replaced (``plan_reflex`` events)."""
     prompt_tokens: int
     completion_tokens: int
     cached_tokens: int | None
@@ -153,11 +150,7 @@ def episode_row(episode: Episode) -> EpisodeRow:
         success=episode.end.success,
         termination=episode.end.termination,
         steps=episode.end.steps,
-        n_calls=sums.n_calls,
-        n_grounding_calls=sums.n_grounding_calls,
-        n_rule_fires=sums.n_rule_fires,
-        n_shortcuts=sums.n_shortcuts,
-        n_plan_reflexes=sums.n_plan_reflexes,
+        **sums.counts(),
         prompt_tokens=sums.usage.prompt_tokens,
         completion_tokens=sums.usage.completion_tokens,
         cached_tokens=sums.usage.cached_tokens,

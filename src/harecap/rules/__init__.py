@@ -7,7 +7,7 @@ Typical use::
 
     library = learn_library(read_episodes([run_dir]))
     library.save(Path("lib.json"))
-    grounder = RuleGrounder(library, ids, min_support=2)
+    grounder = RuleGrounder(library, ids, GroundingSettings(min_support=2))
     decision = grounder.ground("Pick up bread1", valid_actions)
 
 See ``docs/rules.md``.
@@ -25,7 +25,6 @@ from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
 from harecap.rules.factory import GrounderConfig, GrounderKind, make_grounder, make_planner
 from harecap.rules.ground import RuleGrounder, rho
 from harecap.rules.learn import (
-    DEFAULT_SOURCES,
     LeafEvent,
     leaf_events,
     learn_from_leaf_events,
@@ -43,6 +42,12 @@ from harecap.rules.library import (
     rule_id,
 )
 from harecap.rules.plans import PlanGrounder, learn_plans
+from harecap.rules.settings import (
+    DEFAULT_SOURCES,
+    Certification,
+    GroundingSettings,
+    LearningSettings,
+)
 
 __all__ = [
     "DEFAULT_SOURCES",
@@ -50,12 +55,15 @@ __all__ = [
     "AuditCase",
     "AuditReport",
     "Canonical",
+    "Certification",
     "ChainGrounder",
     "ExactGrounder",
     "GrounderConfig",
     "GrounderKind",
+    "GroundingSettings",
     "IdMatcher",
     "LeafEvent",
+    "LearningSettings",
     "LibrarySettings",
     "NoGrounder",
     "PlanGrounder",
