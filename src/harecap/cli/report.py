@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -31,34 +33,44 @@ def register(app: typer.Typer) -> None:
     app.command("report")(report)
 
 
+RunPaths = Annotated[
+    list[Path], typer.Argument(help="Run directories (or episode files); shards merge.")
+]
+BaselineRuns = Annotated[
+    list[Path] | None,
+    typer.Option(help="Run directory of the baseline (default: the recap runs)."),
+]
+ReportOut = Annotated[
+    Path, typer.Option("-o", "--out", help="Folder for report.md, CSV, LaTeX and PNG files.")
+]
+BootstrapSeed = Annotated[int, typer.Option(help="Seed of the bootstrap resampling.")]
+Resamples = Annotated[int, typer.Option(help="Bootstrap resamples per interval.")]
+Plots = Annotated[bool, typer.Option(help="Draw PNG plots.")]
+ViewSite = Annotated[
+    Path | None,
+    typer.Option(help="A `harecap view` site folder: add a table linking episodes into it."),
+]
+PaperModel = Annotated[
+    str | None,
+    typer.Option(
+        "--paper-model",
+        help="Hold every group against this model's rows of the paper (qwen3.5-27b, "
+        "qwen3.5-9b, gemma4-26b; default: the paper's model each run's model name "
+        "matches, if any).",
+    ),
+]
+
+
 def report(
-    runs: Annotated[
-        list[Path], typer.Argument(help="Run directories (or episode files); shards merge.")
-    ],
-    baseline: Annotated[
-        list[Path] | None,
-        typer.Option(help="Run directory of the baseline (default: the recap runs)."),
-    ] = None,
-    out: Annotated[
-        Path, typer.Option("-o", "--out", help="Folder for report.md, CSV, LaTeX and PNG files.")
-    ] = DEFAULT_OUT,
-    seed: Annotated[int, typer.Option(help="Seed of the bootstrap resampling.")] = 0,
-    resamples: Annotated[int, typer.Option(help="Bootstrap resamples per interval.")] = 2000,
-    plots: Annotated[bool, typer.Option(help="Draw PNG plots.")] = True,
+    runs: RunPaths,
+    baseline: BaselineRuns = None,
+    out: ReportOut = DEFAULT_OUT,
+    seed: BootstrapSeed = 0,
+    resamples: Resamples = 2000,
+    plots: Plots = True,
     prices: Prices = None,
-    view: Annotated[
-        Path | None,
-        typer.Option(help="A `harecap view` site folder: add a table linking episodes into it."),
-    ] = None,
-    paper_model: Annotated[
-        str | None,
-        typer.Option(
-            "--paper-model",
-            help="Hold every group against this model's rows of the paper (qwen3.5-27b, "
-            "qwen3.5-9b, gemma4-26b; default: the paper's model each run's model name "
-            "matches, if any).",
-        ),
-    ] = None,
+    view: ViewSite = None,
+    paper_model: PaperModel = None,
     markdown: Markdown = False,
 ) -> None:
     """Write the report's tables and plots to a folder and print its summary.
@@ -79,24 +91,24 @@ def report(
     table = parse_prices(prices) if prices is not None else None
     created = not out.exists()
     check_output_folder(out, what="report")
-    try:
+    with _no_empty_folder_on_failure(out, created=created):
         link = os.path.relpath(view.resolve() / "index.html", out.resolve()) if view else None
-        built = build_report(
-            runs,
-            baselines=baseline or [],
-            seed=seed,
-            resamples=resamples,
-            prices=table,
-            view=link,
-            risk=risk_curves,
-            paper_model=paper_model,
-        )
+        built = build_report(runs, baselines=baseline or [], seed=seed, resamples=resamples,
+                             prices=table, view=link, risk=risk_curves,
+                             paper_model=paper_model)  # fmt: skip
         files = write_report(built, out, plots=plots)
-    except BaseException:
-        if created and out.is_dir() and not any(out.iterdir()):
-            out.rmdir()  # a report that failed leaves no empty folder behind
-        raise
     print_report(built, out, files, markdown=markdown)
     err_console.print(
         f"wrote {len(files)} files to {out}", markup=False, highlight=False, soft_wrap=True
     )
+
+
+@contextmanager
+def _no_empty_folder_on_failure(out: Path, *, created: bool) -> Iterator[None]:
+    """A report that fails leaves no empty folder behind (one it created)."""
+    try:
+        yield
+    except BaseException:
+        if created and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise

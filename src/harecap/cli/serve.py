@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, NamedTuple
 
 import typer
 
@@ -32,54 +32,64 @@ def register(app: typer.Typer) -> None:
     app.command("serve")(serve)
 
 
+ScriptFile = Annotated[
+    Path | None,
+    typer.Option(
+        "--script", help="JSON or YAML file: a list of steps, or {steps, model, repeat_last}."
+    ),
+]
+UseSim = Annotated[bool, typer.Option("--sim", help="Answer with harecap's simulated LLM instead.")]
+ServeSimSeed = Annotated[int, typer.Option("--sim-seed", help="Seed of the simulated LLM.")]
+ServeSimProfile = Annotated[
+    str,
+    typer.Option(
+        "--sim-profile", help=f"Error profile of the simulated LLM: {', '.join(PROFILE_NAMES)}."
+    ),
+]
+SimLatency = Annotated[
+    float, typer.Option("--sim-latency", help="Seconds the simulated LLM waits per call.")
+]
+SimData = Annotated[
+    Path | None,
+    typer.Option(
+        "--data-dir",
+        "--robotouille-dir",
+        help="Robotouille data folder the simulated LLM reads (--sim; default: "
+        "$HARECAP_DATA_DIR, else the user cache that `harecap data fetch` fills).",
+    ),
+]
+RejectField = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--reject-field",
+        help="Answer requests carrying this body field with a 400 (repeatable), e.g. "
+        "response_format: a server without JSON mode.",
+    ),
+]
+ContextSize = Annotated[
+    int | None,
+    typer.Option(
+        "--context-size",
+        min=1,
+        help="Refuse prompts longer than this many tokens (a context-length 400) and list "
+        "it as max_model_len in /v1/models.",
+    ),
+]
+Port = Annotated[int, typer.Option(help="TCP port; 0 picks a free one.")]
+Host = Annotated[str, typer.Option(help="Interface to bind.")]
+
+
 def serve(
-    script: Annotated[
-        Path | None,
-        typer.Option(
-            "--script", help="JSON or YAML file: a list of steps, or {steps, model, repeat_last}."
-        ),
-    ] = None,
-    sim: Annotated[
-        bool, typer.Option("--sim", help="Answer with harecap's simulated LLM instead.")
-    ] = False,
-    sim_seed: Annotated[int, typer.Option("--sim-seed", help="Seed of the simulated LLM.")] = 0,
-    sim_profile: Annotated[
-        str,
-        typer.Option(
-            "--sim-profile", help=f"Error profile of the simulated LLM: {', '.join(PROFILE_NAMES)}."
-        ),
-    ] = "default",
-    sim_latency: Annotated[
-        float, typer.Option("--sim-latency", help="Seconds the simulated LLM waits per call.")
-    ] = 0.0,
-    robotouille_dir: Annotated[
-        Path | None,
-        typer.Option(
-            "--data-dir",
-            "--robotouille-dir",
-            help="Robotouille data folder the simulated LLM reads (--sim; default: "
-            "$HARECAP_DATA_DIR, else the user cache that `harecap data fetch` fills).",
-        ),
-    ] = None,
-    reject_field: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--reject-field",
-            help="Answer requests carrying this body field with a 400 (repeatable), e.g. "
-            "response_format: a server without JSON mode.",
-        ),
-    ] = None,
-    context_size: Annotated[
-        int | None,
-        typer.Option(
-            "--context-size",
-            min=1,
-            help="Refuse prompts longer than this many tokens (a context-length 400) and list "
-            "it as max_model_len in /v1/models.",
-        ),
-    ] = None,
-    port: Annotated[int, typer.Option(help="TCP port; 0 picks a free one.")] = 0,
-    host: Annotated[str, typer.Option(help="Interface to bind.")] = "127.0.0.1",
+    script: ScriptFile = None,
+    sim: UseSim = False,
+    sim_seed: ServeSimSeed = 0,
+    sim_profile: ServeSimProfile = "default",
+    sim_latency: SimLatency = 0.0,
+    robotouille_dir: SimData = None,
+    reject_field: RejectField = None,
+    context_size: ContextSize = None,
+    port: Port = 0,
+    host: Host = "127.0.0.1",
 ) -> None:
     """Serve scripted or simulated chat replies over the OpenAI API until interrupted.
 
@@ -95,55 +105,75 @@ def serve(
         harecap serve --sim --sim-seed 1 --sim-profile default --port 8765
         harecap serve --sim --context-size 8192 --reject-field response_format
     """
-    rejected = tuple(reject_field or ())
     if sim == (script is not None):
         raise typer.BadParameter("give exactly one of --script FILE or --sim")
+    listen = _Listen(host, port, tuple(reject_field or ()), context_size)
     if script is None:
-        try:
-            config = SimConfig(
-                seed=sim_seed,
-                profile=sim_profile,
-                latency_s=sim_latency,
-                robotouille_dir=robotouille_dir,
-            )
-        except ValueError as e:
-            raise ConfigError(f"--sim options: {e}") from None
-        _check_sim_data(robotouille_dir)
-        model = make_sim(config)
-        server = _bind(
-            lambda: OpenAICompatServer(
-                responder=model.responder,
-                host=host,
-                port=port,
-                model=model.name,
-                reject_fields=rejected,
-                context_size=context_size,
-                simulated=True,
-                keep_requests=REQUEST_LOG,
-            ),
-            host=host,
-            port=port,
+        config = _sim_config(sim_seed, sim_profile, sim_latency, robotouille_dir)
+        server, what = _sim_server(config, listen)
+    else:
+        server, what = _script_server(script, listen)
+    run_server(server, what=what)
+
+
+class _Listen(NamedTuple):
+    """Where and how a served model listens, whatever answers."""
+
+    host: str
+    port: int
+    rejected: tuple[str, ...]
+    context_size: int | None
+
+
+def _sim_config(seed: int, profile: str, latency: float, robotouille_dir: Path | None) -> SimConfig:
+    try:
+        config = SimConfig(
+            seed=seed, profile=profile, latency_s=latency, robotouille_dir=robotouille_dir
         )
-        run_server(server, what=f"the simulated LLM {model.name} (seed {sim_seed})")
-        return
+    except ValueError as e:
+        raise ConfigError(f"--sim options: {e}") from None
+    _check_sim_data(robotouille_dir)
+    return config
+
+
+def _sim_server(config: SimConfig, at: _Listen) -> tuple[OpenAICompatServer, str]:
+    model = make_sim(config)
+    server = _bind(
+        lambda: OpenAICompatServer(
+            responder=model.responder,
+            host=at.host,
+            port=at.port,
+            model=model.name,
+            reject_fields=at.rejected,
+            context_size=at.context_size,
+            simulated=True,
+            keep_requests=REQUEST_LOG,
+        ),
+        host=at.host,
+        port=at.port,
+    )
+    return server, f"the simulated LLM {model.name} (seed {config.seed})"
+
+
+def _script_server(script: Path, at: _Listen) -> tuple[OpenAICompatServer, str]:
     spec = load_script(script)
     server = _bind(
         lambda: OpenAICompatServer(
             spec.steps,
-            host=host,
-            port=port,
+            host=at.host,
+            port=at.port,
             model=spec.model,
             repeat_last=spec.repeat_last,
-            reject_fields=rejected or spec.reject_fields,
-            context_size=context_size or spec.context_size,
+            reject_fields=at.rejected or spec.reject_fields,
+            context_size=at.context_size or spec.context_size,
             context_counter=spec.context_counter,
             publish_context=spec.publish_context,
             keep_requests=REQUEST_LOG,
         ),
-        host=host,
-        port=port,
+        host=at.host,
+        port=at.port,
     )
-    run_server(server, what=f"{len(spec.steps)} scripted replies from {script}")
+    return server, f"{len(spec.steps)} scripted replies from {script}"
 
 
 REQUEST_LOG = 100

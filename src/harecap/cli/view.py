@@ -18,29 +18,37 @@ def register(app: typer.Typer) -> None:
     app.command("view")(view)
 
 
+ViewRuns = Annotated[
+    list[Path] | None,
+    typer.Argument(help="Run directories (or folders of runs, or episode files)."),
+]
+SiteOut = Annotated[
+    Path, typer.Option("-o", "--out", help="Folder of the site (replaced if it is one).")
+]
+TreeOf = Annotated[
+    Path | None,
+    typer.Option("--tree", help="Print the plan tree of this episode file and stop."),
+]
+ReportPage = Annotated[
+    Path | None,
+    typer.Option(
+        help="Report folder to show as a page of the site (default: RUN_DIR/report or "
+        "the report folder beside the run directories, when present)."
+    ),
+]
+Serve = Annotated[
+    bool, typer.Option("--serve", help="Then serve the site on 127.0.0.1 until Ctrl-C.")
+]
+ServePort = Annotated[int, typer.Option(help="Port for --serve (0: any free port).")]
+
+
 def view(
-    runs: Annotated[
-        list[Path] | None,
-        typer.Argument(help="Run directories (or folders of runs, or episode files)."),
-    ] = None,
-    out: Annotated[
-        Path, typer.Option("-o", "--out", help="Folder of the site (replaced if it is one).")
-    ] = DEFAULT_OUT,
-    tree: Annotated[
-        Path | None,
-        typer.Option("--tree", help="Print the plan tree of this episode file and stop."),
-    ] = None,
-    report: Annotated[
-        Path | None,
-        typer.Option(
-            help="Report folder to show as a page of the site (default: RUN_DIR/report or "
-            "the report folder beside the run directories, when present)."
-        ),
-    ] = None,
-    serve: Annotated[
-        bool, typer.Option("--serve", help="Then serve the site on 127.0.0.1 until Ctrl-C.")
-    ] = False,
-    port: Annotated[int, typer.Option(help="Port for --serve (0: any free port).")] = 8000,
+    runs: ViewRuns = None,
+    out: SiteOut = DEFAULT_OUT,
+    tree: TreeOf = None,
+    report: ReportPage = None,
+    serve: Serve = False,
+    port: ServePort = 8000,
 ) -> None:
     """Write a static site to look at runs: episodes, plan trees, pairs, rules.
 
@@ -55,7 +63,6 @@ def view(
         harecap view --tree runs/harecap-sync/episodes/synchronous__0_cheese_sandwich__42.jsonl
     """
     from harecap.view.load import read_trace
-    from harecap.view.serve import site_server
     from harecap.view.site import build_site
     from harecap.view.terminal import episode_tree, plain, shown
 
@@ -72,8 +79,14 @@ def view(
     typer.echo(
         f"{site.runs} runs, {site.episodes} episodes, {site.pairs} pairs: {plain(site.index)}"
     )
-    if not serve:
-        return
+    if serve:
+        _serve(out, port)
+
+
+def _serve(out: Path, port: int) -> None:
+    """Serve the site folder ``out`` on 127.0.0.1 until Ctrl-C."""
+    from harecap.view.serve import site_server
+
     try:
         server = site_server(out, port)
     except OSError as e:
