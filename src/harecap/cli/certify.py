@@ -14,6 +14,7 @@ import typer
 
 from harecap.cli.common import echo_text
 from harecap.cli.rules import Margin, MinSupport, OrderAware, app
+from harecap.files import write_atomic
 from harecap.rules import load_library
 from harecap.rules.calibrate import DEFAULT_SWEEP, RiskPoint, calibrate, risk_coverage
 from harecap.rules.certify import CERTIFY_POOLS
@@ -59,33 +60,37 @@ def calibrate_command(
     )
 
 
+MaxErrors = Annotated[
+    list[float] | None,
+    typer.Option("--max-error", help="Sweep value (repeatable; default 0.001 ... 1)."),
+]
+Confidence = Annotated[
+    float, typer.Option(help="Confidence of the Clopper-Pearson bound.", min=0.5, max=0.9999)
+]
+Pool = Annotated[
+    str,
+    typer.Option(
+        help="Whose counts bound a rule: rule (its own), action_key (every rule writing "
+        "its action template) or library (all); a pooled bound holds for the pool's "
+        "firings as a whole."
+    ),
+]
+CurveJson = Annotated[Path | None, typer.Option("--json", help="Also write the curve as JSON.")]
+
+
 @app.command("risk")
 def risk_command(
     library_file: Annotated[
         Path, typer.Argument(help="Calibrated library file.", metavar="LIBRARY")
     ],
     runs: Runs,
-    max_error: Annotated[
-        list[float] | None,
-        typer.Option("--max-error", help="Sweep value (repeatable; default 0.001 ... 1)."),
-    ] = None,
-    confidence: Annotated[
-        float, typer.Option(help="Confidence of the Clopper-Pearson bound.", min=0.5, max=0.9999)
-    ] = 0.95,
+    max_error: MaxErrors = None,
+    confidence: Confidence = 0.95,
     min_support: MinSupport = 2,
     margin: Margin = 1.0,
     order_aware: OrderAware = False,
-    pool: Annotated[
-        str,
-        typer.Option(
-            help="Whose counts bound a rule: rule (its own), action_key (every rule writing "
-            "its action template) or library (all); a pooled bound holds for the pool's "
-            "firings as a whole."
-        ),
-    ] = "rule",
-    json_out: Annotated[
-        Path | None, typer.Option("--json", help="Also write the curve as JSON.")
-    ] = None,
+    pool: Pool = "rule",
+    json_out: CurveJson = None,
 ) -> None:
     """The risk-coverage curve: coverage and measured disagreement per max_error.
 
@@ -99,33 +104,27 @@ def risk_command(
         raise typer.BadParameter(
             f"{pool!r}: choose one of {', '.join(CERTIFY_POOLS)}", param_hint="--pool"
         )
+    certify = Certification(max_error=1.0, confidence=confidence, pool=pool)
+    settings = GroundingSettings(
+        min_support=min_support, margin=margin, order_aware=order_aware, certify=certify
+    )
     points = risk_coverage(
         load_library(library_file),
         read_episodes(runs),
         max_errors=tuple(max_error or DEFAULT_SWEEP),
-        settings=GroundingSettings(
-            min_support=min_support,
-            margin=margin,
-            order_aware=order_aware,
-            certify=Certification(max_error=1.0, confidence=confidence, pool=pool),
-        ),
+        settings=settings,
     )
     echo_text("\n".join(risk_lines(points, confidence, pool)))
     if json_out is not None:
-        data = [
-            {
-                "max_error": p.max_error,
-                "leaf_calls": p.leaf_calls,
-                "fired": p.fired,
-                "agree": p.agree,
-                "certified_rules": p.certified_rules,
-                "coverage": p.coverage,
-                "disagreement": p.disagreement,
-            }
-            for p in points
-        ]
         json_out.parent.mkdir(parents=True, exist_ok=True)
-        json_out.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+        write_atomic(json_out, json.dumps(_curve_data(points), indent=2) + "\n")
+
+
+def _curve_data(points: list[RiskPoint]) -> list[dict[str, float | int | None]]:
+    """The curve's points as JSON objects, in sweep order."""
+    fields = ("max_error", "leaf_calls", "fired", "agree", "certified_rules", "coverage",
+              "disagreement")  # fmt: skip
+    return [{name: getattr(p, name) for name in fields} for p in points]
 
 
 def risk_lines(points: list[RiskPoint], confidence: float, pool: str = "rule") -> list[str]:

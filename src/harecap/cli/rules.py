@@ -89,40 +89,52 @@ def _named_env(leaves: Sequence[LeafEvent]) -> str | None:
     return only if only in _ENV_IDS else None
 
 
+ALL_SOURCES = ",".join(DEFAULT_SOURCES)
+"""The action sources ``rules learn`` reads by default."""
+LibraryOut = Annotated[Path, typer.Option("-o", "--out", help="Library file to write.")]
+LearnRuns = Annotated[
+    list[Path] | None,
+    typer.Argument(help="Run directories or episode files.", metavar="RUN_DIR"),
+]
+LeafEventFiles = Annotated[
+    list[Path] | None,
+    typer.Option("--leaf-events", help="Leaf-events JSONL file (repeatable)."),
+]
+Sources = Annotated[
+    str, typer.Option("--sources", help="Action sources to learn from, comma-separated.")
+]
+MinEpisodes = Annotated[
+    int, typer.Option("--min-episodes", help="Drop rules seen in fewer episodes.", min=1)
+]
+MaxExamples = Annotated[
+    int, typer.Option("--max-examples", help="Raw examples kept per rule.", min=0)
+]
+UntypedIds = Annotated[
+    bool,
+    typer.Option(
+        "--untyped-ids", help="Keys drop the ids' types (bare #): rules transfer across types."
+    ),
+]
+TypeWords = Annotated[
+    bool,
+    typer.Option(
+        "--type-words",
+        help="Also learn id-free leaves that name an object by its type (grab the cheese).",
+    ),
+]
+
+
 @app.command("learn")
 def learn(
-    out: Annotated[Path, typer.Option("-o", "--out", help="Library file to write.")],
-    runs: Annotated[
-        list[Path] | None,
-        typer.Argument(help="Run directories or episode files.", metavar="RUN_DIR"),
-    ] = None,
-    leaf_events_files: Annotated[
-        list[Path] | None,
-        typer.Option("--leaf-events", help="Leaf-events JSONL file (repeatable)."),
-    ] = None,
-    sources: Annotated[
-        str, typer.Option("--sources", help="Action sources to learn from, comma-separated.")
-    ] = ",".join(DEFAULT_SOURCES),
+    out: LibraryOut,
+    runs: LearnRuns = None,
+    leaf_events_files: LeafEventFiles = None,
+    sources: Sources = ALL_SOURCES,
     env: EnvOption = None,
-    min_episodes: Annotated[
-        int, typer.Option("--min-episodes", help="Drop rules seen in fewer episodes.", min=1)
-    ] = 1,
-    max_examples: Annotated[
-        int, typer.Option("--max-examples", help="Raw examples kept per rule.", min=0)
-    ] = 3,
-    untyped_ids: Annotated[
-        bool,
-        typer.Option(
-            "--untyped-ids", help="Keys drop the ids' types (bare #): rules transfer across types."
-        ),
-    ] = False,
-    type_words: Annotated[
-        bool,
-        typer.Option(
-            "--type-words",
-            help="Also learn id-free leaves that name an object by its type (grab the cheese).",
-        ),
-    ] = False,
+    min_episodes: MinEpisodes = 1,
+    max_examples: MaxExamples = 3,
+    untyped_ids: UntypedIds = False,
+    type_words: TypeWords = False,
     force: Force = False,
 ) -> None:
     """Learn a rule library from the successful episodes of RUNS (and leaf-event files).
@@ -139,41 +151,51 @@ def learn(
     files = leaf_events_files or []
     if not runs and not files:
         raise ConfigError("give at least one run directory or --leaf-events file")
-    chosen = tuple(s.strip() for s in sources.split(",") if s.strip())
-    from_files = [leaf for f in files for leaf in read_leaf_events(f)]
-    ids = env_ids(env or _named_env(from_files))
-    origin = [str(p) for p in [*runs, *files]]
-    episodes = read_episodes(runs)
     settings = LearningSettings(
-        sources=chosen,
+        sources=tuple(s.strip() for s in sources.split(",") if s.strip()),
         min_episodes=min_episodes,
         max_examples=max_examples,
         typed_ids=not untyped_ids,
         type_words=type_words,
     )
-    if files:
-        leaves = chain(leaf_events(episodes), from_files)
-        library = learn_from_leaves(leaves, settings, ids=ids, source_runs=origin)
-        if episodes:
-            library = with_plans(library, episodes, ids=ids)
-    else:
-        library = learn_library(episodes, settings, ids=ids, source_runs=origin)
+    library = _learned(runs, files, settings, env)
     library.save(out)
+    echo_text(_learn_summary(library, out))
+
+
+def _learned(
+    runs: list[Path], files: list[Path], settings: LearningSettings, env: str | None
+) -> RuleLibrary:
+    """The library of ``runs``' episodes and the leaf-event ``files``."""
+    from_files = [leaf for f in files for leaf in read_leaf_events(f)]
+    ids = env_ids(env or _named_env(from_files))
+    origin = [str(p) for p in [*runs, *files]]
+    episodes = read_episodes(runs)
+    if not files:
+        return learn_library(episodes, settings, ids=ids, source_runs=origin)
+    leaves = chain(leaf_events(episodes), from_files)
+    library = learn_from_leaves(leaves, settings, ids=ids, source_runs=origin)
+    return with_plans(library, episodes, ids=ids) if episodes else library
+
+
+def _learn_summary(library: RuleLibrary, out: Path) -> str:
+    """What ``rules learn`` prints: the rules, the episodes read and what was not learned."""
     stats = library.stats
-    echo_text(
+    lines = [
         f"{len(library)} rules ({len(library.task_keys)} task keys) -> {out}\n"
         f"episodes: {stats.get('episodes', 0)} ({stats.get('successful_episodes', 0)} successful)"
         f"; leaf events kept: {stats.get('kept_events', 0)} of {stats.get('leaf_events', 0)}"
-    )
+    ]
     skipped = [
         f"{k}={v}"
         for k, v in sorted(stats.items())
         if k.startswith(("rejected_", "skipped_")) and v
     ]
     if skipped:
-        echo_text("not learned from: " + ", ".join(skipped))
+        lines.append("not learned from: " + ", ".join(skipped))
     if "plan_down_calls" in stats:
-        echo_text(plan_text.learn_line(stats))
+        lines.append(plan_text.learn_line(stats))
+    return "\n".join(lines)
 
 
 @app.command("show")
@@ -284,27 +306,30 @@ def ground(
         echo_text(json.dumps(dict(decision.details), indent=2, sort_keys=True))
 
 
+HeldOutRuns = Annotated[
+    list[Path],
+    typer.Argument(help="Held-out run directories or episode files.", metavar="RUN_DIR"),
+]
+HeldOutOnly = Annotated[
+    bool, typer.Option("--held-out-only", help="Skip episodes the library was learned from.")
+]
+Disagreements = Annotated[int, typer.Option("--disagreements", help="Disagreements to list.")]
+AuditJson = Annotated[
+    Path | None, typer.Option("--json", help="Also write the full report as JSON.")
+]
+
+
 @app.command("audit")
 def audit(
     library_file: Annotated[Path, typer.Argument(help="Library file.", metavar="LIBRARY")],
-    runs: Annotated[
-        list[Path],
-        typer.Argument(help="Held-out run directories or episode files.", metavar="RUN_DIR"),
-    ],
+    runs: HeldOutRuns,
     min_support: MinSupport = 2,
     margin: Margin = 1.0,
     order_aware: OrderAware = False,
     env: EnvOption = None,
-    held_out_only: Annotated[
-        bool,
-        typer.Option("--held-out-only", help="Skip episodes the library was learned from."),
-    ] = False,
-    show_disagreements: Annotated[
-        int, typer.Option("--disagreements", help="Disagreements to list.")
-    ] = 20,
-    json_out: Annotated[
-        Path | None, typer.Option("--json", help="Also write the full report as JSON.")
-    ] = None,
+    held_out_only: HeldOutOnly = False,
+    show_disagreements: Disagreements = 20,
+    json_out: AuditJson = None,
     force: Force = False,
 ) -> None:
     """Replay the leaf grounding calls of RUNS: firing rate, precision, disagreements.
@@ -324,23 +349,15 @@ def audit(
     for played in sorted({e.start.env for e in episodes}):
         folders = ", ".join(str(r) for r in runs)
         library.check_env(played, source=library_file, where=f"the env of {folders}")
+    settings = GroundingSettings(min_support=min_support, margin=margin, order_aware=order_aware)
     report = audit_library(
-        library,
-        episodes,
-        ids=env_ids(env),
-        settings=GroundingSettings(min_support=min_support, margin=margin, order_aware=order_aware),
-        held_out_only=held_out_only,
+        library, episodes, ids=env_ids(env), settings=settings, held_out_only=held_out_only
     )
     lines = list(format_report(report, show_disagreements))
     data = report.to_dict()
     if library.plans:
-        plans = audit_plans(
-            library,
-            episodes,
-            ids=env_ids(env),
-            min_support=min_support,
-            held_out_only=held_out_only,
-        )
+        plans = audit_plans(library, episodes, ids=env_ids(env), min_support=min_support,
+                            held_out_only=held_out_only)  # fmt: skip
         lines += plan_text.audit_lines(plans, show_disagreements)
         data["plans"] = plans.to_dict()
     echo_text("\n".join(lines))
