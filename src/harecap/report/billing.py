@@ -98,51 +98,21 @@ def billing_table(
     Reductions are paired against the group's baseline on both-success tasks.
     """
     base_of = {id(c.method): c for c in comparisons}
-    cost = prices.cost if prices is not None else None
-    rows: list[tuple[Cell, ...]] = []
-    for g in groups:
-        reporting = sum(r.calls_reporting_cache for r in g.rows)
-        calls = sum(r.n_calls for r in g.rows)
-        cells: list[Cell] = [
-            g.model_label,
-            g.key.suite,
-            g.label,
-            len(g.rows),
-            f"{reporting}/{calls}",
-            mean_se([tokens(r) for r in g.rows]),
-            mean_se([billable_tokens(r) for r in g.rows]),
-        ]
-        if cost is not None:
-            cells.append(mean_se([1000 * cost(r) for r in g.rows]))
-        comparison = base_of.get(id(g))
-        pairs = comparison.both_success if comparison is not None else ()
-        metrics: list[Metric] = [tokens, billable_tokens]
-        if cost is not None:
-            metrics.append(cost)
-        for metric in metrics:
-            if pairs:
-                reduced = paired_reduction([metric(b) for b, _ in pairs],
-                                           [metric(m) for _, m in pairs])  # fmt: skip
-                cells += [reduced, ci(pairs, metric)]
-            else:
-                cells += [None, None]
-        rows.append(tuple(cells))
-    price_columns = (Column("Cost / 1k episodes", "num"),) if prices is not None else ()
-    names = ["Raw token", "Billable token", *(["Cost"] if prices is not None else [])]
-    reduction_columns = [
-        Column(f"{name} {what}", "pct")
-        for name in names
-        for what in ("red. (both succ.)", "red. 95% CI")
+    metrics: list[Metric] = [
+        tokens,
+        billable_tokens,
+        *([prices.cost] if prices is not None else []),
     ]
+    rows = tuple(_billing_row(g, base_of.get(id(g)), metrics, ci) for g in groups)
+    names = ["Raw token", "Billable token", *(["Cost"] if prices is not None else [])]
     notes = [
         "Billable tokens = uncached prompt tokens + completion tokens, per episode (mean ± SE). "
         "Calls that report no cached tokens count as uncached. Reductions are paired, on "
         "tasks both the method and its baseline solve, with 95% bootstrap intervals.",
+        f"Cost under the price table: {prices.describe()}."
+        if prices is not None
+        else "Give --prices input=...,cached=...,output=... to add cost columns.",
     ]
-    if prices is not None:
-        notes.append(f"Cost under the price table: {prices.describe()}.")
-    else:
-        notes.append("Give --prices input=...,cached=...,output=... to add cost columns.")
     return Table(
         key="billable",
         title="Billable tokens and cost",
@@ -154,9 +124,41 @@ def billing_table(
             Column("Calls reporting cache"),
             Column("Raw tokens / episode", "int"),
             Column("Billable tokens / episode", "int"),
-            *price_columns,
-            *reduction_columns,
+            *((Column("Cost / 1k episodes", "num"),) if prices is not None else ()),
+            *(
+                Column(f"{name} {what}", "pct")
+                for name in names
+                for what in ("red. (both succ.)", "red. 95% CI")
+            ),
         ),
-        rows=tuple(rows),
+        rows=rows,
         notes=tuple(notes),
     )
+
+
+def _billing_row(
+    g: Group, comparison: Comparison | None, metrics: Sequence[Metric], ci: ReductionInterval
+) -> tuple[Cell, ...]:
+    """One group's row: tokens (and cost) per episode, then each metric's paired reduction."""
+    reporting = sum(r.calls_reporting_cache for r in g.rows)
+    calls = sum(r.n_calls for r in g.rows)
+    cells: list[Cell] = [
+        g.model_label,
+        g.key.suite,
+        g.label,
+        len(g.rows),
+        f"{reporting}/{calls}",
+        mean_se([tokens(r) for r in g.rows]),
+        mean_se([billable_tokens(r) for r in g.rows]),
+    ]
+    if len(metrics) > 2:  # the cost under a price table
+        cells.append(mean_se([1000 * metrics[2](r) for r in g.rows]))
+    pairs = comparison.both_success if comparison is not None else ()
+    for metric in metrics:
+        if pairs:
+            reduced = paired_reduction([metric(b) for b, _ in pairs],
+                                       [metric(m) for _, m in pairs])  # fmt: skip
+            cells += [reduced, ci(pairs, metric)]
+        else:
+            cells += [None, None]
+    return tuple(cells)

@@ -80,6 +80,34 @@ def build_report(
     groups = group_episodes(episodes, baseline_paths=baselines)
     comparisons = compare(groups)
     simulated = any(g.key.simulated for g in groups)
+    tables = _tables(groups, comparisons, resamples=resamples, seed=seed, prices=prices,
+                     paper_model=paper_model, view=view)  # fmt: skip
+    if simulated:
+        tables = tuple(_with_note(t, SIMULATED_BANNER) for t in tables)
+    notes = _notes(groups, comparisons, seed=seed, resamples=resamples)
+    report = Report(
+        tables=tables,
+        groups=tuple(groups),
+        comparisons=tuple(comparisons),
+        simulated=simulated,
+        notes=notes,
+        seed=seed,
+        resamples=resamples,
+    )
+    return report if risk is None else with_risk(report, *risk(episodes))
+
+
+def _tables(
+    groups: Sequence[Group],
+    comparisons: Sequence[Comparison],
+    *,
+    resamples: int,
+    seed: int,
+    prices: Prices | None,
+    paper_model: str | None,
+    view: str | None,
+) -> tuple[Table, ...]:
+    """Every table of a report, in the order the report shows them."""
 
     def ci(pairs: Pairs, metric: Metric) -> Cell:
         return bootstrap_reduction(
@@ -107,19 +135,7 @@ def build_report(
         tables = (*tables, scoreboard)
     if view is not None:
         tables = (*tables, episodes_table(comparisons, view))
-    if simulated:
-        tables = tuple(_with_note(t, SIMULATED_BANNER) for t in tables)
-    notes = _notes(groups, comparisons, seed=seed, resamples=resamples)
-    report = Report(
-        tables=tables,
-        groups=tuple(groups),
-        comparisons=tuple(comparisons),
-        simulated=simulated,
-        notes=notes,
-        seed=seed,
-        resamples=resamples,
-    )
-    return report if risk is None else with_risk(report, *risk(episodes))
+    return tables
 
 
 def run_dirs(paths: Sequence[Path]) -> list[Path]:
