@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from harecap.cli import app, main
-from harecap.cli.run import flag_updates
+from harecap.cli.run import Shorthands
 from harecap.config import config_from_data, load_config
 from harecap.errors import ConfigError
 from harecap.experiments.demo import DEMO_CONFIGS
@@ -252,15 +252,15 @@ def test_model_sim_replaces_the_server_model_of_a_preset(
 
 def test_sim_flags_on_a_sim_config_and_their_errors(tmp_path: Path) -> None:
     demo = CONFIGS / "demo-alfworld.yaml"
-    cfg = load_config(demo, updates=flag_updates(sim_seed=7, sim_profile="sloppy"))
+    cfg = load_config(demo, updates=Shorthands(sim_seed=7, sim_profile="sloppy").updates())
     assert isinstance(cfg.model, SimConfig)
     assert (cfg.model.seed, cfg.model.profile) == (7, "sloppy")
     with pytest.raises(ConfigError, match="add --model sim"):
-        flag_updates(model="Qwen/Qwen3.5-27B", sim_seed=1)
+        Shorthands(model="Qwen/Qwen3.5-27B", sim_seed=1).updates()
     with pytest.raises(ConfigError, match="not a profile; choose one of perfect"):
-        flag_updates(model="sim", sim_profile="lucky")
+        Shorthands(model="sim", sim_profile="lucky").updates()
     with pytest.raises(ConfigError, match="--base-url and --no-cache are for a model server"):
-        flag_updates(model="sim", base_url="http://localhost:8000/v1")
+        Shorthands(model="sim", base_url="http://localhost:8000/v1").updates()
 
 
 @pytest.mark.slow

@@ -20,9 +20,9 @@ from harecap.cli.run import (
     Quiet,
     RetryErrors,
     RichProgress,
+    Shorthands,
     TaskGlobs,
     Workers,
-    flag_updates,
 )
 from harecap.config import RunConfig
 from harecap.envs.robotouille.fetch import FetchError, fetch_robotouille
@@ -106,9 +106,9 @@ def experiment(
         harecap experiment configs/experiments/paper.yaml --base-url http://localhost:8000/v1
             --model Qwen/Qwen3.5-27B -w 8 --set 'libraries=[{"source": "train"}]' --dry-run
     """
-    updates = flag_updates(
+    updates = Shorthands(
         workers=workers, executor=executor, limit=limit, tasks=tasks, base_url=base_url, model=model
-    )
+    ).updates()
     loaded, run_overrides = load_plan(plan, overrides or [])
     baselines = _baselines(loaded, run_overrides, updates)
     folder = out or DEFAULT_ROOT / default_folder(plan, loaded, baselines)

@@ -35,7 +35,7 @@ FLAG_KEYS: Mapping[str, str] = {
     "ray_address": "--ray-address",
     "env.data_dir": "--data-dir",
 }
-"""The config key each shorthand flag sets (``flag_updates`` in :mod:`harecap.cli.run`)."""
+"""The config key each shorthand flag sets (:class:`harecap.cli.run.Shorthands`)."""
 
 
 def reconcile(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -132,60 +133,68 @@ def register(app: typer.Typer) -> None:
     app.command("run")(run)
 
 
+RunOut = Annotated[
+    Path | None,
+    typer.Option(
+        "-o", "--out", help="Run directory (default: runs/CONFIG-HASH).", rich_help_panel=OUTPUT
+    ),
+]
+Shard = Annotated[
+    str | None, typer.Option(help="Play part i of n: i/n (from 1).", rich_help_panel=TASKS)
+]
+Resume = Annotated[
+    bool,
+    typer.Option(
+        help="Skip finished episodes; --no-resume plays all again.", rich_help_panel=EXECUTION
+    ),
+]
+Force = Annotated[
+    bool,
+    typer.Option(
+        "--force", help="Add to a run directory of another config.", rich_help_panel=OUTPUT
+    ),
+]
+Library = Annotated[
+    Path | None,
+    typer.Option(
+        "--library",
+        help="Rule library of a HaReCAP config (grounder.library; relative to the current "
+        "folder, while a path written in the config is relative to the config's folder).",
+        rich_help_panel=METHOD,
+    ),
+]
+PlanReflexes = Annotated[
+    bool,
+    typer.Option(
+        "--plan-reflexes",
+        help="Reuse the library's learned decompositions at non-leaf nodes instead of their "
+        "DOWN calls (grounder.plan_reflexes; HaReCAP configs).",
+        rich_help_panel=METHOD,
+    ),
+]
+
+
 def run(
     config: Annotated[Path, typer.Argument(help="Run config (YAML), e.g. configs/*.yaml.")],
     overrides: Overrides = None,
-    out: Annotated[
-        Path | None,
-        typer.Option(
-            "-o", "--out", help="Run directory (default: runs/CONFIG-HASH).", rich_help_panel=OUTPUT
-        ),
-    ] = None,
+    out: RunOut = None,
     workers: Workers = None,
     executor: Executor = None,
     ray_address: RayAddress = None,
     limit: Limit = None,
     tasks: TaskGlobs = None,
-    shard: Annotated[
-        str | None, typer.Option(help="Play part i of n: i/n (from 1).", rich_help_panel=TASKS)
-    ] = None,
-    resume: Annotated[
-        bool,
-        typer.Option(
-            help="Skip finished episodes; --no-resume plays all again.", rich_help_panel=EXECUTION
-        ),
-    ] = True,
+    shard: Shard = None,
+    resume: Resume = True,
     retry_errors: RetryErrors = False,
-    force: Annotated[
-        bool,
-        typer.Option(
-            "--force", help="Add to a run directory of another config.", rich_help_panel=OUTPUT
-        ),
-    ] = False,
+    force: Force = False,
     no_cache: NoCache = False,
     base_url: BaseUrl = None,
     model: ModelName = None,
     sim_seed: SimSeed = None,
     sim_profile: SimProfile = None,
     data_dir: DataDir = None,
-    library: Annotated[
-        Path | None,
-        typer.Option(
-            "--library",
-            help="Rule library of a HaReCAP config (grounder.library; relative to the current "
-            "folder, while a path written in the config is relative to the config's folder).",
-            rich_help_panel=METHOD,
-        ),
-    ] = None,
-    plan_reflexes: Annotated[
-        bool,
-        typer.Option(
-            "--plan-reflexes",
-            help="Reuse the library's learned decompositions at non-leaf nodes instead of their "
-            "DOWN calls (grounder.plan_reflexes; HaReCAP configs).",
-            rich_help_panel=METHOD,
-        ),
-    ] = False,
+    library: Library = None,
+    plan_reflexes: PlanReflexes = False,
     quiet: Quiet = False,
 ) -> None:
     """Run every selected task of a suite and write a resumable run directory.
@@ -212,32 +221,46 @@ def run(
         harecap run configs/harecap-robotouille-sync.yaml --library rules/sync.json
             --plan-reflexes
     """
+    flags = Shorthands(workers=workers, executor=executor, ray_address=ray_address, limit=limit,
+                       tasks=tasks, shard=shard, no_cache=no_cache, base_url=base_url,
+                       model=model, sim_seed=sim_seed, sim_profile=sim_profile,
+                       data_dir=data_dir)  # fmt: skip
+    cfg = _config(config, overrides or [], flags, library, plan_reflexes=plan_reflexes)
+    run_dir = RunDir(out or default_run_dir(config, cfg))
+    results = _play(cfg, run_dir, resume=resume, retry_errors=retry_errors, force=force,
+                    quiet=quiet)  # fmt: skip
+    console.print(summary(results, cfg, run_dir), highlight=False, soft_wrap=True)
+    if any(r.status == "error" for r in results):
+        raise typer.Exit(1)
+
+
+def _config(
+    config: Path,
+    overrides: list[str],
+    flags: Shorthands,
+    library: Path | None,
+    *,
+    plan_reflexes: bool,
+) -> RunConfig:
+    """The run config: the file, its ``--set`` overrides and the shorthand flags."""
     if library is not None:
-        overrides = [*(overrides or []), f"grounder.library={json.dumps(str(library))}"]
+        overrides = [*overrides, f"grounder.library={json.dumps(str(library))}"]
     if plan_reflexes:
-        overrides = [*(overrides or []), "grounder.plan_reflexes=true"]
-    updates = flag_updates(
-        workers=workers,
-        executor=executor,
-        ray_address=ray_address,
-        limit=limit,
-        tasks=tasks,
-        shard=shard,
-        no_cache=no_cache,
-        base_url=base_url,
-        model=model,
-        sim_seed=sim_seed,
-        sim_profile=sim_profile,
-        data_dir=data_dir,
-    )
-    left, updates = reconcile(overrides or [], updates)
+        overrides = [*overrides, "grounder.plan_reflexes=true"]
+    left, updates = reconcile(overrides, flags.updates())
     cfg = load_config(config, left, updates=updates)
     if library is not None and cfg.method != "harecap":
         raise ConfigError(
             f"--library {library}: {config} is a {cfg.method} config; a rule library is used by "
             "HaReCAP configs (method: harecap, e.g. configs/harecap-*.yaml)"
         )
-    run_dir = RunDir(out or default_run_dir(config, cfg))
+    return cfg
+
+
+def _play(
+    cfg: RunConfig, run_dir: RunDir, *, resume: bool, retry_errors: bool, force: bool, quiet: bool
+) -> list[EpisodeResult]:
+    """Play the run with its progress display; Ctrl-C exits 130 and keeps what finished."""
     err_console.print(
         f"run directory: {run_dir.root}", markup=False, highlight=False, soft_wrap=True
     )
@@ -245,13 +268,8 @@ def run(
         ResumeNote() if quiet else RichProgress(label=cfg.display_label)
     )
     try:
-        results = run_suite(
-            cfg,
-            run_dir,
-            resume=resume,
-            retry_errors=retry_errors,
-            force=force,
-            progress=progress,
+        return run_suite(
+            cfg, run_dir, resume=resume, retry_errors=retry_errors, force=force, progress=progress
         )
     except KeyboardInterrupt:
         progress.close()
@@ -267,86 +285,74 @@ def run(
     except HarecapError:
         progress.close()
         raise
-    console.print(summary(results, cfg, run_dir), highlight=False, soft_wrap=True)
-    if any(r.status == "error" for r in results):
-        raise typer.Exit(1)
 
 
-def flag_updates(
-    *,
-    workers: int | None = None,
-    executor: str | None = None,
-    ray_address: str | None = None,
-    limit: int | None = None,
-    tasks: list[str] | None = None,
-    shard: str | None = None,
-    no_cache: bool = False,
-    base_url: str | None = None,
-    model: str | None = None,
-    sim_seed: int | None = None,
-    sim_profile: str | None = None,
-    data_dir: Path | None = None,
-) -> dict[str, Any]:
-    """The config updates the command-line flags stand for.
+@dataclass(frozen=True)
+class Shorthands:
+    """The shorthand flags of ``run`` and ``experiment``, and the config updates they stand for.
 
     ``model="sim"`` replaces the config's model section by the simulated LLM (whatever server
     it named); ``sim_seed`` and ``sim_profile`` set its seed and profile, and without
     ``model="sim"`` they apply to a config whose model already is ``kind: sim``.
 
-    >>> flag_updates(limit=3, base_url="http://localhost:8000/v1", no_cache=True)
+    >>> Shorthands(limit=3, base_url="http://localhost:8000/v1", no_cache=True).updates()
     {'suite': {'limit': 3}, 'model': {'cache': False, 'base_url': 'http://localhost:8000/v1'}}
-    >>> sim = flag_updates(model="sim", sim_seed=3)["model"]
+    >>> sim = Shorthands(model="sim", sim_seed=3).updates()["model"]
     >>> sim.kind, sim.seed, sim.profile
     ('sim', 3, 'default')
-
-    Raises:
-        ConfigError: A simulated-LLM flag with a server model, or a server flag with
-            ``--model sim``.
     """
-    if model == "sim":
-        if base_url is not None or no_cache:
-            raise ConfigError("--base-url and --no-cache are for a model server, not --model sim")
-        return {
-            **flag_updates(
-                workers=workers,
-                executor=executor,
-                ray_address=ray_address,
-                limit=limit,
-                tasks=tasks,
-                shard=shard,
-                data_dir=data_dir,
-            ),
-            "model": sim_model(sim_seed, sim_profile),
-        }
-    if model is not None and (sim_seed is not None or sim_profile is not None):
-        raise ConfigError(
-            f"--sim-seed and --sim-profile set the simulated LLM; --model {model} is a server "
-            "model: add --model sim to play the simulated LLM"
-        )
-    updates: dict[str, Any] = {}
-    suite = {
-        key: value
-        for key, value in (("limit", limit), ("tasks", tasks), ("shard", shard))
-        if value is not None
-    }
-    model_updates: dict[str, Any] = {"cache": False} if no_cache else {}
-    if base_url is not None:
-        model_updates["base_url"] = base_url
-    if model is not None:
-        model_updates["model"] = model
-    if sim_seed is not None:
-        model_updates["seed"] = sim_seed
-    if sim_profile is not None:
-        model_updates["profile"] = sim_profile
-    runner = {"workers": workers, "executor": executor, "ray_address": ray_address}
-    updates.update({key: value for key, value in runner.items() if value is not None})
-    if suite:
-        updates["suite"] = suite
-    if model_updates:
-        updates["model"] = model_updates
-    if data_dir is not None:
-        updates["env"] = {"data_dir": str(data_dir.resolve())}
-    return updates
+
+    workers: int | None = None
+    executor: str | None = None
+    ray_address: str | None = None
+    limit: int | None = None
+    tasks: list[str] | None = None
+    shard: str | None = None
+    no_cache: bool = False
+    base_url: str | None = None
+    model: str | None = None
+    sim_seed: int | None = None
+    sim_profile: str | None = None
+    data_dir: Path | None = None
+
+    def updates(self) -> dict[str, Any]:
+        """The nested config updates (``{"suite": {"limit": 3}, ...}``).
+
+        Raises:
+            ConfigError: A simulated-LLM flag with a server model, or a server flag with
+                ``--model sim``.
+        """
+        if self.model == "sim":
+            if self.base_url is not None or self.no_cache:
+                raise ConfigError(
+                    "--base-url and --no-cache are for a model server, not --model sim"
+                )
+            plain = replace(self, model=None, sim_seed=None, sim_profile=None)
+            return {**plain.updates(), "model": sim_model(self.sim_seed, self.sim_profile)}
+        if self.model is not None and (self.sim_seed is not None or self.sim_profile is not None):
+            raise ConfigError(
+                f"--sim-seed and --sim-profile set the simulated LLM; --model {self.model} is a "
+                "server model: add --model sim to play the simulated LLM"
+            )
+        runner = {"workers": self.workers, "executor": self.executor,
+                  "ray_address": self.ray_address}  # fmt: skip
+        updates: dict[str, Any] = {k: v for k, v in runner.items() if v is not None}
+        suite = {k: v for k, v in (("limit", self.limit), ("tasks", self.tasks),
+                                   ("shard", self.shard)) if v is not None}  # fmt: skip
+        if suite:
+            updates["suite"] = suite
+        if model := self._model_updates():
+            updates["model"] = model
+        if self.data_dir is not None:
+            updates["env"] = {"data_dir": str(self.data_dir.resolve())}
+        return updates
+
+    def _model_updates(self) -> dict[str, Any]:
+        found: dict[str, Any] = {"cache": False} if self.no_cache else {}
+        named = (("base_url", self.base_url), ("model", self.model), ("seed", self.sim_seed),
+                 ("profile", self.sim_profile))  # fmt: skip
+        found.update({key: value for key, value in named if value is not None})
+        return found
 
 
 def sim_model(seed: int | None, profile: str | None) -> SimConfig:
