@@ -26,7 +26,13 @@ from harecap.files import PartialWrite
 from harecap.runs.components import Components
 from harecap.runs.compose import build_components
 from harecap.runs.episode import deviation_counts
-from harecap.runs.executors import ComponentFactory, Setup, executor_kind, open_executor
+from harecap.runs.executors import (
+    ComponentFactory,
+    Executor,
+    Setup,
+    executor_kind,
+    open_executor,
+)
 from harecap.runs.layout import (
     EpisodeResult,
     Manifest,
@@ -300,42 +306,13 @@ def _play_all(
     queue = list(reversed(pending))
     if not queue:
         return results
-    setup = Setup(
-        cfg=cfg,
-        run_dir=run_dir,
-        components=components,
-        meter=meter,
-        workers=options.workers,
-        factory=options.factory,
-    )
+    setup = Setup(cfg=cfg, run_dir=run_dir, components=components, meter=meter,
+                  workers=options.workers, factory=options.factory)  # fmt: skip
     kind = executor_kind(cfg, options.workers, custom_parts=options.factory is None)
     executor = open_executor(kind, setup)
     streak = ErrorStreak()
-    stop: str | None = None
-    cut_short = 0
     try:
-        running = 0
-        while queue or running:
-            while (
-                queue
-                and running < options.workers
-                and not _capped(cfg, meter)
-                and not stop
-                and run_dir.failure is None
-            ):
-                task, k = queue.pop()
-                executor.submit(task, k)
-                running += 1
-            if not running:
-                break
-            for result in executor.wait():
-                running -= 1
-                if run_dir.failure is not None and result.status == "error":
-                    cut_short += 1  # by the failed write, most likely: a resume plays it again
-                    continue
-                result = _write_row(run_dir, meter, result)
-                results[result.key] = result
-                stop = streak.add(result) or stop
+        stop, cut_short = _drive(executor, queue, results, setup, streak)
     except BaseException:
         # Ctrl-C or a run error: do not wait for running episodes, their partial files are
         # redone on resume.
@@ -358,6 +335,40 @@ def _play_all(
         meter.add_finished(skipped)
         results[skipped.key] = skipped
     return results
+
+
+def _drive(
+    executor: Executor,
+    queue: list[tuple[Task, int]],
+    results: dict[tuple[str, int], EpisodeResult],
+    setup: Setup,
+    streak: ErrorStreak,
+) -> tuple[str | None, int]:
+    """Submit from ``queue`` and collect into ``results`` until nothing runs.
+
+    Returns the server error that stopped the run (or ``None``) and how many episodes a failed
+    write cut short; what is left in ``queue`` was never started.
+    """
+    run_dir, meter = setup.run_dir, setup.meter
+    stop: str | None = None
+    cut_short = running = 0
+    while queue or running:
+        while (queue and running < setup.workers and not _capped(setup.cfg, meter) and not stop
+               and run_dir.failure is None):  # fmt: skip
+            task, k = queue.pop()
+            executor.submit(task, k)
+            running += 1
+        if not running:
+            break
+        for result in executor.wait():
+            running -= 1
+            if run_dir.failure is not None and result.status == "error":
+                cut_short += 1  # by the failed write, most likely: a resume plays it again
+                continue
+            result = _write_row(run_dir, meter, result)
+            results[result.key] = result
+            stop = streak.add(result) or stop
+    return stop, cut_short
 
 
 def _write_row(run_dir: RunDir, meter: RunMeter, result: EpisodeResult) -> EpisodeResult:
