@@ -164,7 +164,7 @@ def test_totals_add_up_calls_usage_and_action_sources() -> None:
 
 
 def test_the_episode_counters_are_declared_once_and_written_in_place() -> None:
-    from harecap.runs.layout import EpisodeResult
+    from harecap.runs.results import EpisodeResult
     from harecap.trajectory import EpisodeCounts, Totals
 
     counters = list(EpisodeCounts.model_fields)

@@ -17,7 +17,8 @@ from typing import Any
 import pytest
 
 from harecap.config import RunConfig, config_from_data
-from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.layout import RunDir
+from harecap.runs.results import EpisodeResult
 from harecap.runs.runner import run_suite
 from harecap.testing import EXPLODING_TASK, walk_components
 from harecap.trajectory import Action, EpisodeEnd, EpisodeStart, iter_events, read_episodes

@@ -13,8 +13,9 @@ import pytest
 
 from harecap.config import config_from_data
 from harecap.llm.testserver import OpenAICompatServer
-from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.layout import RunDir
 from harecap.runs.notes import fidelity_notes
+from harecap.runs.results import EpisodeResult
 from harecap.runs.runner import run_suite
 from harecap.sim import SimConfig, SimModel
 from harecap.trajectory import LLMCall, WindowTrim, read_episode

@@ -9,13 +9,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from harecap.errors import ConfigError
-from harecap.runs.layout import (
-    EpisodeResult,
-    Manifest,
-    RunDir,
-    check_unique_filenames,
-    episode_filename,
-)
+from harecap.runs.layout import RunDir, check_unique_filenames, episode_filename
+from harecap.runs.results import EpisodeResult, Manifest
 
 
 def row(task_id: str, status: str = "done", **extra: object) -> EpisodeResult:

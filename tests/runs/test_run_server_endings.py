@@ -17,7 +17,8 @@ from harecap.config import RunConfig, config_from_data
 from harecap.errors import ConfigError
 from harecap.llm.testserver import OpenAICompatServer, Step
 from harecap.report.build import build_report
-from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.layout import RunDir
+from harecap.runs.results import EpisodeResult
 from harecap.runs.runner import run_suite
 from harecap.trajectory import Episode, FailedCall, LLMCall, read_episode
 

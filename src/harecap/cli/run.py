@@ -25,9 +25,10 @@ from harecap.cli.overrides import reconcile
 from harecap.config import RunConfig, config_hash, load_config
 from harecap.errors import ConfigError, HarecapError
 from harecap.runs.facts import abstention_line, plan_line, run_facts
-from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.layout import RunDir
 from harecap.runs.notes import fidelity_notes
 from harecap.runs.progress import RunTotals, counts_line, resume_line
+from harecap.runs.results import EpisodeResult
 from harecap.runs.runner import run_suite
 from harecap.sim import PROFILE_NAMES, SimConfig
 

@@ -25,8 +25,9 @@ from harecap.experiments.training import calibration_tasks, source_tasks
 from harecap.rules.calibrate import calibrate
 from harecap.runs.components import Components
 from harecap.runs.executors import ComponentFactory
-from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.layout import RunDir
 from harecap.runs.progress import Progress
+from harecap.runs.results import EpisodeResult
 from harecap.runs.runner import run_suite
 from harecap.runs.tasks import suite_tasks
 from harecap.trajectory import read_episodes

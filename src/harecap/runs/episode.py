@@ -30,8 +30,8 @@ from harecap.core import (
     TextEnv,
 )
 from harecap.errors import BudgetExceeded, InvalidActionError, ReplyParseError
-from harecap.runs.layout import EpisodeResult
 from harecap.runs.progress import CallMeter
+from harecap.runs.results import EpisodeResult
 from harecap.trajectory import (
     Action,
     Deviation,

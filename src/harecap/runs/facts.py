@@ -12,7 +12,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from harecap.errors import HarecapError
-from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.layout import RunDir
+from harecap.runs.results import EpisodeResult
 from harecap.trajectory import GroundAbstain, PlanAbstain, read_episode
 
 RULES = "rules"

@@ -11,7 +11,8 @@ import json
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.layout import RunDir
+from harecap.runs.results import EpisodeResult
 
 
 def fidelity_notes(results: Sequence[EpisodeResult], run_dir: RunDir) -> list[str]:

@@ -21,7 +21,7 @@ from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig, resolve_api_key
 from harecap.llm.openai_compat import request_body
 from harecap.llm.secrets import redact
-from harecap.runs.layout import EpisodeResult
+from harecap.runs.results import EpisodeResult
 
 _log = logging.getLogger(__name__)
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 from typing import Protocol
 
 from harecap.core import Usage
-from harecap.runs.layout import EpisodeResult
+from harecap.runs.results import EpisodeResult
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

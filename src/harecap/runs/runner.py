@@ -33,17 +33,12 @@ from harecap.runs.executors import (
     executor_kind,
     open_executor,
 )
-from harecap.runs.layout import (
-    EpisodeResult,
-    Manifest,
-    RunDir,
-    Session,
-    check_unique_filenames,
-)
+from harecap.runs.layout import RunDir, check_unique_filenames
 from harecap.runs.lock import run_lock
 from harecap.runs.outputs import check_output_folder
 from harecap.runs.preflight import ErrorStreak
 from harecap.runs.progress import Progress, RunMeter
+from harecap.runs.results import EpisodeResult, Manifest, Session
 from harecap.runs.tasks import episode_keys
 from harecap.trajectory import (
     read_episode,

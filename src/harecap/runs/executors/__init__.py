@@ -25,8 +25,9 @@ from harecap.config import ExecutorKind, RunConfig
 from harecap.core import Task
 from harecap.errors import ConfigError
 from harecap.runs.components import Components
-from harecap.runs.layout import EpisodeResult, RunDir
+from harecap.runs.layout import RunDir
 from harecap.runs.progress import RunMeter
+from harecap.runs.results import EpisodeResult
 
 ComponentFactory = Callable[[RunConfig], Components]
 """Builds a run's parts from its config; worker processes and Ray actors call it (so it must be

@@ -27,7 +27,7 @@ from harecap.core import Task
 from harecap.errors import ConfigError
 from harecap.runs.executors import ComponentFactory, Setup
 from harecap.runs.executors.episodes import BoundedModel, EnvPool, play_one, record_error
-from harecap.runs.layout import EpisodeResult
+from harecap.runs.results import EpisodeResult
 from harecap.trajectory import Recorder, to_line
 
 INSTALL_HINT = "pip install 'harecap[ray]'"

@@ -29,8 +29,8 @@ from harecap.runs.episode import (
     run_episode,
     start_event,
 )
-from harecap.runs.layout import EpisodeResult
 from harecap.runs.progress import CallMeter
+from harecap.runs.results import EpisodeResult
 from harecap.trajectory import Action, EpisodeEnd, EpisodeStart, Recorder
 
 _log = logging.getLogger(__name__)

@@ -36,7 +36,7 @@ from harecap.runs.executors.episodes import (
     record_error,
     unrecorded,
 )
-from harecap.runs.layout import EpisodeResult
+from harecap.runs.results import EpisodeResult
 from harecap.trajectory import Event, JsonlRecorder, Recorder
 
 Key = tuple[str, int]

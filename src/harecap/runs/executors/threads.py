@@ -7,7 +7,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from harecap.core import Task
 from harecap.runs.executors import Setup
 from harecap.runs.executors.episodes import EnvPool, play_one, unrecorded
-from harecap.runs.layout import EpisodeResult
+from harecap.runs.results import EpisodeResult
 
 
 class ThreadExecutor:
