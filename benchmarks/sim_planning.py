@@ -3,7 +3,7 @@
     HARECAP_SHARED=../shared .venv/bin/python benchmarks/sim_planning.py [--data-dir DIR]
 
 For each of the 200 starting states (both splits, 10 tasks x 10 seeds): the seconds
-:func:`harecap.sim.robotouille.plan_state` takes, whether the optimal search found the plan or
+:func:`harecap.sim.planning.plan_state` takes, whether the optimal search found the plan or
 the constructive planner made it, and its length next to the upstream optimal step count. It
 prints the slowest instances and the mean, median and largest time, and exits 1 if a state got
 no plan or its plan does not reach the goal. Times are of this machine at this moment, so each
@@ -23,7 +23,7 @@ from pathlib import Path
 from harecap.envs.robotouille import apply, is_goal, load_instance, load_suite
 from harecap.envs.robotouille.env import parse_task_id
 from harecap.envs.robotouille.expert import shortest_plan
-from harecap.sim.robotouille import PLAN_NODES, plan_state
+from harecap.sim.planning import PLAN_NODES, plan_state
 
 
 def main() -> int:

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from harecap.envs.robotouille import apply, is_goal, load_instance
-from harecap.sim.robotouille import plan_state
+from harecap.sim.planning import plan_state
 
 GAVE_UP = [
     ("synchronous/7_two_lettuce_chicken_sandwich", 168),

@@ -38,14 +38,13 @@ from harecap.envs.robotouille import (
 )
 from harecap.envs.robotouille.datafiles import EXAMPLES_DIR, domain_path
 from harecap.envs.robotouille.effects import Atom, Entity, split_name
-from harecap.envs.robotouille.expert import shortest_plan
 from harecap.envs.robotouille.problem import Problem
-from harecap.envs.robotouille.recipe import recipe_plan
 from harecap.envs.robotouille.state import apply_grounding, make_state
 from harecap.envs.robotouille.suites import instruction
 from harecap.envs.robotouille.tiny import tiny_data_dir
 from harecap.errors import DataNotFoundError, HarecapError
 from harecap.sim.memo import Memo, digest
+from harecap.sim.planning import plan_state
 from harecap.sim.reading import VALID_ACTIONS, Reading, SeenObservation
 
 ID = re.compile(r"\b([a-z][a-z_]*?)(\d+)\b")
@@ -470,32 +469,6 @@ def _robot_at(atoms: frozenset[Atom]) -> str | None:
 
 
 # -- planning -------------------------------------------------------------------------------
-
-PLAN_NODES = 30
-"""Expansions the expert's optimal A* gets (a fraction of a second; enough for most starting
-states of the evaluation instances) before the constructive planner takes over."""
-
-
-def plan_state(state: State) -> tuple[str, ...] | None:
-    """A plan from ``state`` to its goal, in well under a second.
-
-    The expert's optimal A* gets :data:`PLAN_NODES` expansions, so a state it solves at once gets
-    a shortest plan; otherwise the constructive planner
-    (:func:`~harecap.envs.robotouille.recipe.recipe_plan`) cooks the recipe one object at a
-    time: a valid plan, not always a shortest one. ``None`` when neither finds one (an
-    unreachable goal).
-    """
-    try:
-        found = shortest_plan(state, max_nodes=PLAN_NODES)
-    except HarecapError:  # unreachable
-        return None
-    return found if found is not None else recipe_plan(state)
-
-
-def _run(state: State, actions: Sequence[str]) -> State:
-    for text in actions:
-        state = apply(state, text)
-    return state
 
 
 @dataclass(frozen=True, slots=True)
