@@ -45,25 +45,28 @@ from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from pathlib import Path
 from types import TracebackType
-from typing import Any, Literal, cast
+from typing import Any, cast
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
-
-from harecap.core import Completion, Message, Role, Usage
+from harecap.core import Completion, Message, Role
 from harecap.errors import ConfigError
 from harecap.llm.chat_template import Family
 from harecap.llm.openai_compat import SIMULATED_FIELD
+from harecap.llm.server_replies import ReasoningField as ReasoningField
+from harecap.llm.server_replies import (
+    Reply,
+    error_reply,
+    json_reply,
+    scripted_reply,
+)
+from harecap.llm.server_replies import ServerScript as ServerScript
+from harecap.llm.server_replies import Step as Step
+from harecap.llm.server_replies import completion_body as completion_body
+from harecap.llm.server_replies import load_script as load_script
 from harecap.llm.tokens import get_counter
 
 Responder = Callable[[list[Message], dict[str, Any]], Completion]
 """``responder(messages, body) -> Completion``: answers one chat request."""
-
-ReasoningField = Literal["reasoning", "reasoning_content"]
-"""Where the reasoning text goes in the reply message (vLLM: ``reasoning``; SGLang and
-llama.cpp: ``reasoning_content``)."""
 
 STATS_PATH = "/harecap/stats"
 """``GET`` this path (on the server root, not under ``/v1``) for :meth:`OpenAICompatServer.stats`,
@@ -75,100 +78,6 @@ MAX_BODY_BYTES = 64 * 2**20
 """The largest request body read; a longer ``Content-Length`` is answered with a 413."""
 """How often the serving loop checks for shutdown (``close()`` waits at most this long)."""
 _ROLES: frozenset[str] = frozenset({"system", "user", "assistant"})
-
-
-class Step(BaseModel):
-    """What the server does for one request of a script."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid", use_attribute_docstrings=True)
-
-    content: str = ""
-    """The reply's content."""
-    reasoning: str | None = None
-    """Reasoning text, sent in ``reasoning_field`` of the message."""
-    reasoning_field: ReasoningField = "reasoning_content"
-    """The message field that carries ``reasoning``."""
-    finish_reason: str = "stop"
-    """The choice's ``finish_reason``."""
-    prompt_tokens: int | None = None
-    """Reported ``usage.prompt_tokens``; ``None``: counted with ``count_with`` (else 0)."""
-    completion_tokens: int | None = None
-    """Reported ``usage.completion_tokens``; ``None``: counted with ``count_with`` (content plus
-    reasoning; else 0)."""
-    cached_tokens: int | None = None
-    """Reported ``usage.prompt_tokens_details.cached_tokens`` (omitted when ``None``)."""
-    reasoning_tokens: int | None = None
-    """Reported ``usage.completion_tokens_details.reasoning_tokens`` (omitted when ``None``)."""
-    count_with: Family | None = None
-    """Count unset usage numbers with this offline tokenizer on the received messages (honouring
-    the request's ``chat_template_kwargs.enable_thinking``)."""
-    usage: bool = True
-    """Send a ``usage`` object at all (``False`` plays a server that reports none)."""
-    status: int = Field(default=200, ge=100, le=599)
-    """HTTP status; anything but 200 sends an OpenAI-style error body."""
-    retry_after_s: float | None = None
-    """``Retry-After`` header (seconds, fractions allowed) on an error status."""
-    error: str | None = None
-    """The error body's message on an error status (default ``scripted error <status>``), e.g.
-    a server's own context-length refusal."""
-    delay_s: float = Field(default=0.0, ge=0)
-    """Answer this long after the request arrived (plays latency; triggers client timeouts)."""
-    fault: Literal["drop", "malformed", "no_choices"] | None = None
-    """``drop``: close the connection without answering; ``malformed``: a 200 whose body is not
-    JSON; ``no_choices``: valid JSON without ``choices``."""
-    model: str | None = None
-    """Model name in the reply (default: the server's ``model``)."""
-    headers: dict[str, str] = Field(default_factory=dict)
-    """Extra response headers."""
-    echo_headers: bool = False
-    """Append the request's headers (``Name: value`` lines, ``Authorization`` included) to the
-    error message, or to the reply's content on a 200: a server that echoes what it is sent."""
-
-
-class ServerScript(BaseModel):
-    """A script file for ``harecap serve --script``: steps plus server options.
-
-    A file may also hold just the list of steps.
-    """
-
-    model_config = ConfigDict(frozen=True, extra="forbid", use_attribute_docstrings=True)
-
-    steps: tuple[Step, ...] = Field(min_length=1)
-    """One step per request, in order."""
-    model: str = "scripted-model"
-    """The model the server lists and answers with."""
-    repeat_last: bool = False
-    """Answer requests past the end with the last step (otherwise with a 400 error)."""
-    reject_fields: tuple[str, ...] = ()
-    """Request body fields answered with a 400, e.g. ``[response_format]``."""
-    context_size: int | None = Field(default=None, ge=1)
-    """Refuse prompts of more tokens than this (counted with ``context_counter``)."""
-    context_counter: Family = "qwen3.5"
-    """The tokenizer that counts prompts against ``context_size``."""
-    publish_context: bool = True
-    """List ``context_size`` as ``max_model_len`` in ``GET /v1/models``."""
-
-
-def load_script(path: Path) -> ServerScript:
-    """Read a JSON or YAML script file (a list of steps, or a :class:`ServerScript` mapping).
-
-    Raises:
-        ConfigError: The file is missing or invalid; the message names the file and the key.
-    """
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
-        raise ConfigError(f"{path}: cannot read the server script: {e}") from e
-    if isinstance(data, list):
-        data = {"steps": data}
-    try:
-        return ServerScript.model_validate(data)
-    except ValidationError as e:
-        problems = "; ".join(
-            f"{'.'.join(str(part) for part in error['loc'])}: {error['msg']}"
-            for error in e.errors()
-        )
-        raise ConfigError(f"{path}: invalid server script: {problems}") from e
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -384,16 +293,9 @@ class _Httpd(ThreadingHTTPServer):
         self.app = app
         super().__init__(address, handler)
 
-    def handle_error(self, request: Any, client_address: Any) -> None:
+    def handleerror_reply(self, request: Any, client_address: Any) -> None:
         """Log a failing handler (e.g. a responder that raised); the client sees a drop."""
         _log.exception("test server: request from %s failed", client_address)
-
-
-@dataclass(frozen=True, slots=True)
-class _Reply:
-    status: int
-    body: bytes
-    headers: Mapping[str, str]
 
 
 class _Handler(BaseHTTPRequestHandler):
@@ -416,7 +318,7 @@ class _Handler(BaseHTTPRequestHandler):
 
     def do_GET(self) -> None:
         if self.path.rstrip("/") == STATS_PATH:  # not recorded: it reads the records
-            self._send(_json_reply(200, self.app.stats()))
+            self._send(json_reply(200, self.app.stats()))
             return
         self.app._record("GET", self.path, _lower(self.headers.items()), {}, chat=False)
         if self.path.rstrip("/").endswith("/models"):
@@ -429,9 +331,9 @@ class _Handler(BaseHTTPRequestHandler):
                     card[SIMULATED_FIELD] = True
                 if self.app.context_size is not None and self.app.publish_context:
                     card["max_model_len"] = self.app.context_size
-            self._send(_json_reply(200, {"object": "list", "data": cards}))
+            self._send(json_reply(200, {"object": "list", "data": cards}))
         else:
-            self._send(_error(404, f"no route GET {self.path}", "not_found_error"))
+            self._send(error_reply(404, f"no route GET {self.path}", "not_found_error"))
 
     def do_POST(self) -> None:
         started = self._started or time.perf_counter()
@@ -441,7 +343,7 @@ class _Handler(BaseHTTPRequestHandler):
             length = -1
         if not 0 <= length <= MAX_BODY_BYTES:
             self.close_connection = True
-            self._send(_error(
+            self._send(error_reply(
                 413 if length > 0 else 400,
                 f"Content-Length must be a number of bytes up to {MAX_BODY_BYTES}",
                 "invalid_request_error",
@@ -458,7 +360,7 @@ class _Handler(BaseHTTPRequestHandler):
             chat=chat,
         )
         if not chat:
-            self._send(_error(404, f"no route POST {self.path}", "not_found_error"))
+            self._send(error_reply(404, f"no route POST {self.path}", "not_found_error"))
             return
         try:
             reply = self._answer(request, body)
@@ -469,19 +371,21 @@ class _Handler(BaseHTTPRequestHandler):
         finally:
             self.app._done(time.perf_counter() - started)
 
-    def _answer(self, request: RecordedRequest, body: dict[str, Any] | None) -> _Reply | None:
+    def _answer(self, request: RecordedRequest, body: dict[str, Any] | None) -> Reply | None:
         if body is None:
-            return _error(400, "request body is not a JSON object", "invalid_request_error")
+            return error_reply(400, "request body is not a JSON object", "invalid_request_error")
         messages = _messages(body)
         if isinstance(messages, str):
-            return _error(400, messages, "invalid_request_error")
+            return error_reply(400, messages, "invalid_request_error")
         if body.get("stream"):
-            return _error(
+            return error_reply(
                 400, "the test server does not stream; send stream=false", "invalid_request_error"
             )
         known = self.app.known_models
         if known is not None and body.get("model") not in known:
-            return _error(404, f"The model `{body.get('model')}` does not exist.", "NotFoundError")
+            return error_reply(
+                404, f"The model `{body.get('model')}` does not exist.", "NotFoundError"
+            )
         refusal = self._refusal(messages, body)
         if refusal is not None:
             return refusal
@@ -491,30 +395,30 @@ class _Handler(BaseHTTPRequestHandler):
             except Exception as e:  # the reason goes to the client and the log, not a drop
                 _log.exception("the responder failed on chat request %d", request.index)
                 reason = " ".join(f"{type(e).__name__}: {e}".split())[:2000]
-                return _error(500, f"the reply could not be made: {reason}", "server_error")
+                return error_reply(500, f"the reply could not be made: {reason}", "server_error")
             reply = completion_body(completion, index=request.index)
             if self.app.simulated:
                 reply[SIMULATED_FIELD] = True
-            return _json_reply(200, reply)
+            return json_reply(200, reply)
         step = self.app._step(request.index)
         if step is None:
-            return _error(
+            return error_reply(
                 400,
                 f"test server script exhausted after {len(self.app.script)} replies",
                 "invalid_request_error",
             )
         self.app._wait(step.delay_s - (time.perf_counter() - self._started))  # from arrival
-        return _scripted_reply(
+        return scripted_reply(
             step, messages, body, index=request.index, model=self.app.model,
             echo=request.headers if step.echo_headers else None,
         )  # fmt: skip
 
-    def _refusal(self, messages: list[Message], body: dict[str, Any]) -> _Reply | None:
+    def _refusal(self, messages: list[Message], body: dict[str, Any]) -> Reply | None:
         """The 400 a server with the configured limits answers, if any."""
         app = self.app
         rejected = [name for name in app.reject_fields if name in body]
         if rejected:
-            return _error(
+            return error_reply(
                 400, f"unsupported request field(s): {', '.join(rejected)}", "invalid_request_error"
             )
         if app.context_size is None:
@@ -527,14 +431,14 @@ class _Handler(BaseHTTPRequestHandler):
         )
         if tokens <= app.context_size:
             return None
-        return _error(
+        return error_reply(
             400,
             f"the request ({tokens} tokens) exceeds the available context size "
             f"({app.context_size} tokens), try increasing it",
             "exceed_context_size_error",
         )
 
-    def _send(self, reply: _Reply) -> None:
+    def _send(self, reply: Reply) -> None:
         try:
             self.send_response(reply.status)
             self.send_header("Content-Type", "application/json")
@@ -545,111 +449,6 @@ class _Handler(BaseHTTPRequestHandler):
             self.wfile.write(reply.body)
         except (BrokenPipeError, ConnectionResetError):
             self.close_connection = True  # the client gave up (e.g. its timeout fired)
-
-
-def completion_body(
-    completion: Completion, *, index: int = 0, reasoning_field: ReasoningField = "reasoning_content"
-) -> dict[str, Any]:
-    """The ``chat.completion`` JSON object that reports ``completion``.
-
-    >>> from harecap.core import Usage
-    >>> body = completion_body(Completion(text="ok", usage=Usage(prompt_tokens=3), model="m"))
-    >>> body["choices"][0]["message"], body["usage"]["total_tokens"]
-    ({'role': 'assistant', 'content': 'ok'}, 3)
-    """
-    message: dict[str, Any] = {"role": "assistant", "content": completion.text}
-    if completion.reasoning is not None:
-        message[reasoning_field] = completion.reasoning
-    body: dict[str, Any] = {
-        "id": f"chatcmpl-{index}",
-        "object": "chat.completion",
-        "created": int(time.time()),
-        "model": completion.model,
-        "choices": [
-            {"index": 0, "message": message, "finish_reason": completion.finish_reason or "stop"}
-        ],
-    }
-    if completion.usage_source != "none":
-        u = completion.usage
-        usage: dict[str, Any] = {
-            "prompt_tokens": u.prompt_tokens,
-            "completion_tokens": u.completion_tokens,
-            "total_tokens": u.total_tokens,
-        }
-        if u.cached_tokens is not None:
-            usage["prompt_tokens_details"] = {"cached_tokens": u.cached_tokens}
-        if u.reasoning_tokens is not None:
-            usage["completion_tokens_details"] = {"reasoning_tokens": u.reasoning_tokens}
-        body["usage"] = usage
-    return body
-
-
-def _scripted_reply(
-    step: Step,
-    messages: list[Message],
-    body: dict[str, Any],
-    *,
-    index: int,
-    model: str,
-    echo: Mapping[str, str] | None = None,
-) -> _Reply | None:
-    if step.fault == "drop":
-        return None
-    headers = dict(step.headers)
-    echoed = "".join(f"\n{name}: {value}" for name, value in (echo or {}).items())
-    if step.status != 200:
-        if step.retry_after_s is not None:
-            headers["Retry-After"] = f"{step.retry_after_s:g}"
-        message = step.error if step.error is not None else f"scripted error {step.status}"
-        return _error(step.status, message + echoed, "server_error", headers)
-    if step.fault == "malformed":
-        return _Reply(200, b'{"id": "chatcmpl-broken", "choices": [{"index": 0, "mess', headers)
-    if step.fault == "no_choices":
-        return _Reply(
-            200, json.dumps({"id": f"chatcmpl-{index}", "object": "error"}).encode(), headers
-        )
-    usage = _scripted_usage(step, messages, body)
-    completion = Completion(
-        text=step.content + echoed,
-        usage=usage,
-        model=step.model or model,
-        usage_source="server" if step.usage else "none",
-        reasoning=step.reasoning,
-        finish_reason=step.finish_reason,
-    )
-    reply = completion_body(completion, index=index, reasoning_field=step.reasoning_field)
-    return _Reply(200, json.dumps(reply).encode(), headers)
-
-
-def _scripted_usage(step: Step, messages: list[Message], body: Mapping[str, Any]) -> Usage:
-    prompt, completion = step.prompt_tokens, step.completion_tokens
-    if step.count_with is not None:
-        counter = get_counter(step.count_with)
-        kwargs = body.get("chat_template_kwargs")
-        thinking = kwargs.get("enable_thinking") if isinstance(kwargs, dict) else None
-        if prompt is None:
-            prompt = counter.count_prompt(
-                messages, enable_thinking=thinking if isinstance(thinking, bool) else None
-            )
-        if completion is None:
-            completion = counter.count_text(step.content) + counter.count_text(step.reasoning or "")
-    return Usage(
-        prompt_tokens=prompt or 0,
-        completion_tokens=completion or 0,
-        cached_tokens=step.cached_tokens,
-        reasoning_tokens=step.reasoning_tokens,
-    )
-
-
-def _error(
-    status: int, message: str, kind: str, headers: Mapping[str, str] | None = None
-) -> _Reply:
-    body = {"error": {"message": message, "type": kind, "code": status}}
-    return _Reply(status, json.dumps(body).encode(), dict(headers or {}))
-
-
-def _json_reply(status: int, obj: Mapping[str, Any]) -> _Reply:
-    return _Reply(status, json.dumps(obj).encode(), {})
 
 
 def _parse_body(raw: bytes) -> dict[str, Any] | None:
