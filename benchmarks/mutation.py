@@ -29,6 +29,7 @@ CORE = (
     "src/harecap/rules/learn.py",
     "src/harecap/rules/certify.py",
     "src/harecap/rules/plans.py",
+    "src/harecap/rules/plan_scene.py",
     "src/harecap/agents/tree.py",
     "src/harecap/agents/context.py",
 )

@@ -57,13 +57,12 @@ from harecap.core import IdSyntax, Observation, PlanDecision
 from harecap.errors import ConfigError
 from harecap.rules.canonical import IdMatcher
 from harecap.rules.library import LibrarySettings, PlanExample, PlanRule, RuleLibrary
+from harecap.rules.plan_scene import SLOT, Scene, fill_slots
 from harecap.rules.settings import DEFAULT_LEARNING, LearningSettings
 from harecap.trajectory import Action, Episode, LLMCall, NodePush
 
 NAME = "plans"
 """The planner name recorded in ``plan_reflex`` / ``plan_abstain`` events."""
-_SLOT = re.compile(r"\{([PF])(\d+)\}")
-_SENTENCE = re.compile(r"\n+|(?<=[.!?;])\s+")
 
 
 class DownExample(NamedTuple):
@@ -168,72 +167,6 @@ def episode_down_examples(episodes: Iterable[Episode]) -> Iterator[DownExample]:
         yield from down_examples(episode, start if seen[start] == 1 else f"{start}@{seen[start]}")
 
 
-def facts(text: str) -> tuple[str, ...]:
-    r"""The facts of an observation: its non-empty lines, prose split into sentences.
-
-    >>> facts("robot1 is at sink1\n\nOn the desk 1, you see a mug 1. You hold nothing.")
-    ('robot1 is at sink1', 'On the desk 1, you see a mug 1.', 'You hold nothing.')
-    """
-    return tuple(part.strip() for part in _SENTENCE.split(text) if part.strip())
-
-
-@dataclass(frozen=True, slots=True)
-class _Fact:
-    key: str
-    """Canonical key with every id a bare ``#``."""
-    ids: tuple[str, ...]
-    """The id of each ``#``, in order."""
-
-
-class _Scene:
-    """One observation, indexed for binding: ids by type, facts by key, every id seen."""
-
-    def __init__(self, observation: Observation, untyped: IdMatcher) -> None:
-        regex, group = untyped.regex, untyped.syntax.type_group
-        self.by_type: dict[str, set[str]] = {}
-        for source in (observation.text, *observation.valid_actions):
-            for match in regex.finditer(source.lower()):
-                if match.end() > match.start():
-                    self.by_type.setdefault(match.group(group), set()).add(match.group(0))
-        self.seen: set[str] = {i for ids in self.by_type.values() for i in ids}
-        self.facts: dict[str, list[tuple[str, ...]]] = {}
-        for line in facts(observation.text):
-            scanned = untyped.scan(line)
-            if scanned.occurrences and scanned.key.count("#") == len(scanned.occurrences):
-                self.facts.setdefault(scanned.key, []).append(scanned.occurrences)
-
-    def resolve(self, binder: str, slot: str, bound: Mapping[str, str]) -> set[str]:
-        """The ids ``binder`` picks for ``slot`` given the slots already bound."""
-        kind, _, body = binder.partition(":")
-        if kind == "only":
-            return set(self.by_type.get(body, ()))
-        if kind != "fact":
-            return set()
-        slots = _slots(body)
-        found: set[str] = set()
-        for ids in self.facts.get(_SLOT.sub("#", body), ()):
-            if all(s == slot or bound.get(s) == i for s, i in zip(slots, ids, strict=True)):
-                candidates = {i for s, i in zip(slots, ids, strict=True) if s == slot}
-                if len(candidates) == 1:
-                    found |= candidates
-        return found
-
-    def holds(self, condition: str, bound: Mapping[str, str]) -> bool:
-        """True when a fact of the observation reads ``condition`` with the bound ids."""
-        wanted = tuple(bound.get(s) for s in _slots(condition))
-        return wanted in self.facts.get(_SLOT.sub("#", condition), ())
-
-    def conditions(self, bound: Mapping[str, str]) -> set[str]:
-        """Every fact of the observation whose ids are all bound, as a slot template."""
-        names = {i: s for s, i in bound.items()}
-        return {
-            _fill(key, [names[i] for i in ids])
-            for key, occurrences in self.facts.items()
-            for ids in occurrences
-            if set(ids) <= names.keys()
-        }
-
-
 def _template(untyped: IdMatcher, text: str, slots: Mapping[str, str]) -> tuple[str, str] | None:
     """``(surface template, canonical key)`` of ``text`` with ids replaced by slot names.
 
@@ -258,22 +191,11 @@ def _template(untyped: IdMatcher, text: str, slots: Mapping[str, str]) -> tuple[
     parts.append(text[position:])
     if seen != names:
         return None
-    return "".join(parts), _fill(scanned.key, names)
-
-
-def _slots(template: str) -> list[str]:
-    """The slot names of ``template``, left to right: ``{F0} is at {P1}`` gives ``F0, P1``."""
-    return [f"{m.group(1)}{m.group(2)}" for m in _SLOT.finditer(template)]
-
-
-def _fill(key: str, slots: Sequence[str]) -> str:
-    """``key`` with its ``#`` placeholders replaced by ``{slot}``, left to right."""
-    names = iter(slots)
-    return re.sub("#", lambda _: "{" + next(names) + "}", key)
+    return "".join(parts), fill_slots(scanned.key, names)
 
 
 def _binders(
-    scene: _Scene, untyped: IdMatcher, slot: str, target: str, bound: Mapping[str, str]
+    scene: Scene, untyped: IdMatcher, slot: str, target: str, bound: Mapping[str, str]
 ) -> set[str]:
     """Every binder that picks out exactly ``target`` for ``slot`` in this scene."""
     found: set[str] = set()
@@ -285,7 +207,7 @@ def _binders(
         for ids in occurrences:
             if target not in ids or not set(ids) <= names.keys():
                 continue
-            binder = "fact:" + _fill(key, [names[i] for i in ids])
+            binder = "fact:" + fill_slots(key, [names[i] for i in ids])
             if scene.resolve(binder, slot, bound) == {target}:
                 found.add(binder)
     return found
@@ -401,7 +323,7 @@ def _generalise(example: DownExample, matcher: IdMatcher, untyped: IdMatcher) ->
         return "text"
     if not all("{" in key for _, key in templates):
         return "idfree_subtask"  # nothing would tie that subtask to a new observation
-    scene = _Scene(example.observation, untyped)
+    scene = Scene(example.observation, untyped)
     bound = {f"P{n}": i for n, i in enumerate(task.ids)}
     binders: list[set[str]] = []
     for n, target in enumerate(free):
@@ -453,7 +375,7 @@ class PlanGrounder:
         if not eligible:
             details["best_support"] = max(r.support for r in rules)
             return self._abstain("below_support", details)
-        scene = _Scene(observation, self._untyped)
+        scene = Scene(observation, self._untyped)
         outcomes: dict[str, list[PlanRule]] = {"unbound": [], "state_differs": [], "unseen_id": []}
         found: dict[tuple[str, ...], tuple[PlanRule, _Bound]] = {}
         for rule in eligible:
@@ -488,7 +410,7 @@ class PlanGrounder:
         return PlanDecision(subtasks=(), planner=NAME, reason=reason, details=details)
 
 
-def _bind(rule: PlanRule, parents: Sequence[str], scene: _Scene) -> _Bound | None:
+def _bind(rule: PlanRule, parents: Sequence[str], scene: Scene) -> _Bound | None:
     """Bind every slot of ``rule``: each free slot's binders must all find the same one id."""
     bindings = {f"P{n}": i for n, i in enumerate(parents)}
     used: dict[str, str] = {}
@@ -505,7 +427,7 @@ def _bind(rule: PlanRule, parents: Sequence[str], scene: _Scene) -> _Bound | Non
         bindings[slot] = picks.pop()
         used[slot] = binders[0]
     subtasks = tuple(
-        _SLOT.sub(lambda m: bindings[f"{m.group(1)}{m.group(2)}"], template)
+        SLOT.sub(lambda m: bindings[f"{m.group(1)}{m.group(2)}"], template)
         for template in rule.subtasks
     )
     return _Bound(subtasks=subtasks, bindings=bindings, binders=used)
