@@ -14,7 +14,8 @@ from harecap.experiments.experiment import Players, run_experiment
 from harecap.experiments.plan import Design, GrounderSettings
 from harecap.experiments.stages import harecap_config, with_plan_reflexes
 from harecap.rules.factory import GrounderConfig, make_planner
-from harecap.rules.library import LibrarySettings, PlanRule, RuleLibrary
+from harecap.rules.library import LibrarySettings, RuleLibrary
+from harecap.rules.plan_rule import PlanRule
 from harecap.rules.plans import PlanGrounder
 from harecap.runs.facts import plan_line
 from tests.conftest import HarecapCommand

@@ -15,8 +15,9 @@ from harecap.envs.robotouille import ROBOTOUILLE_IDS
 from harecap.errors import ConfigError
 from harecap.rules import learn_library, load_library
 from harecap.rules.canonical import IdMatcher
-from harecap.rules.library import PlanRule, Rule, RuleLibrary, from_data, to_json
+from harecap.rules.library import Rule, RuleLibrary, from_data, to_json
 from harecap.rules.plan_audit import audit_plans
+from harecap.rules.plan_rule import PlanRule
 from harecap.rules.plans import DownExample, PlanGrounder, down_examples, learn_plans
 from harecap.rules.settings import LearningSettings
 from harecap.trajectory import (

@@ -35,12 +35,12 @@ from harecap.rules.learn import (
 from harecap.rules.library import (
     LIBRARY_VERSION,
     LibrarySettings,
-    PlanRule,
     Rule,
     RuleLibrary,
     load_library,
     rule_id,
 )
+from harecap.rules.plan_rule import PlanRule
 from harecap.rules.plans import PlanGrounder, learn_plans
 from harecap.rules.settings import (
     DEFAULT_SOURCES,

@@ -56,7 +56,8 @@ from typing import Any, NamedTuple
 from harecap.core import IdSyntax, Observation, PlanDecision
 from harecap.errors import ConfigError
 from harecap.rules.canonical import IdMatcher
-from harecap.rules.library import LibrarySettings, PlanExample, PlanRule, RuleLibrary
+from harecap.rules.library import LibrarySettings, RuleLibrary
+from harecap.rules.plan_rule import PlanExample, PlanRule
 from harecap.rules.plan_scene import SLOT, Scene, fill_slots
 from harecap.rules.settings import DEFAULT_LEARNING, LearningSettings
 from harecap.trajectory import Action, Episode, LLMCall, NodePush
