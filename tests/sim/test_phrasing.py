@@ -10,7 +10,9 @@ from harecap.core import Observation
 from harecap.envs.robotouille import apply, groundings, load_instance
 from harecap.envs.robotouille.effects import split_name
 from harecap.rules.canonical import canonical_leaf_text, ids
-from harecap.sim.alfworld import GoalSpec, read_goal, room_of, verb_of
+from harecap.sim.alfworld import verb_of
+from harecap.sim.alfworld_goal import GoalSpec, read_goal
+from harecap.sim.alfworld_room import room_of
 from harecap.sim.phrasing import IDFREE_TEMPLATES, LEAF_TEMPLATES, clauses, fill
 from harecap.sim.reading import SeenObservation
 from harecap.sim.robotouille import RobotouilleKnowledge, Step

@@ -19,268 +19,27 @@ episode, so the sim does not walk straight to hidden objects.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
 from typing import Literal
 
+from harecap.sim.alfworld_goal import (
+    APPLIANCE,
+    LAMPS,
+    PRIORS,
+    SMALL,
+    read_goal,
+)
+from harecap.sim.alfworld_room import class_of, ids_in, room_of
 from harecap.sim.errors import Dice
 from harecap.sim.memo import unit
 from harecap.sim.phrasing import choose, favourite
-from harecap.sim.reading import Reading, SeenObservation
+from harecap.sim.reading import Reading
 from harecap.sim.replies import PlanAnswer, StepAnswer
 
 STUCK_AFTER = 12
 """Calls without an executed action after which the sim snaps out and names a valid action."""
 
-TaskKind = Literal["put", "clean", "heat", "cool", "two", "look"]
 Phase = Literal["find", "process", "light", "place", "drop", "tidy", "done"]
-
-_ID = re.compile(r"\b([a-z]+) (\d+)\b")
-_APPLIANCE = {"clean": "sinkbasin", "heat": "microwave", "cool": "fridge"}
-_LAMPS = ("desklamp", "floorlamp")
-
-_FOOD = ("fridge", "countertop", "diningtable", "sinkbasin", "garbagecan", "microwave", "cabinet")
-_DISH = ("cabinet", "countertop", "diningtable", "sinkbasin", "fridge", "microwave", "shelf")
-_CUP = ("coffeemachine", "countertop", "cabinet", "diningtable", "sinkbasin", "fridge", "shelf")
-_COOKWARE = ("stoveburner", "countertop", "cabinet", "diningtable", "sinkbasin", "fridge")
-_CUTLERY = ("drawer", "countertop", "diningtable", "sinkbasin", "cabinet")
-_SPICE = ("countertop", "cabinet", "diningtable", "shelf", "drawer")
-_CLEANING = ("sinkbasin", "countertop", "cabinet", "bathtubbasin", "toilet", "shelf", "drawer")
-_PAPER = ("toiletpaperhanger", "cabinet", "toilet", "countertop", "drawer", "shelf", "garbagecan")
-_BOTTLE = ("fridge", "countertop", "cabinet", "diningtable", "shelf", "garbagecan")
-_SMALL = (
-    "desk",
-    "sidetable",
-    "dresser",
-    "shelf",
-    "drawer",
-    "bed",
-    "coffeetable",
-    "diningtable",
-    "countertop",
-    "armchair",
-    "sofa",
-    "cabinet",
-    "tvstand",
-    "safe",
-    "ottoman",
-)
-_LAMP_PLACES = ("sidetable", "desk", "dresser", "shelf", "nightstand", "coffeetable", "cabinet")
-
-PRIORS: Mapping[str, tuple[str, ...]] = {
-    **dict.fromkeys(("apple", "tomato", "potato", "lettuce", "bread", "egg"), _FOOD),
-    **dict.fromkeys(("bowl", "plate"), _DISH),
-    **dict.fromkeys(("mug", "cup"), _CUP),
-    **dict.fromkeys(("pan", "pot", "kettle"), _COOKWARE),
-    **dict.fromkeys(("fork", "spoon", "knife", "butterknife", "spatula", "ladle"), _CUTLERY),
-    **dict.fromkeys(("saltshaker", "peppershaker"), _SPICE),
-    **dict.fromkeys(("dishsponge", "soapbar", "soapbottle", "spraybottle", "cloth"), _CLEANING),
-    **dict.fromkeys(("toiletpaper", "papertowelroll", "tissuebox"), _PAPER),
-    **dict.fromkeys(("winebottle", "glassbottle"), _BOTTLE),
-    "pillow": ("bed", "sofa", "armchair", "ottoman"),
-    **dict.fromkeys(_LAMPS, _LAMP_PLACES),
-}
-"""Per object class, the receptacle classes where a person looks first (common sense)."""
-
-
-@dataclass(frozen=True, slots=True)
-class GoalSpec:
-    """An ALFWorld task sentence, read."""
-
-    kind: TaskKind
-    obj: str
-    """The object class (``apple``)."""
-    target: str
-    """The receptacle class to put it in, or the lamp class for ``look``."""
-
-
-_GOALS: tuple[tuple[re.Pattern[str], TaskKind | None], ...] = (
-    (
-        re.compile(r"^put (?:a|an|some) (clean|hot|cool) (\w+) (?:in|on|in/on) (?:the )?(\w+)$"),
-        None,
-    ),
-    (
-        re.compile(
-            r"^(clean|heat|cool) (?:a|an|some|the) (\w+) and put it (?:in|on) (?:the )?(\w+)$"
-        ),
-        None,
-    ),
-    (re.compile(r"^(?:put two|find two) (\w+) (?:and put them )?(?:in|on) (?:the )?(\w+)$"), "two"),
-    (re.compile(r"^examine (?:a|an|the) (\w+) with (?:a|an|the) (\w+)$"), "look"),
-    (re.compile(r"^look at (?:a|an|the )?(\w+) under (?:a|an|the) (\w+)$"), "look"),
-    (re.compile(r"^put (?:a|an|some|the) (\w+) (?:in|on|in/on) (?:the )?(\w+)$"), "put"),
-)
-_ADJECTIVE: Mapping[str, TaskKind] = {
-    "clean": "clean",
-    "hot": "heat",
-    "cool": "cool",
-    "heat": "heat",
-}
-
-
-def read_goal(text: str) -> GoalSpec | None:
-    """Read an ALFWorld task sentence.
-
-    >>> read_goal("put a hot cup in cabinet")
-    GoalSpec(kind='heat', obj='cup', target='cabinet')
-    >>> read_goal("find two pillow and put them in sofa.")
-    GoalSpec(kind='two', obj='pillow', target='sofa')
-    >>> read_goal("look at bowl under the desklamp")
-    GoalSpec(kind='look', obj='bowl', target='desklamp')
-    """
-    sentence = " ".join(text.lower().strip().rstrip(".").split())
-    for pattern, kind in _GOALS:
-        m = pattern.match(sentence)
-        if m is None:
-            continue
-        groups = m.groups()
-        if kind is None:
-            return GoalSpec(_ADJECTIVE[groups[0]], groups[1], groups[2])
-        return GoalSpec(kind, groups[0], groups[1])
-    return None
-
-
-def class_of(name: str) -> str:
-    """The class of an id (``countertop`` for ``countertop 2``)."""
-    return name.rsplit(" ", 1)[0]
-
-
-# -- what the conversation shows -----------------------------------------------------------
-
-_SEE_LIST = re.compile(r"you see (.*?)\.(?:\s|$)")
-_ARRIVE = re.compile(r"You arrive at ([a-z]+ \d+)\.")
-_ON = re.compile(r"On the ([a-z]+ \d+), you see (.*?)\.(?:\s|$)")
-_CLOSED = re.compile(r"The ([a-z]+ \d+) is closed\.")
-_OPEN = re.compile(r"The ([a-z]+ \d+) is open\. In it, you see (.*?)\.(?:\s|$)")
-_PICK = re.compile(r"You pick up the ([a-z]+ \d+) from the ([a-z]+ \d+)\.")
-_PUT = re.compile(r"You (?:put|move) the ([a-z]+ \d+) (?:in/on|to) the ([a-z]+ \d+)\.")
-_PROCESS = re.compile(r"You (heat|cool|clean) the ([a-z]+ \d+) using the ([a-z]+ \d+)\.")
-_TOGGLE = re.compile(r"You turn on the ([a-z]+ \d+)\.")
-_CLOSE = re.compile(r"You close the ([a-z]+ \d+)\.")
-_CARRY = re.compile(r"You are carrying: (.*?)\.")
-
-
-def _ids(text: str) -> list[str]:
-    return [f"{m.group(1)} {m.group(2)}" for m in _ID.finditer(text)]
-
-
-@dataclass
-class Room:
-    """What is known of the room after the observations so far (built by :func:`room_of`)."""
-
-    receptacles: list[str] = field(default_factory=list)
-    contents: dict[str, list[str]] = field(default_factory=dict)
-    """Receptacle -> objects seen in it at the last look (only receptacles looked into)."""
-    closed: set[str] = field(default_factory=set)
-    opened: set[str] = field(default_factory=set)
-    """Receptacles seen open and not closed since."""
-    at: str | None = None
-    holding: str | None = None
-    processed: dict[str, set[str]] = field(default_factory=dict)
-    """``heat``/``cool``/``clean`` -> objects done."""
-    placed: list[tuple[str, str]] = field(default_factory=list)
-    """(object, receptacle) for every put, in order."""
-    lamp_on: set[str] = field(default_factory=set)
-    visited: set[str] = field(default_factory=set)
-    dialect: Literal["put", "move"] = "put"
-
-
-def room_of(observations: Sequence[SeenObservation], latest_valid: Sequence[str]) -> Room:
-    """Fold the observations (oldest first) into what is known of the room."""
-    room = Room()
-    for seen in observations:
-        _learn(room, seen.text)
-        for action in seen.valid_actions:
-            if action.startswith("go to "):
-                name = action[len("go to ") :]
-                if name not in room.receptacles:
-                    room.receptacles.append(name)
-            if action.startswith("move ") and " to " in action:
-                room.dialect = "move"
-    _locate(room, latest_valid)
-    return room
-
-
-def _learn(room: Room, text: str) -> None:
-    _learn_places(room, text)
-    _learn_hands(room, text)
-
-
-def _learn_places(room: Room, text: str) -> None:
-    if "Looking quickly around you" in text:
-        found = _SEE_LIST.search(text)
-        if found is not None:
-            for name in _ids(found.group(1)):
-                if name not in room.receptacles:
-                    room.receptacles.append(name)
-    for m in _ARRIVE.finditer(text):
-        room.at = m.group(1)
-        room.visited.add(m.group(1))
-    for m in _ON.finditer(text):
-        room.at = m.group(1)
-        room.visited.add(m.group(1))
-        room.contents[m.group(1)] = _ids(m.group(2))
-    for m in _CLOSED.finditer(text):
-        room.at = m.group(1)
-        room.visited.add(m.group(1))
-        room.closed.add(m.group(1))
-    for m in _OPEN.finditer(text):
-        room.at = m.group(1)
-        room.visited.add(m.group(1))
-        room.closed.discard(m.group(1))
-        room.opened.add(m.group(1))
-        room.contents[m.group(1)] = _ids(m.group(2))
-    for m in _CLOSE.finditer(text):
-        room.closed.add(m.group(1))
-        room.opened.discard(m.group(1))
-
-
-def _learn_hands(room: Room, text: str) -> None:
-    for m in _PICK.finditer(text):
-        room.holding = m.group(1)
-        room.contents[m.group(2)] = [
-            o for o in room.contents.get(m.group(2), []) if o != m.group(1)
-        ]
-    for m in _PUT.finditer(text):
-        room.holding = None
-        room.placed.append((m.group(1), m.group(2)))
-        room.contents.setdefault(m.group(2), []).append(m.group(1))
-    for m in _PROCESS.finditer(text):
-        room.processed.setdefault(m.group(1), set()).add(m.group(2))
-    for m in _TOGGLE.finditer(text):
-        room.lamp_on.add(m.group(1))
-    if "You are not carrying anything." in text:
-        room.holding = None
-    for m in _CARRY.finditer(text):
-        held = _ids(m.group(1))
-        room.holding = held[0] if held else None
-
-
-def _locate(room: Room, valid: Sequence[str]) -> None:
-    """Correct place and hands with the valid actions, which never lie."""
-    if not valid:
-        return
-    go = {a[len("go to ") :] for a in valid if a.startswith("go to ")}
-    here = [r for r in room.receptacles if r not in go]
-    if room.at not in here:
-        examined = [
-            a.split(" ", 1)[1] for a in valid if a.startswith(("examine ", "open ", "close "))
-        ]
-        here_named = [r for r in here if r in examined]
-        room.at = here_named[0] if here_named else (here[0] if len(here) == 1 else room.at)
-    held = None
-    for action in valid:
-        ids = _ids(action)
-        if action.startswith(("put ", "move ", "heat ", "cool ", "clean ")) and ids:
-            held = ids[0]
-            break
-        if action.startswith("slice ") and len(ids) == 2:
-            held = ids[1]
-    if held is not None:
-        room.holding = held
-    elif room.holding is not None and not any(room.holding in a for a in valid):
-        room.holding = None
-
 
 # -- the policy ----------------------------------------------------------------------------
 
@@ -373,7 +132,7 @@ class Household:
         if held is not None and not self._wanted(held):
             return "drop"
         if held is not None:
-            if goal.kind in _APPLIANCE and held not in room.processed.get(goal.kind, set()):
+            if goal.kind in APPLIANCE and held not in room.processed.get(goal.kind, set()):
                 return "process"
             if goal.kind == "look":
                 return "done" if room.lamp_on else "light"
@@ -413,13 +172,13 @@ class Household:
         if phase == "drop":
             return self._put_in(held, room.at) if room.at else []
         if phase == "process":
-            appliance = self._first_of(_APPLIANCE[goal.kind])
+            appliance = self._first_of(APPLIANCE[goal.kind])
             if appliance is None:
                 return []
             act = f"{goal.kind} {held} with {appliance}"
             return [act] if room.at == appliance else [f"go to {appliance}", act]
         if phase == "light":
-            return self._find(lambda o: class_of(o) in _LAMPS, goal.target, use=True)
+            return self._find(lambda o: class_of(o) in LAMPS, goal.target, use=True)
         target = self._target()
         if target is None:
             return []
@@ -461,7 +220,7 @@ class Household:
     def search_order(self, cls: str) -> list[str]:
         """Receptacles not yet looked into, most likely first (priors, a little shuffled)."""
         room = self.room
-        priors = PRIORS.get(cls, _SMALL)
+        priors = PRIORS.get(cls, SMALL)
         reachable = {a[len("go to ") :] for a in self.valid if a.startswith("go to ")}
         unseen = [
             r
@@ -516,7 +275,7 @@ class Household:
             return order
         if phase == "find":
             order.append(("find", choose(_FIND, draw).format(o=o), 0))
-        if goal.kind in _APPLIANCE and phase in ("find", "process"):
+        if goal.kind in APPLIANCE and phase in ("find", "process"):
             order.append(("process", choose(_PROCESS_WORDS[goal.kind], draw).format(o=o), 0))
         if goal.kind == "look":
             order.append(("light", choose(_LIGHT, draw).format(o=o, t=t), 0))
@@ -556,7 +315,7 @@ class Household:
         again = any(w in lowered for w in ("another", "second", "other"))
         if verb == "find":
             return ("find", 1 if again else 0)
-        if verb in _APPLIANCE:
+        if verb in APPLIANCE:
             return ("process", 0)
         if verb == "use":
             return ("light", 0)
@@ -648,15 +407,15 @@ class Household:
     def _leaf_action(self, task: str) -> str | None:
         """The valid action a leaf-like subtask names (same verb, its ids), if exactly one."""
         verb = verb_of(task)
-        if verb in (None, "find") or (verb == "put" and not _ids(task)):
+        if verb in (None, "find") or (verb == "put" and not ids_in(task)):
             return None
-        names = set(_ids(task))
+        names = set(ids_in(task))
         if not names:
             return None
         prefix = {"go": "go to ", "use": "use ", "examine": "examine "}.get(verb, f"{verb} ")
         if verb == "put":
             prefix = "move " if self.room.dialect == "move" else "put "
-        found = [a for a in self.valid if a.startswith(prefix) and names <= set(_ids(a))]
+        found = [a for a in self.valid if a.startswith(prefix) and names <= set(ids_in(a))]
         return found[0] if len(found) == 1 else None
 
     def _leaf_text(self, action: str, *, exact: bool = False) -> str:
@@ -664,7 +423,7 @@ class Household:
         if exact or self.dice.chance(self.dice.rates.exact_leaf, "exact", *key):
             return action
         verb = verb_of(action)
-        ids = _ids(action)
+        ids = ids_in(action)
         words = _LEAF_WORDS.get(verb or "", ())
         if not words or not ids:
             return action
