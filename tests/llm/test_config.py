@@ -11,7 +11,7 @@ from harecap.core import Message
 from harecap.errors import ConfigError
 from harecap.llm import ModelConfig, OpenAICompatModel, ScriptedModel, make_model
 from harecap.llm.config import check_consistent, resolve_api_key, thinking_for_count
-from harecap.llm.openai_compat import request_identity
+from harecap.llm.wire import request_identity
 
 
 def test_defaults() -> None:

@@ -51,7 +51,6 @@ from typing import Any, cast
 from harecap.core import Completion, Message, Role
 from harecap.errors import ConfigError
 from harecap.llm.chat_template import Family
-from harecap.llm.openai_compat import SIMULATED_FIELD
 from harecap.llm.server_replies import ReasoningField as ReasoningField
 from harecap.llm.server_replies import (
     Reply,
@@ -64,6 +63,7 @@ from harecap.llm.server_replies import Step as Step
 from harecap.llm.server_replies import completion_body as completion_body
 from harecap.llm.server_replies import load_script as load_script
 from harecap.llm.tokens import get_counter
+from harecap.llm.wire import SIMULATED_FIELD
 
 Responder = Callable[[list[Message], dict[str, Any]], Completion]
 """``responder(messages, body) -> Completion``: answers one chat request."""

@@ -19,8 +19,8 @@ from typing import Any
 from harecap.core import Message
 from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig, resolve_api_key
-from harecap.llm.openai_compat import request_body
 from harecap.llm.secrets import redact
+from harecap.llm.wire import request_body
 from harecap.runs.results import EpisodeResult
 
 _log = logging.getLogger(__name__)
