@@ -28,7 +28,7 @@ import tomllib
 from collections.abc import Mapping, Sequence
 from fractions import Fraction
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from harecap.core import Task
 from harecap.envs.robotouille.datafiles import resolve_robotouille_dir, task_path
@@ -159,33 +159,32 @@ def load_suite(
     recap = recap_goals(root)
     if not seeds:
         seeds = (TRAIN_SEED,) if split.endswith("_train") else EVAL_SEEDS
-    tasks = []
+    tasks: list[Task] = []
     for task, optimal in OPTIMAL_STEPS[split].items():
         task_name = f"{split}/{task}"
         description = _goal_description(task_path(root, task_name))
         goal = recap.get(task_name) if recap is not None else None
         multiplier = step_multiplier(split, task, budget)
-        for seed in seeds:
-            tasks.append(
-                Task(
-                    id=f"{task_name}/{seed}",
-                    env="robotouille",
-                    suite=name,
-                    goal=goal if goal is not None else instruction(description),
-                    seed=seed,
-                    max_steps=step_budget(optimal, multiplier),
-                    meta={
-                        "task_name": task_name,
-                        "split": split,
-                        "optimal_steps": optimal,
-                        "step_multiplier": multiplier,
-                        "budget": budget,
-                        "goal_description": description,
-                        "goal_source": "recap_table" if goal is not None else "task_file",
-                    },
-                )
-            )
+        meta: dict[str, str | int | float | bool] = {
+            "task_name": task_name,
+            "split": split,
+            "optimal_steps": optimal,
+            "step_multiplier": multiplier,
+            "budget": budget,
+            "goal_description": description,
+            "goal_source": "recap_table" if goal is not None else "task_file",
+        }
+        text = goal if goal is not None else instruction(description)
+        steps = step_budget(optimal, multiplier)
+        tasks += [_task(name, task_name, seed, text, steps, dict(meta)) for seed in seeds]
     return tasks
+
+
+def _task(
+    suite: str, task_name: str, seed: int, goal: str, max_steps: int, meta: dict[str, Any]
+) -> Task:
+    return Task(id=f"{task_name}/{seed}", env="robotouille", suite=suite, goal=goal, seed=seed,
+                max_steps=max_steps, meta=meta)  # fmt: skip
 
 
 def recap_goals(root: Path) -> dict[str, str] | None:
