@@ -20,7 +20,7 @@ def _table(command: str) -> str:
     header = f"| option (`harecap {command}`) |"
     starts = [i for i, line in enumerate(lines) if line.startswith(header)]
     assert len(starts) == 1, f"docs/running.md needs one table headed {header!r}"
-    rows = []
+    rows: list[str] = []
     for line in lines[starts[0] :]:
         if not line.startswith("|"):
             break
@@ -30,7 +30,7 @@ def _table(command: str) -> str:
 
 def _options(command: str) -> list[str]:
     """Every option string of ``command`` as ``--help`` shows it (``--help`` itself left out)."""
-    found = []
+    found: list[str] = []
     for param in COMMANDS.commands[command].params:
         if param.param_type_name == "option":
             found.extend(o for o in (*param.opts, *param.secondary_opts) if o != "--help")
