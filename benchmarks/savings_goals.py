@@ -9,7 +9,8 @@ the tasks both solve the paired reductions of raw tokens, billable tokens (uncac
 completion) and calls, with the rule firings and plan reflexes that made them. The last column
 says whether the row meets both goals: a token reduction of at least ``--min-reduction`` percent
 and no fewer solved tasks than the baseline. It reads trajectories only (nothing is played), so
-it runs in seconds; the experiment commands are in ``docs/rules.md``.
+it runs in seconds; the experiment commands are in
+``docs/results/away-from-the-evaluation.md``.
 """
 
 from __future__ import annotations
