@@ -37,7 +37,7 @@ from pydantic import (
 )
 
 from harecap.agents.config import AgentConfig
-from harecap.envs import AlfworldEnvConfig, Budget, EnvConfig, RobotouilleEnvConfig
+from harecap.envs import ENVS, AlfworldEnvConfig, Budget, EnvConfig, RobotouilleEnvConfig
 from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig
 from harecap.rules.factory import GrounderConfig
@@ -209,11 +209,15 @@ class RunConfig(_Config):
                 f"suite.name {self.suite.name!r} is not a suite of env.kind {self.env.kind!r} "
                 f"(write {self.env.kind}/<suite>)"
             )
-        if self.suite.budget is not None and self.env.kind != "robotouille":
+        env = ENVS.get(self.env.kind)
+        if self.suite.budget is not None and not env.budgets:
             raise ValueError("suite.budget is a Robotouille setting; use suite.max_steps")
         pack = self.agent.prompt_pack
-        if pack.startswith("robotouille") != (self.env.kind == "robotouille"):
-            raise ValueError(f"agent.prompt_pack {pack!r} does not fit env.kind {self.env.kind!r}")
+        if pack not in env.packs:
+            raise ValueError(
+                f"agent.prompt_pack {pack!r} does not fit env.kind {self.env.kind!r} "
+                f"(its packs: {', '.join(env.packs)})"
+            )
         if self.model.json_mode is None:  # the official ReCAP request asks for JSON mode
             resolved = self.model.model_copy(update={"json_mode": self.agent.kind == "recap"})
             object.__setattr__(self, "model", resolved)

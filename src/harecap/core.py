@@ -12,8 +12,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, NamedTuple, Protocol
 
-EnvName = Literal["robotouille", "alfworld"]
-"""The environments harecap knows."""
+EnvName = str
+"""An environment's kind (``robotouille``, ``alfworld``, or one a plugin registers: see
+``harecap.envs.ENVS``)."""
 
 ActionSource = Literal["llm", "exact_shortcut", "rule", "agent"]
 """Who chose an executed action: a model call, ReCAP's exact-name shortcut, a learned rule, or the

@@ -75,7 +75,7 @@ ADDED_ASYNC: dict[str, str] = {
 
 def _init(pack: str, *, extra_rules: bool = False) -> str:
     prompt = Prompt(kind="init", task="make a burger", observation=Observation(text="state"))
-    return PromptPack(pack, extra_rules=extra_rules).render(prompt)  # type: ignore[arg-type]
+    return PromptPack(pack, extra_rules=extra_rules).render(prompt)
 
 
 def _facts(pack: str) -> dict[str, tuple[str, ...]]:
@@ -95,7 +95,7 @@ def test_the_pack_states_every_official_fact(pack: str) -> None:
 
 @pytest.mark.parametrize("pack", BOTH)
 def test_the_rule_reminder_restates_the_facts(pack: str) -> None:
-    text = PromptPack(pack).rule_reminder()  # type: ignore[arg-type]
+    text = PromptPack(pack).rule_reminder()
     for fact, phrases in _facts(pack).items():
         if fact != "follow the rules carefully":  # the system text, stated once in INIT
             assert all(re.search(p, text, re.IGNORECASE) for p in phrases), fact

@@ -10,8 +10,9 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-PackName = Literal["robotouille_sync", "robotouille_async", "alfworld"]
-"""The prompt packs: one per environment (Robotouille has a synchronous and an asynchronous one)."""
+PackName = str
+"""A prompt pack's name in ``harecap.agents.prompts.PACKS``: harecap's are ``robotouille_sync``,
+``robotouille_async`` and ``alfworld``; plugins add their own."""
 
 RootFail = Literal["target_root", "finish"]
 """What a failed grounding at the root does: address the FAIL prompt to the root itself (the

@@ -3,7 +3,9 @@
 A pack is one environment's wording (Robotouille synchronous, Robotouille asynchronous, ALFWorld).
 Templates live in ``templates/`` (package data): ``<env>/`` holds what differs per environment,
 ``common/`` what every pack shares. Rendering is pure: a :class:`Prompt` value in, text out.
-Undefined template variables are errors (``StrictUndefined``).
+Undefined template variables are errors (``StrictUndefined``). Packs are entries of
+:data:`PACKS`; another distribution adds one through the ``harecap.packs`` entry point group,
+with its own templates (``PackInfo.templates``) and demo (``PackInfo.demo``).
 """
 
 from __future__ import annotations
@@ -17,13 +19,12 @@ import jinja2
 from harecap.agents.config import PackName
 from harecap.core import EnvName, Message, Observation
 from harecap.errors import ConfigError
+from harecap.registry import Registry
 
 PromptKind = Literal[
     "init", "down", "leaf_up", "leaf_judge_done", "nonleaf_up", "nonleaf_judge_done", "fail"
 ]
 """The ReCAP prompts that ask the model for a plan (``retry`` re-sends one of them)."""
-
-PACK_NAMES: tuple[PackName, ...] = ("robotouille_sync", "robotouille_async", "alfworld")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -55,6 +56,12 @@ class PackInfo:
     env: EnvName
     directory: str
     """The template folder with this pack's own templates."""
+    templates: str = "harecap.agents"
+    """The package whose ``templates/`` folder holds ``directory`` (a plugin's own package);
+    what the pack does not write itself comes from harecap's ``common/`` templates."""
+    demo: str = ""
+    """A plugin pack's one-shot demo: ``package:file.json`` in harecap's demo file format
+    (``harecap.demos``); empty: harecap's own demos."""
     asynchronous: bool = False
     rule_reminder: bool = False
     """The pack has a rule reminder (the original Robotouille agent; ALFWorld's has none)."""
@@ -65,15 +72,15 @@ class PackInfo:
     parent_name: str = "the parent task"
 
 
-PACKS: dict[PackName, PackInfo] = {
-    "robotouille_sync": PackInfo(
+_BUILTIN_PACKS = (
+    PackInfo(
         name="robotouille_sync",
         env="robotouille",
         directory="robotouille",
         rule_reminder=True,
         substring_driver=True,
     ),
-    "robotouille_async": PackInfo(
+    PackInfo(
         name="robotouille_async",
         env="robotouille",
         directory="robotouille",
@@ -81,19 +88,30 @@ PACKS: dict[PackName, PackInfo] = {
         rule_reminder=True,
         substring_driver=True,
     ),
-    "alfworld": PackInfo(
+    PackInfo(
         name="alfworld",
         env="alfworld",
         directory="alfworld",
         original_root_fail="crash",
         parent_name="the previous stage",
     ),
-}
+)
+
+PACKS: Registry[PackInfo] = Registry("prompt pack", "harecap.packs", PackInfo)
+"""Every prompt pack, by name: harecap's own and those of the ``harecap.packs`` entry points."""
+for _pack in _BUILTIN_PACKS:
+    PACKS.add(_pack.name, _pack)
+
+PACK_NAMES: tuple[PackName, ...] = tuple(p.name for p in _BUILTIN_PACKS)
+"""harecap's own packs."""
 
 
-def _environment() -> jinja2.Environment:
+def _environment(templates: str) -> jinja2.Environment:
+    loader: jinja2.BaseLoader = jinja2.PackageLoader("harecap.agents", "templates")
+    if templates != "harecap.agents":
+        loader = jinja2.ChoiceLoader([jinja2.PackageLoader(templates, "templates"), loader])
     return jinja2.Environment(
-        loader=jinja2.PackageLoader("harecap.agents", "templates"),
+        loader=loader,
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
@@ -118,10 +136,8 @@ class PromptPack:
     """
 
     def __init__(self, name: PackName, *, extra_rules: bool = False) -> None:
-        if name not in PACKS:
-            raise ConfigError(f"unknown prompt pack {name!r}; choose one of {list(PACKS)}")
-        self.info = PACKS[name]
-        self._env = _environment()
+        self.info = PACKS.get(name)
+        self._env = _environment(self.info.templates)
         self._env.globals.update(
             asynchronous=self.info.asynchronous,
             parent_name=self.info.parent_name,

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from harecap.agents.config import PackName
+from harecap.agents.prompts import PACKS
 from harecap.core import Message
 from harecap.errors import ConfigError, DataNotFoundError
 
@@ -98,6 +99,23 @@ def load_demo(
         agent: ``recap`` for ReCAP's conversation; ``react`` or ``cot`` for the baselines'
             flat transcript.
     """
-    record = read_record(demo_name(pack, task_type))
+    own = PACKS.get(pack).demo
+    record = _plugin_record(own) if own else read_record(demo_name(pack, task_type))
     key = "recap" if agent == "recap" else "react"
     return [Message(m["role"], m["content"]) for m in record[key]]
+
+
+def _plugin_record(where: str) -> Mapping[str, Any]:
+    """A plugin pack's demo file (``package:file.json``, harecap's demo format)."""
+    package, _, name = where.partition(":")
+    try:
+        text = (resources.files(package) / name).read_text(encoding="utf-8")
+        record: dict[str, Any] = json.loads(text)
+    except (OSError, ModuleNotFoundError, ValueError) as e:
+        raise ConfigError(f"prompt pack demo {where}: cannot read it ({e})") from None
+    if record.get("format") != FORMAT or not {"recap", "react"} <= set(record):
+        raise ConfigError(
+            f"prompt pack demo {where}: not a format {FORMAT} demo file with recap and react "
+            "conversations"
+        )
+    return record

@@ -142,6 +142,11 @@ def demo_loader(cfg: RunConfig) -> Callable[[Task], list[Message]]:
 def make_run_model(cfg: RunConfig) -> ChatModel:
     """The one model object of a run (``sim``: harecap's simulated LLM)."""
     if isinstance(cfg.model, SimConfig):
+        if not envs.ENVS.get(cfg.env.kind).simulated:
+            raise ConfigError(
+                f"the simulated LLM (model.kind sim) does not know env.kind {cfg.env.kind!r}; "
+                "run it against a served or scripted model"
+            )
         config = cfg.model
         if config.robotouille_dir is None and isinstance(cfg.env, envs.RobotouilleEnvConfig):
             config = config.model_copy(update={"robotouille_dir": cfg.env.data_dir})
