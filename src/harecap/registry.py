@@ -94,8 +94,8 @@ class Registry(Generic[T]):
             ) from None
         if not isinstance(entry, self._type):
             raise ConfigError(
-                f"{self.what} plugin {name!r} ({source}) gives a {type(entry).__name__}, "
-                f"not a {self._type.__name__}"
+                f"{self.what} plugin {name!r} ({source}) gives an object of type "
+                f"{type(entry).__name__}, not {self._type.__name__}"
             )
         return entry
 

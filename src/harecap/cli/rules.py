@@ -5,7 +5,6 @@ Each command parses its options, calls one function of :mod:`harecap.rules` and 
 
 from __future__ import annotations
 
-import importlib
 import json
 from collections.abc import Sequence
 from itertools import chain
@@ -17,6 +16,7 @@ import typer
 from harecap.cli import plans as plan_text
 from harecap.cli.common import echo_text
 from harecap.core import IdSyntax
+from harecap.envs import ENVS, id_syntax
 from harecap.errors import ConfigError
 from harecap.files import JSONTextError, loads_json, write_atomic
 from harecap.rules import (
@@ -45,17 +45,12 @@ app = typer.Typer(
     "harecap rules show rules/sync.json",
 )
 
-_ENV_IDS = {
-    "robotouille": ("harecap.envs.robotouille", "ROBOTOUILLE_IDS"),
-    "alfworld": ("harecap.envs.alfworld", "ALFWORLD_IDS"),
-}
-"""Where each env publishes its id syntax (imported only when ``--env`` names it)."""
-
 EnvOption = Annotated[
     str | None,
     typer.Option(
         "--env",
-        help="robotouille or alfworld: use that env's id syntax (default: the one recorded).",
+        help="An env kind (robotouille, alfworld, a plugin's): use its id syntax "
+        "(default: the one recorded).",
     ),
 ]
 MinSupport = Annotated[int, typer.Option("--min-support", "-m", help="Support gate m.", min=1)]
@@ -72,20 +67,16 @@ def env_ids(env: str | None) -> IdSyntax | None:
     """The id syntax of a named env, or ``None`` when no env is named."""
     if env is None:
         return None
-    if env not in _ENV_IDS:
-        raise ConfigError(f"--env {env!r}: expected one of {', '.join(sorted(_ENV_IDS))}")
-    module, name = _ENV_IDS[env]
-    syntax = getattr(importlib.import_module(module), name)
-    if not isinstance(syntax, IdSyntax):
-        raise ConfigError(f"{module}.{name} is not an IdSyntax")
-    return syntax
+    if env not in ENVS:
+        raise ConfigError(f"--env {env!r}: expected one of {', '.join(sorted(ENVS.names()))}")
+    return id_syntax(env)
 
 
 def _named_env(leaves: Sequence[LeafEvent]) -> str | None:
     """The env every leaf event names, when it is one whose id syntax harecap knows."""
     named = {leaf.env for leaf in leaves}
     only = next(iter(named)) if len(named) == 1 else None
-    return only if only in _ENV_IDS else None
+    return only if only in ENVS else None
 
 
 @app.command("learn")
