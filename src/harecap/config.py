@@ -40,7 +40,7 @@ from harecap.agents.config import AgentConfig
 from harecap.envs import ENVS, AlfworldEnvConfig, Budget, EnvConfig, RobotouilleEnvConfig
 from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig
-from harecap.rules.factory import GrounderConfig
+from harecap.rules.factory import GROUNDERS, GrounderConfig
 from harecap.sim.config import SimConfig
 
 __all__ = [
@@ -176,7 +176,8 @@ class RunConfig(_Config):
         if agent_kind in ("react", "cot"):
             return {**data, "method": agent_kind}
         if agent_kind == "recap":
-            rules = "rules" in str(_kind_of(data.get("grounder")) or "none")
+            grounder = str(_kind_of(data.get("grounder")) or "none")
+            rules = grounder in GROUNDERS and GROUNDERS.get(grounder).uses_library
             return {**data, "method": "harecap" if rules else "recap"}
         return data  # the agent's own validation names the problem
 
@@ -195,7 +196,7 @@ class RunConfig(_Config):
                 f"method {self.method!r} needs agent.kind {agent_kind[self.method]!r}, "
                 f"got {self.agent.kind!r}"
             )
-        uses_rules = "rules" in self.grounder.kind
+        uses_rules = self.grounder.uses_library
         if self.method == "harecap" and not uses_rules:
             raise ValueError(
                 "method 'harecap' needs a rule library: grounder.kind 'rules' or 'exact+rules'"

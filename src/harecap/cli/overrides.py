@@ -19,6 +19,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from harecap.config import RunConfig, apply_overrides
+from harecap.envs import EnvSettings, env_configs
 from harecap.errors import ConfigError, validation_summary
 
 FLAG_KEYS: Mapping[str, str] = {
@@ -160,4 +161,6 @@ def _members(annotation: Any) -> list[Any]:
         return _members(typing.get_args(annotation)[0])
     if origin is typing.Union or origin is types.UnionType:
         return [m for arg in typing.get_args(annotation) for m in _members(arg)]
+    if annotation is EnvSettings:  # validated by the config model its kind registers
+        return list(env_configs())
     return [annotation]

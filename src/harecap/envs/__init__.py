@@ -122,9 +122,22 @@ def env_config(value: Any) -> EnvSettings:
     if isinstance(value, EnvSettings):
         return value
     kind = value.get("kind") if isinstance(value, dict) else None
-    if not isinstance(kind, str):
-        raise ValueError(f"write the env's kind (env.kind: one of {', '.join(ENVS.names())})")
+    if not isinstance(kind, str) or kind not in ENVS:
+        given = "no kind" if kind is None else f"unknown env {kind!r}"
+        raise ValueError(f"{given}; known: {', '.join(ENVS.names())}")
     return ENVS.get(kind).config.model_validate(value)
+
+
+def env_configs() -> list[type[EnvSettings]]:
+    """The config model of every known env (a plugin that fails to load is left out here: it
+    says what failed when a run uses it)."""
+    models = []
+    for kind in ENVS.names():
+        try:
+            models.append(ENVS.get(kind).config)
+        except ConfigError:
+            continue
+    return models
 
 
 EnvConfig = SerializeAsAny[Annotated[EnvSettings, PlainValidator(env_config)]]

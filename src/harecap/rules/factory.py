@@ -1,24 +1,31 @@
-"""The grounder setting of a run, and the factory that builds the grounder from it."""
+"""The grounder setting of a run, and the factory that builds the grounder from it.
+
+Grounder kinds are entries of :data:`GROUNDERS`; another distribution adds one through the
+``harecap.grounders`` entry point group (a :class:`GrounderEntry`).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from harecap.core import Grounder, IdSyntax, Planner
 from harecap.errors import ConfigError
+from harecap.registry import Registry
 from harecap.rules.certify import CertifyPool
 from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
 from harecap.rules.ground import RuleGrounder
 from harecap.rules.library import RuleLibrary, load_library
 from harecap.rules.plans import PlanGrounder
 
-GrounderKind = Literal["none", "exact", "rules", "exact+rules"]
-"""``none``: every leaf calls the model (ReCAP on ALFWorld). ``exact``: ReCAP's exact-name shortcut
-(ReCAP on Robotouille). ``rules``: the rule grounder alone (HaReCAP on ALFWorld). ``exact+rules``:
-the shortcut, then the rule grounder (HaReCAP on Robotouille)."""
+GrounderKind = str
+"""A name in :data:`GROUNDERS`. harecap's: ``none``: every leaf calls the model (ReCAP on
+ALFWorld). ``exact``: ReCAP's exact-name shortcut (ReCAP on Robotouille). ``rules``: the rule
+grounder alone (HaReCAP on ALFWorld). ``exact+rules``: the shortcut, then the rule grounder
+(HaReCAP on Robotouille)."""
 
 
 class CertifyConfig(BaseModel):
@@ -74,11 +81,23 @@ class GrounderConfig(BaseModel):
     """Reuse the library's learned decompositions at new non-leaf nodes instead of their DOWN
     calls (plan reflexes, beyond the paper; off by default). Needs a rules kind."""
 
+    @field_validator("kind")
+    @classmethod
+    def _known_kind(cls, kind: str) -> str:
+        if kind not in GROUNDERS:
+            raise ValueError(f"unknown grounder {kind!r}; known: {', '.join(GROUNDERS.names())}")
+        return kind
+
+    @property
+    def uses_library(self) -> bool:
+        """The kind reads a rule library (``library``), which makes the run HaReCAP."""
+        return GROUNDERS.get(self.kind).uses_library
+
     @model_validator(mode="after")
     def _library_when_needed(self) -> GrounderConfig:
-        if self.kind in ("rules", "exact+rules") and self.library is None:
+        if self.uses_library and self.library is None:
             raise ValueError(f"grounder kind {self.kind!r} needs a library file (library: ...)")
-        if self.plan_reflexes and self.kind not in ("rules", "exact+rules"):
+        if self.plan_reflexes and not self.uses_library:
             raise ValueError(
                 f"plan_reflexes needs a rule library: set grounder kind rules or exact+rules "
                 f"with a library (kind is {self.kind!r})"
@@ -100,12 +119,30 @@ def make_grounder(
     Raises:
         ConfigError: the library is missing or invalid, or was learned for another id syntax.
     """
-    if config.kind == "none":
-        return NoGrounder()
-    if config.kind == "exact":
-        return ExactGrounder()
-    library = _library(config, base_dir, env)
-    rules = RuleGrounder(
+    entry = GROUNDERS.get(config.kind)
+    library = _library(config, base_dir, env) if entry.uses_library else None
+    return entry.build(config, ids, library)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class GrounderEntry:
+    """One grounder kind of :data:`GROUNDERS`."""
+
+    build: Callable[[GrounderConfig, IdSyntax, RuleLibrary | None], Grounder]
+    """The grounder from the run's grounder config, the env's id syntax and (when
+    ``uses_library``) the rule library, already loaded and checked against the env."""
+    uses_library: bool = False
+    """The kind needs ``grounder.library``; a run with it is HaReCAP (``method: harecap``)."""
+
+
+GROUNDERS: Registry[GrounderEntry] = Registry("grounder", "harecap.grounders", GrounderEntry)
+"""Every grounder kind: harecap's own and those of the ``harecap.grounders`` entry points."""
+
+
+def _rule_grounder(config: GrounderConfig, ids: IdSyntax, library: RuleLibrary | None) -> Grounder:
+    if library is None:
+        raise ConfigError(f"grounder kind {config.kind!r} needs a library file (library: ...)")
+    return RuleGrounder(
         library,
         ids,
         min_support=config.min_support,
@@ -118,9 +155,18 @@ def make_grounder(
         else (config.certify.max_error, config.certify.confidence),
         certify_pool="rule" if config.certify is None else config.certify.pool,
     )
-    if config.kind == "rules":
-        return rules
-    return ChainGrounder([ExactGrounder(), rules])
+
+
+def _exact_then_rules(
+    config: GrounderConfig, ids: IdSyntax, library: RuleLibrary | None
+) -> Grounder:
+    return ChainGrounder([ExactGrounder(), _rule_grounder(config, ids, library)])
+
+
+GROUNDERS.add("none", GrounderEntry(build=lambda config, ids, library: NoGrounder()))
+GROUNDERS.add("exact", GrounderEntry(build=lambda config, ids, library: ExactGrounder()))
+GROUNDERS.add("rules", GrounderEntry(build=_rule_grounder, uses_library=True))
+GROUNDERS.add("exact+rules", GrounderEntry(build=_exact_then_rules, uses_library=True))
 
 
 def make_planner(

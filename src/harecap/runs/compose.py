@@ -190,7 +190,7 @@ def settings(cfg: RunConfig, grounder: Grounder) -> dict[str, Any]:
 def library_hash(cfg: RunConfig) -> str | None:
     """SHA-256 of the rule library file, or ``None`` when the grounder uses none."""
     path = cfg.grounder.library
-    if path is None or "rules" not in cfg.grounder.kind:
+    if path is None or not cfg.grounder.uses_library:
         return None
     try:
         return hashlib.sha256(path.read_bytes()).hexdigest()
