@@ -37,6 +37,7 @@ from pydantic import (
 )
 
 from harecap.agents.config import AgentConfig
+from harecap.agents.registry import AGENTS
 from harecap.envs import ENVS, AlfworldEnvConfig, Budget, EnvConfig, RobotouilleEnvConfig
 from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig
@@ -72,10 +73,11 @@ RunModelConfig = Annotated[
 """The model of a run: ``kind: sim`` is harecap's simulated LLM (:class:`SimConfig`), any other
 kind a real or scripted model (:class:`~harecap.llm.ModelConfig`)."""
 
-Method = Literal["recap", "harecap", "react", "cot"]
+Method = str
+"""The method a run evaluates; reports group and pair runs by it: ``recap``, ``harecap`` (ReCAP
+with a rule library), ``react``, ``cot``, or a plugin agent's kind."""
 ExecutorKind = Literal["thread", "process", "ray"]
 """Where episodes are played: threads of one process, worker processes, or a Ray cluster."""
-"""The method a run evaluates; reports group and pair runs by it."""
 
 
 class _Config(BaseModel):
@@ -173,13 +175,21 @@ class RunConfig(_Config):
         if not isinstance(data, Mapping) or "method" in data:
             return data
         agent_kind = _kind_of(data.get("agent"))
-        if agent_kind in ("react", "cot"):
-            return {**data, "method": agent_kind}
         if agent_kind == "recap":
             grounder = str(_kind_of(data.get("grounder")) or "none")
             rules = grounder in GROUNDERS and GROUNDERS.get(grounder).uses_library
             return {**data, "method": "harecap" if rules else "recap"}
+        if isinstance(agent_kind, str) and agent_kind in AGENTS:
+            return {**data, "method": agent_kind}
         return data  # the agent's own validation names the problem
+
+    @field_validator("method")
+    @classmethod
+    def _known_method(cls, method: str) -> str:
+        known = ("recap", "harecap", *(k for k in AGENTS.names() if k != "recap"))
+        if method not in known:
+            raise ValueError(f"unknown method {method!r}; known: {', '.join(known)}")
+        return method
 
     @model_validator(mode="before")
     @classmethod
@@ -190,11 +200,10 @@ class RunConfig(_Config):
 
     @model_validator(mode="after")
     def _consistent(self) -> RunConfig:
-        agent_kind = {"recap": "recap", "harecap": "recap", "react": "react", "cot": "cot"}
-        if self.agent.kind != agent_kind[self.method]:
+        needed = "recap" if self.method == "harecap" else self.method
+        if self.agent.kind != needed:
             raise ValueError(
-                f"method {self.method!r} needs agent.kind {agent_kind[self.method]!r}, "
-                f"got {self.agent.kind!r}"
+                f"method {self.method!r} needs agent.kind {needed!r}, got {self.agent.kind!r}"
             )
         uses_rules = self.grounder.uses_library
         if self.method == "harecap" and not uses_rules:
@@ -220,7 +229,8 @@ class RunConfig(_Config):
                 f"(its packs: {', '.join(env.packs)})"
             )
         if self.model.json_mode is None:  # the official ReCAP request asks for JSON mode
-            resolved = self.model.model_copy(update={"json_mode": self.agent.kind == "recap"})
+            json_mode = AGENTS.get(self.agent.kind).json_mode
+            resolved = self.model.model_copy(update={"json_mode": json_mode})
             object.__setattr__(self, "model", resolved)
         return self
 

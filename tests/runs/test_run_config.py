@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from harecap.agents.config import RecapConfig
 from harecap.config import (
     ModelConfig,
     RunConfig,
@@ -56,7 +57,7 @@ def test_overrides_parse_json_and_fall_back_to_text(tmp_path: Path) -> None:
             "workers=4",
         ],
     )
-    assert cfg.agent.kind == "recap"
+    assert isinstance(cfg.agent, RecapConfig)
     assert cfg.agent.ctx_len == 16
     assert isinstance(cfg.model, ModelConfig)
     assert cfg.model.model == "Qwen/Qwen3.5-9B"

@@ -1,6 +1,8 @@
 """Agents: the ReCAP recursive planner and the ReAct and CoT baselines.
 
 Build one from its config with :func:`make_agent`; all three follow :class:`harecap.core.Agent`.
+Each is an entry of :data:`AGENTS` (``harecap.agents.registry``), which other distributions
+extend through the ``harecap.agents`` entry point group.
 """
 
 from __future__ import annotations
@@ -12,11 +14,14 @@ from harecap.agents.context import TokenCounter
 from harecap.agents.cot import CotAgent
 from harecap.agents.react import ReactAgent
 from harecap.agents.recap import RecapAgent
+from harecap.agents.registry import AGENTS, AgentEntry
 from harecap.core import Agent, ChatModel, Grounder, Message, Planner
 from harecap.trajectory import Recorder
 
 __all__ = [
+    "AGENTS",
     "AgentConfig",
+    "AgentEntry",
     "CotAgent",
     "CotConfig",
     "ReactAgent",
@@ -44,18 +49,57 @@ def make_agent(
     ``demo`` is the one-shot conversation in the agent's own format: see
     :func:`harecap.demos.load_demo` (``agent="recap"`` for ReCAP, ``"react"`` for the others).
     """
-    if isinstance(config, RecapConfig):
-        return RecapAgent(
-            model,
-            grounder,
-            planner=planner,
-            config=config,
-            recorder=recorder,
-            demo=demo,
-            count_tokens=count_tokens,
-            episode_id=episode_id,
-            sample_index=sample_index,
-        )
+    return AGENTS.get(config.kind).make(
+        config,
+        model,
+        grounder,
+        recorder=recorder,
+        demo=demo,
+        count_tokens=count_tokens,
+        episode_id=episode_id,
+        sample_index=sample_index,
+        planner=planner,
+    )
+
+
+def _recap(
+    config: RecapConfig,
+    model: ChatModel,
+    grounder: Grounder,
+    *,
+    recorder: Recorder,
+    demo: Sequence[Message] | None,
+    count_tokens: TokenCounter | None,
+    episode_id: str,
+    sample_index: int,
+    planner: Planner | None,
+) -> Agent:
+    return RecapAgent(
+        model,
+        grounder,
+        planner=planner,
+        config=config,
+        recorder=recorder,
+        demo=demo,
+        count_tokens=count_tokens,
+        episode_id=episode_id,
+        sample_index=sample_index,
+    )
+
+
+def _flat(
+    config: ReactConfig | CotConfig,
+    model: ChatModel,
+    grounder: Grounder,
+    *,
+    recorder: Recorder,
+    demo: Sequence[Message] | None,
+    count_tokens: TokenCounter | None,
+    episode_id: str,
+    sample_index: int,
+    planner: Planner | None,
+) -> Agent:
+    del grounder, planner  # the flat baselines call the model for every step
     flat = ReactAgent if isinstance(config, ReactConfig) else CotAgent
     return flat(
         model,
@@ -66,3 +110,8 @@ def make_agent(
         episode_id=episode_id,
         sample_index=sample_index,
     )
+
+
+AGENTS.add("recap", AgentEntry(config=RecapConfig, make=_recap, demo="recap", json_mode=True))
+AGENTS.add("react", AgentEntry(config=ReactConfig, make=_flat))
+AGENTS.add("cot", AgentEntry(config=CotConfig, make=_flat))

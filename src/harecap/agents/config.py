@@ -8,7 +8,9 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PlainValidator, SerializeAsAny, model_validator
+
+from harecap.agents.registry import AgentSettings, agent_config
 
 PackName = str
 """A prompt pack's name in ``harecap.agents.prompts.PACKS``: harecap's are ``robotouille_sync``,
@@ -136,5 +138,6 @@ class CotConfig(_FlatConfig):
     """Discriminator of :data:`AgentConfig`."""
 
 
-AgentConfig = Annotated[RecapConfig | ReactConfig | CotConfig, Field(discriminator="kind")]
-"""Any agent's config, told apart by ``kind``."""
+AgentConfig = SerializeAsAny[Annotated[AgentSettings, PlainValidator(agent_config)]]
+"""Any agent's config, validated by the model its ``kind`` registers in
+:data:`harecap.agents.registry.AGENTS`."""

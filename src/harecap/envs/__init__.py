@@ -129,8 +129,10 @@ def env_config(value: Any) -> EnvSettings:
 
 
 def env_configs() -> list[type[EnvSettings]]:
-    """The config model of every known env (a plugin that fails to load is left out here: it
-    says what failed when a run uses it)."""
+    """The config model of every known env.
+
+    A plugin that fails to load is left out here; it says what failed when a run uses it.
+    """
     models = []
     for kind in ENVS.names():
         try:

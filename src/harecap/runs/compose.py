@@ -128,7 +128,7 @@ def demo_loader(cfg: RunConfig) -> Callable[[Task], list[Message]]:
     Demos are read once per task type and shared by the run's episodes.
     """
     loaded: dict[str, list[Message]] = {}
-    pack, kind = cfg.agent.prompt_pack, cfg.agent.kind
+    pack, kind = cfg.agent.prompt_pack, agents.AGENTS.get(cfg.agent.kind).demo
 
     def demo_of(task: Task) -> list[Message]:
         task_type = str(task.meta.get("task_type", "")) if pack == "alfworld" else ""

@@ -1,0 +1,86 @@
+"""The agent kinds: harecap's (``recap``, ``react``, ``cot``) and those of other packages.
+
+An :class:`AgentEntry` gives an agent's config model and its factory; harecap registers its own
+in ``harecap.agents``, another distribution adds one through the ``harecap.agents`` entry point
+group. The run config's ``agent`` section is validated by the model its ``kind`` registers
+(:func:`agent_config`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal, Protocol, Self
+
+from pydantic import BaseModel
+
+from harecap.agents.context import TokenCounter
+from harecap.core import Agent, ChatModel, Grounder, Message, Planner
+from harecap.registry import Registry
+from harecap.trajectory import Recorder
+
+
+class AgentSettings(Protocol):
+    """What a run reads from any agent's config (a frozen pydantic model with these fields)."""
+
+    @property
+    def kind(self) -> str: ...
+    @property
+    def prompt_pack(self) -> str: ...
+    @property
+    def max_context_tokens(self) -> int | None: ...
+    @property
+    def max_generation_tokens(self) -> int: ...
+    def model_copy(
+        self, *, update: Mapping[str, Any] | None = None, deep: bool = False
+    ) -> Self: ...
+
+
+class AgentMaker(Protocol):
+    """Builds one episode's agent (the arguments of :func:`harecap.agents.make_agent`)."""
+
+    def __call__(
+        self,
+        config: Any,
+        model: ChatModel,
+        grounder: Grounder,
+        *,
+        recorder: Recorder,
+        demo: Sequence[Message] | None,
+        count_tokens: TokenCounter | None,
+        episode_id: str,
+        sample_index: int,
+        planner: Planner | None,
+    ) -> Agent: ...
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AgentEntry:
+    """One agent kind of :data:`AGENTS`."""
+
+    config: type[BaseModel]
+    """Its config model: ``kind: Literal["<kind>"]``, ``prompt_pack`` and the token budget
+    fields of :class:`AgentSettings`."""
+    make: AgentMaker
+    """The agent of one episode."""
+    demo: Literal["recap", "react"] = "react"
+    """Which conversation of the prompt pack's demo it is shown: ReCAP's, or the flat
+    transcript of the baselines."""
+    json_mode: bool = False
+    """Its requests ask for JSON mode unless ``model.json_mode`` says otherwise."""
+
+
+AGENTS: Registry[AgentEntry] = Registry("agent", "harecap.agents", AgentEntry)
+"""Every agent kind: harecap's own and those of the ``harecap.agents`` entry points."""
+
+
+def agent_config(value: Any) -> AgentSettings:
+    """Validate an ``agent`` section by the config model its ``kind`` registers."""
+    if isinstance(value, BaseModel):
+        return value  # type: ignore[return-value]  # built from a registered model
+    kind = value.get("kind") if isinstance(value, Mapping) else None
+    if not isinstance(kind, str) or kind not in AGENTS:
+        given = "no kind" if kind is None else f"unknown agent {kind!r}"
+        raise ValueError(f"{given}; known: {', '.join(AGENTS.names())}")
+    validated: AgentSettings = AGENTS.get(kind).config.model_validate(value)  # type: ignore[assignment]
+    return validated
