@@ -113,6 +113,32 @@ def test_a_plugin_env_is_played_by_recap_and_by_harecap_with_a_learned_rule(
     }
 
 
+def test_a_plugin_grounder_and_a_plugin_agent_play_the_plugin_env(
+    tmp_path: Path, harecap_with_plugin: Any
+) -> None:
+    grounded, walked = tmp_path / "grounded", tmp_path / "walked"
+    with OpenAICompatServer(responder=boxworld_policy, model="bw") as server:
+        url = ["--base-url", server.base_url, "-q", "--limit", "1"]
+        done = harecap_with_plugin(
+            "run", CONFIG, "-o", grounded, *url, "--set", "grounder.kind=shelf"
+        )
+        assert done.returncode == 0, done.stderr
+        done = harecap_with_plugin("run", CONFIG, "-o", walked, *url, "--set", "agent.kind=walker")
+        assert done.returncode == 0, done.stderr
+    (episode,) = read_episodes([grounded])
+    assert episode.success
+    assert episode.start.method == "recap"
+    fired = [(a.node_task, a.action) for a in episode.of_kind(Action) if a.source == "rule"]
+    assert fired == [("get key1", "take key1 from shelf2")]
+    (episode,) = read_episodes([walked])
+    assert episode.success
+    assert episode.start.method == "walker"
+    assert [(a.action, a.source) for a in episode.of_kind(Action)] == [
+        ("take key1 from shelf2", "agent"),
+        ("open box1 with key1", "agent"),
+    ]
+
+
 def test_plugin_kinds_are_listed_and_the_sim_refuses_an_env_it_does_not_know(
     tmp_path: Path, harecap_with_plugin: Any
 ) -> None:

@@ -2,7 +2,9 @@
 
 A deterministic text env of three tasks, registered with harecap through the ``harecap.envs``
 and ``harecap.packs`` entry points of this distribution (see its ``pyproject.toml``). Object ids
-are a word and a number (``box1``, ``key2``, ``shelf3``).
+are a word and a number (``box1``, ``key2``, ``shelf3``). The distribution also adds a grounder
+(``shelf``: ``get keyN`` is the valid action that takes keyN) and an agent (``walker``: takes
+the first valid action other than ``look``, without asking its model).
 """
 
 from __future__ import annotations
@@ -11,12 +13,26 @@ from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import BaseModel, ConfigDict, Field
 
+from harecap.agents import AgentEntry
 from harecap.agents.prompts import PackInfo
-from harecap.core import IdSyntax, Observation, ResetResult, StepResult, Task
+from harecap.core import (
+    Act,
+    Agent,
+    ChatModel,
+    Finish,
+    GroundDecision,
+    Grounder,
+    IdSyntax,
+    Observation,
+    ResetResult,
+    StepResult,
+    Task,
+)
 from harecap.envs import Budget, EnvEntry, EnvSettings
 from harecap.errors import ConfigError
+from harecap.rules.factory import GrounderEntry
 
 IDS = IdSyntax(pattern=r"\b([a-z]+)(\d+)\b", type_group=1)
 """``box1``: the type ``box`` and its number."""
@@ -124,3 +140,52 @@ PACK = PackInfo(
     demo="harecap_boxworld:demo.json",
 )
 """The prompt pack's registry entry (entry point ``harecap.packs``: ``boxworld``)."""
+
+
+class ShelfGrounder:
+    """Grounds ``get keyN`` to the valid action that takes keyN; abstains on anything else."""
+
+    name = "shelf"
+
+    def ground(self, subtask: str, valid_actions: Sequence[str]) -> GroundDecision:
+        words = subtask.split()
+        if len(words) == 2 and words[0] == "get":
+            for action in valid_actions:
+                if action.startswith(f"take {words[1]} from "):
+                    return GroundDecision(action=action, grounder=self.name, reason="fired")
+        return GroundDecision(action=None, grounder=self.name, reason="no_take")
+
+
+GROUNDER = GrounderEntry(build=lambda config, ids, library: ShelfGrounder())
+"""The grounder's registry entry (entry point ``harecap.grounders``: ``shelf``)."""
+
+
+class WalkerConfig(BaseModel):
+    """``agent: {kind: walker}``: the fields every agent config has, nothing more."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    kind: Literal["walker"] = "walker"
+    prompt_pack: str = "boxworld"
+    max_context_tokens: int | None = None
+    max_generation_tokens: int = 0
+
+
+class WalkerAgent:
+    """Takes the first valid action other than ``look``; finishes when none is left."""
+
+    def reset(self, task: Task, observation: Observation) -> None:
+        del task, observation
+
+    def act(self, observation: Observation) -> Act | Finish:
+        moves = [a for a in observation.valid_actions if a != "look"]
+        return Act(action=moves[0], source="agent") if moves else Finish(reason="nothing to do")
+
+
+def _walker(config: WalkerConfig, model: ChatModel, grounder: Grounder, **_: Any) -> Agent:
+    del config, model, grounder  # walks without asking
+    return WalkerAgent()
+
+
+AGENT = AgentEntry(config=WalkerConfig, make=_walker)
+"""The agent's registry entry (entry point ``harecap.agents``: ``walker``)."""
