@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal, Protocol, Self
+from typing import Any, Literal, Protocol, Self, cast
 
 from pydantic import BaseModel
 
@@ -76,11 +76,9 @@ AGENTS: Registry[AgentEntry] = Registry("agent", "harecap.agents", AgentEntry)
 
 def agent_config(value: Any) -> AgentSettings:
     """Validate an ``agent`` section by the config model its ``kind`` registers."""
-    if isinstance(value, BaseModel):
-        return value  # type: ignore[return-value]  # built from a registered model
-    kind = value.get("kind") if isinstance(value, Mapping) else None
+    kind = value.get("kind") if isinstance(value, Mapping) else getattr(value, "kind", None)
     if not isinstance(kind, str) or kind not in AGENTS:
         given = "no kind" if kind is None else f"unknown agent {kind!r}"
         raise ValueError(f"{given}; known: {', '.join(AGENTS.names())}")
-    validated: AgentSettings = AGENTS.get(kind).config.model_validate(value)  # type: ignore[assignment]
-    return validated
+    model = AGENTS.get(kind).config
+    return cast(AgentSettings, value if isinstance(value, model) else model.model_validate(value))

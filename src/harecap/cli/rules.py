@@ -49,7 +49,7 @@ EnvOption = Annotated[
     str | None,
     typer.Option(
         "--env",
-        help="An env kind (robotouille, alfworld, a plugin's): use its id syntax "
+        help="robotouille, alfworld or a plugin's env: use that env's id syntax "
         "(default: the one recorded).",
     ),
 ]

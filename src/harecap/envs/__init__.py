@@ -16,7 +16,7 @@ point group (``docs/design.md``, "Adding a benchmark").
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal, Protocol
@@ -119,13 +119,12 @@ def env_config(value: Any) -> EnvSettings:
     >>> env_config({"kind": "alfworld"}).dialect
     'put'
     """
-    if isinstance(value, EnvSettings):
-        return value
-    kind = value.get("kind") if isinstance(value, dict) else None
+    kind = value.get("kind") if isinstance(value, Mapping) else getattr(value, "kind", None)
     if not isinstance(kind, str) or kind not in ENVS:
         given = "no kind" if kind is None else f"unknown env {kind!r}"
         raise ValueError(f"{given}; known: {', '.join(ENVS.names())}")
-    return ENVS.get(kind).config.model_validate(value)
+    model = ENVS.get(kind).config
+    return value if isinstance(value, model) else model.model_validate(value)
 
 
 def env_configs() -> list[type[EnvSettings]]:
