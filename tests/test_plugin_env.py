@@ -120,14 +120,16 @@ def test_a_plugin_grounder_and_a_plugin_agent_play_the_plugin_env(
     with OpenAICompatServer(responder=boxworld_policy, model="bw") as server:
         url = ["--base-url", server.base_url, "-q", "--limit", "1"]
         done = harecap_with_plugin(
-            "run", CONFIG, "-o", grounded, *url, "--set", "grounder.kind=shelf"
-        )
+            "run", CONFIG, "-o", grounded, *url,
+            "--set", "grounder.kind=shelf", "--set", "env.shelves=4",
+        )  # fmt: skip
         assert done.returncode == 0, done.stderr
         done = harecap_with_plugin("run", CONFIG, "-o", walked, *url, "--set", "agent.kind=walker")
         assert done.returncode == 0, done.stderr
     (episode,) = read_episodes([grounded])
     assert episode.success
     assert episode.start.method == "recap"
+    assert "shelf1, shelf2, shelf3, shelf4." in episode.of_kind(Action)[0].observation
     fired = [(a.node_task, a.action) for a in episode.of_kind(Action) if a.source == "rule"]
     assert fired == [("get key1", "take key1 from shelf2")]
     (episode,) = read_episodes([walked])
@@ -148,4 +150,7 @@ def test_plugin_kinds_are_listed_and_the_sim_refuses_an_env_it_does_not_know(
     sim = harecap_with_plugin("run", CONFIG, "--model", "sim", "-o", tmp_path / "b")
     assert sim.returncode == 2
     assert "does not know env.kind 'boxworld'" in " ".join(sim.stderr.split())
-    assert "Traceback" not in unknown.stderr + sim.stderr
+    typo = harecap_with_plugin("run", CONFIG, "--set", "env.shelvez=4", "-o", tmp_path / "c")
+    assert typo.returncode == 2
+    assert "did you mean env.shelves?" in " ".join(typo.stderr.split())
+    assert "Traceback" not in unknown.stderr + sim.stderr + typo.stderr

@@ -16,6 +16,7 @@ from pydantic import BaseModel
 
 from harecap.agents.context import TokenCounter
 from harecap.core import Agent, ChatModel, Grounder, Message, Planner
+from harecap.errors import ConfigError
 from harecap.registry import Registry
 from harecap.trajectory import Recorder
 
@@ -72,6 +73,17 @@ class AgentEntry:
 
 AGENTS: Registry[AgentEntry] = Registry("agent", "harecap.agents", AgentEntry)
 """Every agent kind: harecap's own and those of the ``harecap.agents`` entry points."""
+
+
+def agent_configs() -> list[type[BaseModel]]:
+    """The config model of every known agent (a plugin that fails to load is left out)."""
+    models = []
+    for kind in AGENTS.names():
+        try:
+            models.append(AGENTS.get(kind).config)
+        except ConfigError:
+            continue
+    return models
 
 
 def agent_config(value: Any) -> AgentSettings:

@@ -18,6 +18,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
+from harecap.agents.registry import AgentSettings, agent_configs
 from harecap.config import RunConfig, apply_overrides
 from harecap.envs import EnvSettings, env_configs
 from harecap.errors import ConfigError, validation_summary
@@ -162,5 +163,7 @@ def _members(annotation: Any) -> list[Any]:
     if origin is typing.Union or origin is types.UnionType:
         return [m for arg in typing.get_args(annotation) for m in _members(arg)]
     if annotation is EnvSettings:  # validated by the config model its kind registers
-        return list(env_configs())
+        return env_configs()
+    if annotation is AgentSettings:  # likewise
+        return agent_configs()
     return [annotation]
