@@ -8,10 +8,13 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PlainValidator, SerializeAsAny, model_validator
 
-PackName = Literal["robotouille_sync", "robotouille_async", "alfworld"]
-"""The prompt packs: one per environment (Robotouille has a synchronous and an asynchronous one)."""
+from harecap.agents.registry import AgentSettings, agent_config
+
+PackName = str
+"""A prompt pack's name in ``harecap.agents.prompts.PACKS``: harecap's are ``robotouille_sync``,
+``robotouille_async`` and ``alfworld``; plugins add their own."""
 
 RootFail = Literal["target_root", "finish"]
 """What a failed grounding at the root does: address the FAIL prompt to the root itself (the
@@ -135,5 +138,6 @@ class CotConfig(_FlatConfig):
     """Discriminator of :data:`AgentConfig`."""
 
 
-AgentConfig = Annotated[RecapConfig | ReactConfig | CotConfig, Field(discriminator="kind")]
-"""Any agent's config, told apart by ``kind``."""
+AgentConfig = SerializeAsAny[Annotated[AgentSettings, PlainValidator(agent_config)]]
+"""Any agent's config, validated by the model its ``kind`` registers in
+:data:`harecap.agents.registry.AGENTS`."""

@@ -3,7 +3,9 @@
 A pack is one environment's wording (Robotouille synchronous, Robotouille asynchronous, ALFWorld).
 Templates live in ``templates/`` (package data): ``<env>/`` holds what differs per environment,
 ``common/`` what every pack shares. Rendering is pure: a :class:`Prompt` value in, text out.
-Undefined template variables are errors (``StrictUndefined``).
+Undefined template variables are errors (``StrictUndefined``). Packs are entries of
+:data:`PACKS`; another distribution adds one through the ``harecap.packs`` entry point group,
+with its own templates (``PackInfo.templates``) and demo (``PackInfo.demo``).
 """
 
 from __future__ import annotations
@@ -18,13 +20,12 @@ import jinja2
 from harecap.agents.config import PackName
 from harecap.core import EnvName, Message, Observation
 from harecap.errors import ConfigError
+from harecap.registry import Registry
 
 PromptKind = Literal[
     "init", "down", "leaf_up", "leaf_judge_done", "nonleaf_up", "nonleaf_judge_done", "fail"
 ]
 """The ReCAP prompts that ask the model for a plan (``retry`` re-sends one of them)."""
-
-PACK_NAMES: tuple[PackName, ...] = ("robotouille_sync", "robotouille_async", "alfworld")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -56,6 +57,12 @@ class PackInfo:
     env: EnvName
     directory: str
     """The template folder with this pack's own templates."""
+    templates: str = "harecap.agents"
+    """The package whose ``templates/`` folder holds ``directory`` (a plugin's own package);
+    what the pack does not write itself comes from harecap's ``common/`` templates."""
+    demo: str = ""
+    """A plugin pack's one-shot demo: ``package:file.json`` in harecap's demo file format
+    (``harecap.demos``); empty: harecap's own demos."""
     asynchronous: bool = False
     rule_reminder: bool = False
     """The pack has a rule reminder (the original Robotouille agent; ALFWorld's has none)."""
@@ -81,7 +88,8 @@ class PackInfo:
         at the period that ends the task; without a match the goal stands, its period dropped.
 
         >>> start = Observation(text="A room. Your task is to: put a mug in desk.")
-        >>> PACKS["alfworld"].root_task("g", start), PACKS["robotouille_sync"].root_task("g", start)
+        >>> alfworld, sync = PACKS.get("alfworld"), PACKS.get("robotouille_sync")
+        >>> alfworld.root_task("g", start), sync.root_task("g", start)
         ('put a mug in desk', 'g')
         """
         if self.root_task_pattern is None:
@@ -90,8 +98,8 @@ class PackInfo:
         return found.group(1).strip() if found else goal.strip().removesuffix(".")
 
 
-PACKS: dict[PackName, PackInfo] = {
-    "robotouille_sync": PackInfo(
+_BUILTIN_PACKS = (
+    PackInfo(
         name="robotouille_sync",
         env="robotouille",
         directory="robotouille",
@@ -99,7 +107,7 @@ PACKS: dict[PackName, PackInfo] = {
         substring_driver=True,
         server_trim_drops_init=True,
     ),
-    "robotouille_async": PackInfo(
+    PackInfo(
         name="robotouille_async",
         env="robotouille",
         directory="robotouille",
@@ -108,7 +116,7 @@ PACKS: dict[PackName, PackInfo] = {
         substring_driver=True,
         server_trim_drops_init=True,
     ),
-    "alfworld": PackInfo(
+    PackInfo(
         name="alfworld",
         env="alfworld",
         directory="alfworld",
@@ -117,22 +125,33 @@ PACKS: dict[PackName, PackInfo] = {
         root_task_pattern=r"Your\stask\sis\sto:\s*([a-zA-Z\s]+)",
         parent_name="the previous stage",
     ),
-}
+)
+
+PACKS: Registry[PackInfo] = Registry("prompt pack", "harecap.packs", PackInfo)
+"""Every prompt pack, by name: harecap's own and those of the ``harecap.packs`` entry points."""
+for _pack in _BUILTIN_PACKS:
+    PACKS.add(_pack.name, _pack)
+
+PACK_NAMES: tuple[PackName, ...] = tuple(p.name for p in _BUILTIN_PACKS)
+"""harecap's own packs."""
 
 
 def root_task(goal: str, observation: Observation, env: EnvName) -> str:
-    """The root task ReCAP states in ``env`` (:meth:`PackInfo.root_task` of its packs).
+    """The root task ReCAP states in one of harecap's own envs (:meth:`PackInfo.root_task`).
 
     >>> root_task("g", Observation(text="Your task is to: heat an egg."), "alfworld")
     'heat an egg'
     """
-    info = next(p for p in PACKS.values() if p.env == env)
+    info = next(p for p in _BUILTIN_PACKS if p.env == env)
     return info.root_task(goal, observation)
 
 
-def _environment() -> jinja2.Environment:
+def _environment(templates: str) -> jinja2.Environment:
+    loader: jinja2.BaseLoader = jinja2.PackageLoader("harecap.agents", "templates")
+    if templates != "harecap.agents":
+        loader = jinja2.ChoiceLoader([jinja2.PackageLoader(templates, "templates"), loader])
     return jinja2.Environment(
-        loader=jinja2.PackageLoader("harecap.agents", "templates"),
+        loader=loader,
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
@@ -157,10 +176,8 @@ class PromptPack:
     """
 
     def __init__(self, name: PackName, *, extra_rules: bool = False) -> None:
-        if name not in PACKS:
-            raise ConfigError(f"unknown prompt pack {name!r}; choose one of {list(PACKS)}")
-        self.info = PACKS[name]
-        self._env = _environment()
+        self.info = PACKS.get(name)
+        self._env = _environment(self.info.templates)
         self._env.globals.update(
             asynchronous=self.info.asynchronous,
             parent_name=self.info.parent_name,

@@ -1,14 +1,20 @@
-"""The grounder setting of a run, and the factory that builds the grounder from it."""
+"""The grounder setting of a run, and the factory that builds the grounder from it.
+
+Grounder kinds are entries of :data:`GROUNDERS`; another distribution adds one through the
+``harecap.grounders`` entry point group (a :class:`GrounderEntry`).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from harecap.core import Grounder, IdSyntax, Planner
 from harecap.errors import ConfigError
+from harecap.registry import Registry
 from harecap.rules.certify import CertifyPool
 from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
 from harecap.rules.ground import RuleGrounder
@@ -16,18 +22,11 @@ from harecap.rules.library import RuleLibrary, load_library
 from harecap.rules.plans import PlanGrounder
 from harecap.rules.settings import Certification, GroundingSettings
 
-GrounderKind = Literal["none", "exact", "rules", "exact+rules"]
-"""``none``: every leaf calls the model (ReCAP on ALFWorld). ``exact``: ReCAP's exact-name shortcut
-(ReCAP on Robotouille). ``rules``: the rule grounder alone (HaReCAP on ALFWorld). ``exact+rules``:
-the shortcut, then the rule grounder (HaReCAP on Robotouille)."""
-
-_USES: dict[str, tuple[bool, bool]] = {
-    "none": (False, False),
-    "exact": (True, False),
-    "rules": (False, True),
-    "exact+rules": (True, True),
-}
-"""What each kind uses: (the exact-name shortcut, a rule library)."""
+GrounderKind = str
+"""A name in :data:`GROUNDERS`. harecap's: ``none``: every leaf calls the model (ReCAP on
+ALFWorld). ``exact``: ReCAP's exact-name shortcut (ReCAP on Robotouille). ``rules``: the rule
+grounder alone (HaReCAP on ALFWorld). ``exact+rules``: the shortcut, then the rule grounder
+(HaReCAP on Robotouille)."""
 
 
 def kind_uses_library(kind: object) -> bool:
@@ -36,7 +35,7 @@ def kind_uses_library(kind: object) -> bool:
     >>> kind_uses_library("exact+rules"), kind_uses_library("exact"), kind_uses_library(None)
     (True, False, False)
     """
-    return isinstance(kind, str) and _USES.get(kind, (False, False))[1]
+    return isinstance(kind, str) and kind in GROUNDERS and GROUNDERS.get(kind).uses_library
 
 
 class CertifyConfig(BaseModel):
@@ -92,6 +91,13 @@ class GrounderConfig(BaseModel):
     """Reuse the library's learned decompositions at new non-leaf nodes instead of their DOWN
     calls (plan reflexes, beyond the paper; off by default). Needs a rules kind."""
 
+    @field_validator("kind")
+    @classmethod
+    def _known_kind(cls, kind: str) -> str:
+        if kind not in GROUNDERS:
+            raise ValueError(f"unknown grounder {kind!r}; known: {', '.join(GROUNDERS.names())}")
+        return kind
+
     @property
     def settings(self) -> GroundingSettings:
         """The rule grounder's settings, as one value.
@@ -116,12 +122,12 @@ class GrounderConfig(BaseModel):
     @property
     def uses_exact(self) -> bool:
         """The exact-name shortcut answers first (``exact``, ``exact+rules``)."""
-        return _USES[self.kind][0]
+        return GROUNDERS.get(self.kind).uses_exact
 
     @property
     def uses_library(self) -> bool:
         """A rule library grounds the leaves the shortcut leaves (``rules``, ``exact+rules``)."""
-        return _USES[self.kind][1]
+        return GROUNDERS.get(self.kind).uses_library
 
     @model_validator(mode="after")
     def _library_when_needed(self) -> GrounderConfig:
@@ -149,11 +155,48 @@ def make_grounder(
     Raises:
         ConfigError: the library is missing or invalid, or was learned for another id syntax.
     """
-    if not config.uses_library:
-        return ExactGrounder() if config.uses_exact else NoGrounder()
-    library = _library(config, base_dir, env)
-    rules = RuleGrounder(library, ids, config.settings)
-    return ChainGrounder([ExactGrounder(), rules]) if config.uses_exact else rules
+    entry = GROUNDERS.get(config.kind)
+    library = _library(config, base_dir, env) if entry.uses_library else None
+    return entry.build(config, ids, library)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class GrounderEntry:
+    """One grounder kind of :data:`GROUNDERS`."""
+
+    build: Callable[[GrounderConfig, IdSyntax, RuleLibrary | None], Grounder]
+    """The grounder from the run's grounder config, the env's id syntax and (when
+    ``uses_library``) the rule library, already loaded and checked against the env."""
+    uses_library: bool = False
+    """The kind needs ``grounder.library``; a run with it is HaReCAP (``method: harecap``)."""
+    uses_exact: bool = False
+    """The exact-name shortcut answers first (ReCAP's own grounding of leaves)."""
+
+
+GROUNDERS: Registry[GrounderEntry] = Registry("grounder", "harecap.grounders", GrounderEntry)
+"""Every grounder kind: harecap's own and those of the ``harecap.grounders`` entry points."""
+
+
+def _rule_grounder(config: GrounderConfig, ids: IdSyntax, library: RuleLibrary | None) -> Grounder:
+    if library is None:
+        raise ConfigError(f"grounder kind {config.kind!r} needs a library file (library: ...)")
+    return RuleGrounder(library, ids, config.settings)
+
+
+def _exact_then_rules(
+    config: GrounderConfig, ids: IdSyntax, library: RuleLibrary | None
+) -> Grounder:
+    return ChainGrounder([ExactGrounder(), _rule_grounder(config, ids, library)])
+
+
+GROUNDERS.add("none", GrounderEntry(build=lambda config, ids, library: NoGrounder()))
+GROUNDERS.add(
+    "exact", GrounderEntry(build=lambda config, ids, library: ExactGrounder(), uses_exact=True)
+)
+GROUNDERS.add("rules", GrounderEntry(build=_rule_grounder, uses_library=True))
+GROUNDERS.add(
+    "exact+rules", GrounderEntry(build=_exact_then_rules, uses_library=True, uses_exact=True)
+)
 
 
 def make_planner(
