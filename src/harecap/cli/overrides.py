@@ -19,9 +19,10 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from harecap.agents.registry import AgentSettings, agent_configs
-from harecap.config import RunConfig, apply_overrides
+from harecap.config import RunConfig
 from harecap.envs import EnvSettings, env_configs
 from harecap.errors import ConfigError, validation_summary
+from harecap.merge import apply_overrides
 
 FLAG_KEYS: Mapping[str, str] = {
     "model.base_url": "--base-url",

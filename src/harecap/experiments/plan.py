@@ -28,8 +28,8 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from harecap.config import apply_overrides, recursive_merge
 from harecap.errors import ConfigError
+from harecap.merge import apply_overrides, recursive_merge
 from harecap.rules.certify import CertifyPool
 
 SourceKind = Literal["in_sample", "heldout", "seeds", "train", "file"]

@@ -17,18 +17,12 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from harecap.config import (
-    RunConfig,
-    apply_overrides,
-    config_from_data,
-    config_hash,
-    load_config,
-    recursive_merge,
-)
+from harecap.config import RunConfig, config_from_data, config_hash, load_config
 from harecap.experiments.experiment import Experiment, Players, plan_steps, run_experiment
 from harecap.experiments.folder import FolderReport, write_folder_report
 from harecap.experiments.plan import ExperimentPlan
 from harecap.experiments.stages import BASELINE, Calibrate, Learn, Play
+from harecap.merge import apply_overrides, recursive_merge
 from harecap.report.billing import parse_prices
 from harecap.runs.layout import RunDir
 from harecap.runs.progress import Progress
