@@ -20,11 +20,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from harecap.core import IdSyntax
-from harecap.rules.audit import wilson_interval
 from harecap.rules.library import RuleLibrary
 from harecap.rules.plan_audit import PlanAuditReport, audit_plans
 from harecap.rules.plans import episode_down_examples, learn_plans
 from harecap.rules.settings import LearningSettings
+from harecap.stats import wilson_interval
 from harecap.trajectory import Episode, read_episodes
 
 TYPED = [True]

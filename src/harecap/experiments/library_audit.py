@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from harecap import rules
 from harecap.escape import markdown_text
 from harecap.experiments.experiment import Experiment
-from harecap.rules.audit import wilson_interval
+from harecap.stats import wilson_interval
 from harecap.trajectory import read_episodes
 
 

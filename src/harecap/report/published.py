@@ -28,6 +28,7 @@ from harecap.report.metrics import (
     standard_error,
 )
 from harecap.report.tables import Cell, Column, Table
+from harecap.stats import wilson_interval
 
 PAPER_MODELS = ("qwen3.5-27b", "qwen3.5-9b", "gemma4-26b")
 """The models of the paper's tables, by their key in ``published.json``."""
@@ -239,13 +240,9 @@ def _reduction(
     )
 
 
-def _wilson(successes: int, n: int, z: float = 1.96) -> Ours:
-    if n == 0:
-        return None, None
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * ((p * (1 - p) / n + z * z / (4 * n * n)) ** 0.5) / (1 + z * z / n)
-    return p, Interval(max(0.0, centre - half), min(1.0, centre + half))
+def _wilson(successes: int, n: int) -> Ours:
+    found = wilson_interval(successes, n, z=1.96)
+    return (None, None) if found is None else (successes / n, Interval(*found))
 
 
 def _mean_interval(values: Sequence[float]) -> Ours:

@@ -18,7 +18,6 @@ from harecap.rules.audit import (
     AuditReport,
     RuleContribution,
     audit_library,
-    wilson_interval,
 )
 from harecap.rules.canonical import Canonical, IdMatcher, canonical_leaf_text, ids
 from harecap.rules.exact import ChainGrounder, ExactGrounder, NoGrounder
@@ -48,6 +47,7 @@ from harecap.rules.settings import (
     GroundingSettings,
     LearningSettings,
 )
+from harecap.stats import wilson_interval
 
 __all__ = [
     "DEFAULT_SOURCES",

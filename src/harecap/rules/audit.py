@@ -9,7 +9,6 @@ Coverage (the firing rate) is fired / leaf calls; precision is agreeing firings 
 
 from __future__ import annotations
 
-import math
 import re
 from collections import Counter
 from collections.abc import Iterable, Mapping
@@ -21,29 +20,10 @@ from harecap.errors import ConfigError
 from harecap.rules.ground import RuleGrounder
 from harecap.rules.library import RuleLibrary
 from harecap.rules.settings import DEFAULT_SETTINGS, GroundingSettings
+from harecap.stats import wilson_interval
 from harecap.trajectory import Action, Episode, GroundFire, LLMCall, NodePush, ShadowCheck
 
-_Z95 = 1.959963984540054
 _COPY_SUFFIX = re.compile(r"@\d+$")
-
-
-def wilson_interval(successes: int, trials: int, *, z: float = _Z95) -> tuple[float, float] | None:
-    """The Wilson score interval of a binomial proportion (95% by default); ``None`` if no trials.
-
-    >>> [round(x, 4) for x in wilson_interval(9, 10)]
-    [0.5958, 0.9821]
-    >>> wilson_interval(0, 0) is None
-    True
-    """
-    if trials <= 0:
-        return None
-    p = successes / trials
-    denominator = 1 + z * z / trials
-    center = (p + z * z / (2 * trials)) / denominator
-    half = z / denominator * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials))
-    low = 0.0 if successes <= 0 else max(0.0, center - half)
-    high = 1.0 if successes >= trials else min(1.0, center + half)
-    return low, high
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

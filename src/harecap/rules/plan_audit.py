@@ -17,10 +17,10 @@ from typing import Any
 
 from harecap.core import IdSyntax, PlanDecision
 from harecap.errors import ConfigError
-from harecap.rules.audit import wilson_interval
 from harecap.rules.canonical import IdMatcher
 from harecap.rules.library import RuleLibrary
 from harecap.rules.plans import DownExample, PlanGrounder, down_examples
+from harecap.stats import wilson_interval
 from harecap.trajectory import Episode, PlanReflex
 
 _COPY_SUFFIX = re.compile(r"@\d+$")
