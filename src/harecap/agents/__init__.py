@@ -14,7 +14,7 @@ from harecap.agents.context import TokenCounter
 from harecap.agents.cot import CotAgent
 from harecap.agents.react import ReactAgent
 from harecap.agents.recap import RecapAgent
-from harecap.agents.registry import AGENTS, AgentEntry
+from harecap.agents.registry import AGENTS, AgentEntry, EpisodeParts
 from harecap.core import Agent, ChatModel, Grounder, Message, Planner
 from harecap.trajectory import Recorder
 
@@ -24,6 +24,7 @@ __all__ = [
     "AgentEntry",
     "CotAgent",
     "CotConfig",
+    "EpisodeParts",
     "ReactAgent",
     "ReactConfig",
     "RecapAgent",
@@ -49,66 +50,36 @@ def make_agent(
     ``demo`` is the one-shot conversation in the agent's own format: see
     :func:`harecap.demos.load_demo` (``agent="recap"`` for ReCAP, ``"react"`` for the others).
     """
-    return AGENTS.get(config.kind).make(
-        config,
-        model,
-        grounder,
-        recorder=recorder,
-        demo=demo,
-        count_tokens=count_tokens,
-        episode_id=episode_id,
-        sample_index=sample_index,
-        planner=planner,
-    )
+    parts = EpisodeParts(model=model, grounder=grounder, recorder=recorder, demo=demo,
+                         count_tokens=count_tokens, episode_id=episode_id,
+                         sample_index=sample_index, planner=planner)  # fmt: skip
+    return AGENTS.get(config.kind).make(config, parts)
 
 
-def _recap(
-    config: RecapConfig,
-    model: ChatModel,
-    grounder: Grounder,
-    *,
-    recorder: Recorder,
-    demo: Sequence[Message] | None,
-    count_tokens: TokenCounter | None,
-    episode_id: str,
-    sample_index: int,
-    planner: Planner | None,
-) -> Agent:
+def _recap(config: RecapConfig, parts: EpisodeParts) -> Agent:
     return RecapAgent(
-        model,
-        grounder,
-        planner=planner,
+        parts.model,
+        parts.grounder,
+        planner=parts.planner,
         config=config,
-        recorder=recorder,
-        demo=demo,
-        count_tokens=count_tokens,
-        episode_id=episode_id,
-        sample_index=sample_index,
+        recorder=parts.recorder,
+        demo=parts.demo,
+        count_tokens=parts.count_tokens,
+        episode_id=parts.episode_id,
+        sample_index=parts.sample_index,
     )
 
 
-def _flat(
-    config: ReactConfig | CotConfig,
-    model: ChatModel,
-    grounder: Grounder,
-    *,
-    recorder: Recorder,
-    demo: Sequence[Message] | None,
-    count_tokens: TokenCounter | None,
-    episode_id: str,
-    sample_index: int,
-    planner: Planner | None,
-) -> Agent:
-    del grounder, planner  # the flat baselines call the model for every step
+def _flat(config: ReactConfig | CotConfig, parts: EpisodeParts) -> Agent:
     flat = ReactAgent if isinstance(config, ReactConfig) else CotAgent
-    return flat(
-        model,
+    return flat(  # the flat baselines call the model for every step: no grounder, no planner
+        parts.model,
         config=config,
-        recorder=recorder,
-        demo=demo,
-        count_tokens=count_tokens,
-        episode_id=episode_id,
-        sample_index=sample_index,
+        recorder=parts.recorder,
+        demo=parts.demo,
+        count_tokens=parts.count_tokens,
+        episode_id=parts.episode_id,
+        sample_index=parts.sample_index,
     )
 
 

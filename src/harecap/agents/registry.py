@@ -8,7 +8,7 @@ group. The run config's ``agent`` section is validated by the model its ``kind``
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, Protocol, Self, cast
 
@@ -37,22 +37,24 @@ class AgentSettings(Protocol):
     ) -> Self: ...
 
 
-class AgentMaker(Protocol):
-    """Builds one episode's agent (the arguments of :func:`harecap.agents.make_agent`)."""
+@dataclass(frozen=True, slots=True, kw_only=True)
+class EpisodeParts:
+    """What one episode's agent is built with, besides its config (:func:`make_agent`)."""
 
-    def __call__(
-        self,
-        config: Any,
-        model: ChatModel,
-        grounder: Grounder,
-        *,
-        recorder: Recorder,
-        demo: Sequence[Message] | None,
-        count_tokens: TokenCounter | None,
-        episode_id: str,
-        sample_index: int,
-        planner: Planner | None,
-    ) -> Agent: ...
+    model: ChatModel
+    grounder: Grounder
+    recorder: Recorder
+    demo: Sequence[Message] | None
+    """The one-shot conversation in the agent's own format (``None``: no demo)."""
+    count_tokens: TokenCounter | None = None
+    episode_id: str = ""
+    sample_index: int = 0
+    planner: Planner | None = None
+    """Plan reflexes at non-leaf nodes (ReCAP only)."""
+
+
+AgentMaker = Callable[[Any, EpisodeParts], Agent]
+"""Builds one episode's agent from its config and the episode's parts."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -15,15 +15,13 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from harecap.agents import AgentEntry
+from harecap.agents import AgentEntry, EpisodeParts
 from harecap.agents.prompts import PackInfo
 from harecap.core import (
     Act,
     Agent,
-    ChatModel,
     Finish,
     GroundDecision,
-    Grounder,
     IdSyntax,
     Observation,
     ResetResult,
@@ -182,8 +180,8 @@ class WalkerAgent:
         return Act(action=moves[0], source="agent") if moves else Finish(reason="nothing to do")
 
 
-def _walker(config: WalkerConfig, model: ChatModel, grounder: Grounder, **_: Any) -> Agent:
-    del config, model, grounder  # walks without asking
+def _walker(config: WalkerConfig, parts: EpisodeParts) -> Agent:
+    del config, parts  # walks without asking
     return WalkerAgent()
 
 
