@@ -14,10 +14,11 @@ ALLOWED = (
     "harecap.errors",
     "harecap.files",
     "harecap.escape",
+    "harecap.stats",
 )
 
 
-def test_report_imports_only_trajectory_core_errors_files_and_escape() -> None:
+def test_report_imports_only_trajectory_and_the_bottom_layer() -> None:
     package = Path(harecap.report.__file__).parent
     found: list[tuple[str, str]] = []
     for path in sorted(package.glob("*.py")):
