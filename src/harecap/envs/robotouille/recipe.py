@@ -100,10 +100,6 @@ class _Kitchen:
                 return atom[1]
         return None
 
-    @property
-    def sinks(self) -> set[str]:
-        return set(self.stations("issink"))
-
     def busy(self) -> set[str]:
         """Stations holding something whose timer still runs."""
         return {s for obj in self.pending if (s := self.station_of(obj)) is not None}
@@ -142,10 +138,12 @@ class _Kitchen:
         held = self.held()
         if held is None:
             return
-        blocked = self.reserved | self.busy() | set(avoid)
+        in_use = self.busy() | set(avoid)
+        blocked = self.reserved | in_use
+        sinks = set(self.stations("issink"))
         free = [s for s in self.state.table.by_type["station"]
-                if self.has("station_empty", s) and s not in self.busy() | set(avoid)]  # fmt: skip
-        free.sort(key=lambda s: (s in self.reserved, not self.has("istable", s), s in self.sinks))
+                if self.has("station_empty", s) and s not in in_use]  # fmt: skip
+        free.sort(key=lambda s: (s in self.reserved, not self.has("istable", s), s in sinks))
         if free and (free[0] not in self.reserved or self.has("has_container", self.robot, held)):
             self.put(free[0])
             return
@@ -235,7 +233,7 @@ class _Kitchen:
         needs = goal_needs(goal)
         chosen = _choose(self, goal, needs)
         self.reserved = {chosen[v] for v in _table_vars(needs) if v in chosen}
-        pots = [self.start_soup(chosen, m) for m in sorted(needs.meals)]
+        pots = [self.start_soup() for _ in sorted(needs.meals)]
         items = sorted(needs.items.values(), key=lambda n: (not (n.cook or n.fry), n.var))
         for need in items:
             item = chosen.get(need.var)
@@ -255,8 +253,9 @@ class _Kitchen:
             return
         kind = _STATION[how]
         where = self.station_of(item)
-        on_one = where is not None and self.has(kind, where) and self.has("item_on", item, where)
-        if on_one and where is not None and self.has("clear", item):
+        ready = (where is not None and self.has(kind, where) and self.has("item_on", item, where)
+                 and self.has("clear", item))  # fmt: skip
+        if ready and where is not None:
             station = where
         else:
             station = self.free_station(kind)
@@ -273,11 +272,12 @@ class _Kitchen:
         self.do(how, i1=item)
         self.pending[item] = lambda: self.has(*done)
 
-    def start_soup(self, chosen: dict[int, str], meal: int) -> str:
+    def start_soup(self) -> str:
+        """Fill a pot and put it on to boil (a pot with water already in it is used first)."""
         pots = [c for c in self.state.table.by_type.get("container", ()) if self.has("ispot", c)]
         if not pots:
             raise _Stuck("no pot")
-        pot = next((p for p in pots if self.find("in") and self._water(p)), pots[0])
+        pot = next((p for p in pots if self._water(p)), pots[0])
         if self.has("container_empty", pot):
             sink = self.free_station("issink")
             self.take(pot, avoid={sink})
@@ -361,8 +361,7 @@ def _order(need: ItemNeed, *, fryable: bool) -> list[str]:
 
 def _table_vars(needs: GoalNeeds) -> set[int]:
     tables = {n.table for n in needs.items.values() if n.table is not None}
-    tables |= {b.table for b in needs.bowls.values() if b.table is not None}
-    return {t for t in tables if t is not None}
+    return tables | {b.table for b in needs.bowls.values() if b.table is not None}
 
 
 def _layers(dish: list[ItemNeed]) -> list[ItemNeed]:
