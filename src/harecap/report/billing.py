@@ -98,12 +98,8 @@ def billing_table(
     Reductions are paired against the group's baseline on both-success tasks.
     """
     base_of = {id(c.method): c for c in comparisons}
-    metrics: list[Metric] = [
-        tokens,
-        billable_tokens,
-        *([prices.cost] if prices is not None else []),
-    ]
-    rows = tuple(_billing_row(g, base_of.get(id(g)), metrics, ci) for g in groups)
+    cost = prices.cost if prices is not None else None
+    rows = tuple(_billing_row(g, base_of.get(id(g)), cost, ci) for g in groups)
     names = ["Raw token", "Billable token", *(["Cost"] if prices is not None else [])]
     notes = [
         "Billable tokens = uncached prompt tokens + completion tokens, per episode (mean ± SE). "
@@ -137,7 +133,7 @@ def billing_table(
 
 
 def _billing_row(
-    g: Group, comparison: Comparison | None, metrics: Sequence[Metric], ci: ReductionInterval
+    g: Group, comparison: Comparison | None, cost: Metric | None, ci: ReductionInterval
 ) -> tuple[Cell, ...]:
     """One group's row: tokens (and cost) per episode, then each metric's paired reduction."""
     reporting = sum(r.calls_reporting_cache for r in g.rows)
@@ -151,8 +147,10 @@ def _billing_row(
         mean_se([tokens(r) for r in g.rows]),
         mean_se([billable_tokens(r) for r in g.rows]),
     ]
-    if len(metrics) > 2:  # the cost under a price table
-        cells.append(mean_se([1000 * metrics[2](r) for r in g.rows]))
+    metrics: list[Metric] = [tokens, billable_tokens]
+    if cost is not None:
+        cells.append(mean_se([1000 * cost(r) for r in g.rows]))
+        metrics.append(cost)
     pairs = comparison.both_success if comparison is not None else ()
     for metric in metrics:
         if pairs:
