@@ -7,9 +7,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
+from harecap.envs.alfworld.dialect import ALFWORLD_IDS
 from harecap.sim.reading import SeenObservation
 
-_ID = re.compile(r"\b([a-z]+) (\d+)\b")
+_ID = re.compile(ALFWORLD_IDS.pattern)
+"""An ALFWorld id (``countertop 2``): the env's own id syntax."""
 
 
 def class_of(name: str) -> str:
