@@ -63,6 +63,23 @@ def test_a_dry_run_counts_each_stage_s_episodes(
     assert done.out.splitlines()[-1].endswith("(15 episodes in the plan's stages)")
 
 
+def test_a_dry_run_names_the_pooled_runs_a_library_learns_from(
+    data: None, harecap: HarecapCommand, tmp_path: Path
+) -> None:
+    done = harecap("experiment", PLANS / "paper.yaml", "--model", "sim", "--dry-run",
+                   "--limit", "2", "-o", tmp_path)  # fmt: skip
+    assert done.code == 0, done.err
+    learned = {line.split()[1]: line.split(" from ")[1] for line in done.out.splitlines()
+               if line.startswith("learn ")}  # fmt: skip
+    sync, async_ = tmp_path / "robotouille-sync", tmp_path / "robotouille-async"
+    both = f"{sync / 'recap'} + {async_ / 'recap'}"
+    assert learned[str(sync / "rules" / "all.json")] == both
+    assert learned[str(async_ / "rules" / "all.json")] == f"{async_ / 'recap'} + {sync / 'recap'}"
+    assert learned[str(tmp_path / "alfworld" / "rules" / "all.json")] == str(
+        tmp_path / "alfworld" / "recap"
+    )
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [

@@ -174,7 +174,8 @@ def dry_run_lines(plan: ExperimentPlan, baselines: Mapping[str, RunConfig], out:
                     f"play  {folder / step.name}  '{step.label}'  {step.episodes} episodes"
                 )
             elif isinstance(step, Learn):
-                lines.append(f"learn {step.path}  from {folder / step.run}")
+                sources = " + ".join(str(p) for p in (folder / step.run, *step.pool))
+                lines.append(f"learn {step.path}  from {sources}")
             elif isinstance(step, Calibrate):
                 lines.append(f"calibrate {step.target}  from {step.library} on {folder / step.run}")
     lines.append(f"report {out / 'report'}  ({total} episodes in the plan's stages)")
