@@ -81,3 +81,5 @@ def test_model_names_match_the_papers_models() -> None:
     assert paper_model("Qwen3.5-27B") == "qwen3.5-27b"
     assert paper_model("qwen3.5-9b-instruct-awq") == "qwen3.5-9b"
     assert paper_model("Qwen/Qwen3.5-90B") is None
+    assert paper_model("sim:gemma4-26b") == "gemma4-26b"  # a profile fitted to it
+    assert paper_model("sim:default") is None

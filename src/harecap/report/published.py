@@ -74,8 +74,11 @@ def paper_model(name: str) -> str | None:
     ('qwen3.5-27b', 'gemma4-26b')
     >>> paper_model("Qwen/Qwen3.5-2B"), paper_model("sim:default")
     (None, None)
+
+    The simulated LLM with a profile fitted to one of them (``sim:qwen3.5-27b``) matches it too;
+    its rows are labelled simulated.
     """
-    squeezed = _squeeze(name.rsplit("/", 1)[-1])
+    squeezed = _squeeze(name.removeprefix("sim:").rsplit("/", 1)[-1])
     for key in PAPER_MODELS:
         if squeezed.startswith(_squeeze(key)) and not squeezed[len(_squeeze(key)) :][:1].isdigit():
             return key
