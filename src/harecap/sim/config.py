@@ -16,10 +16,24 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harecap.llm.config import TokenizerName
 
-ProfileName = Literal["perfect", "careful", "default", "sloppy"]
-"""The named error profiles, from no mistakes to many."""
+ProfileName = Literal[
+    "perfect", "careful", "default", "sloppy", "qwen3.5-27b", "qwen3.5-9b", "gemma4-26b"
+]
+"""The named error profiles: four from no mistakes to many, and three fitted to the ReCAP rows
+the paper publishes for a model (``benchmarks/fit_sim.py``)."""
 
-PROFILE_NAMES: tuple[ProfileName, ...] = ("perfect", "careful", "default", "sloppy")
+PROFILE_NAMES: tuple[ProfileName, ...] = (
+    "perfect",
+    "careful",
+    "default",
+    "sloppy",
+    "qwen3.5-27b",
+    "qwen3.5-9b",
+    "gemma4-26b",
+)
+
+Benchmark = Literal["robotouille/synchronous", "robotouille/asynchronous", "alfworld"]
+"""What a fitted profile sets its rates for: the benchmark of the episode the sim answers."""
 
 
 class SimRates(BaseModel):
@@ -98,9 +112,11 @@ PROFILES: dict[ProfileName, SimRates] = {
         skill_spread=0.9,
     ),
 }
+PROFILES.update(dict.fromkeys(PROFILE_NAMES[4:], PROFILES["default"]))
 """The error rates of each profile. ``default`` is tuned so that ReCAP solves roughly 70-95 % of
 the episodes of each benchmark; ``perfect`` makes no mistakes (every episode the planner can
-solve is solved)."""
+solve is solved). The fitted profiles start from ``default`` and set their own rates per
+benchmark (:data:`FITTED`)."""
 
 
 class RateOverrides(BaseModel):
@@ -119,6 +135,30 @@ class RateOverrides(BaseModel):
     horizon: int | None = Field(default=None, ge=1)
     exact_leaf: float | None = Field(default=None, ge=0.0, le=1.0)
     idfree_leaf: float | None = Field(default=None, ge=0.0, le=1.0)
+
+
+def scaled_rates(scale: float, **style: float) -> RateOverrides:
+    """The ``default`` error rates times ``scale``, and the style knobs ``style``."""
+    base = PROFILES["default"]
+    scaled = {name: min(1.0, getattr(base, name) * scale) for name in SCALED}
+    return RateOverrides.model_validate({**scaled, **style})
+
+
+SCALED = ("json_error", "ground_inexact", "ground_wrong", "detour", "early_done", "false_finish")
+"""The error rates a fit scales together (``flat_drift`` is left alone: the fit sees ReCAP only)."""
+
+FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
+    "qwen3.5-27b": {
+        "robotouille/synchronous": scaled_rates(2.0),
+    },
+    "qwen3.5-9b": {},
+    "gemma4-26b": {},
+}
+"""The per-benchmark rates of the fitted profiles, as ``benchmarks/fit_sim.py`` found them: the
+scale of the ``default`` error rates and the style knobs that bring the simulated ReCAP to the
+paper's ReCAP rows for that model (docs/sim.md, "Fitted profiles"). The scope model alone does
+not reproduce how much harder one benchmark is than another for a given model, so a fitted
+profile sets its rates per benchmark."""
 
 
 class SimConfig(BaseModel):
@@ -162,7 +202,17 @@ class SimConfig(BaseModel):
         """The model name every completion reports."""
         return f"sim:{self.profile}"
 
-    def effective_rates(self) -> SimRates:
-        """The profile's rates with the overrides applied."""
-        changed = {k: v for k, v in self.rates.model_dump().items() if v is not None}
+    def effective_rates(self, benchmark: Benchmark | None = None) -> SimRates:
+        """The profile's rates (its fitted ones for ``benchmark``) with the overrides applied.
+
+        >>> SimConfig().effective_rates("alfworld") == SimConfig().effective_rates()
+        True
+        """
+        fitted = FITTED.get(self.profile, {}).get(benchmark) if benchmark else None
+        changed = {} if fitted is None else _given(fitted)
+        changed.update(_given(self.rates))
         return PROFILES[self.profile].model_copy(update=changed)
+
+
+def _given(overrides: RateOverrides) -> dict[str, float | int]:
+    return {k: v for k, v in overrides.model_dump().items() if v is not None}

@@ -27,7 +27,7 @@ from harecap.core import CallContext, Completion, Message, Usage
 from harecap.llm.chat_template import Family, render_prompt
 from harecap.llm.tokens import QwenCounter, get_counter
 from harecap.sim.alfworld import Household
-from harecap.sim.config import SimConfig
+from harecap.sim.config import FITTED, Benchmark, SimConfig, SimRates
 from harecap.sim.errors import Dice, make_dice
 from harecap.sim.memo import Memo, digest
 from harecap.sim.prefix import PrefixCache, RecentPrefixes
@@ -47,6 +47,10 @@ NOT_AN_AGENT = (
     "This is harecap's simulated LLM (a stand-in for tests and demos, not a model). It answers "
     "the prompts of harecap's ReCAP, ReAct and CoT agents only."
 )
+_ROBOTOUILLE_BENCHMARKS: dict[str, Benchmark] = {
+    "synchronous": "robotouille/synchronous",
+    "asynchronous": "robotouille/asynchronous",
+}
 _SPECIAL = ("<think>", "</think>", "<tool_response>", "<|im_start|>", "<|im_end|>")
 
 
@@ -66,6 +70,7 @@ class SimModel:
     def __init__(self, config: SimConfig | None = None) -> None:
         self.config = config or SimConfig()
         self.rates = self.config.effective_rates()
+        self._by_benchmark: dict[Benchmark | None, SimRates] = {}
         self.counter: QwenCounter | None = (
             None if self.config.tokenizer == "none" else get_counter(self.config.tokenizer)
         )
@@ -154,7 +159,7 @@ class SimModel:
         if reading.protocol == "unknown" or reading.env is None:
             return NOT_AN_AGENT
         request = digest(self.config.seed, *(f"{m.role}\0{m.content}" for m in messages))
-        dice = make_dice(self.rates, self.config.seed, reading.init_message, request)
+        dice = make_dice(self._rates(reading), self.config.seed, reading.init_message, request)
         if reading.protocol == "recap":
             answer = self._plan(reading, dice)
             if dice.slip("json_error", 1) and not json_mode:
@@ -164,6 +169,19 @@ class SimModel:
         if dice.slip("json_error", 1):
             return malformed_step(step, dice.draw("malformed"))
         return render_step(step)
+
+    def _rates(self, reading: Reading) -> SimRates:
+        """The rates for the request's benchmark: a fitted profile's own, else the profile's."""
+        if not FITTED.get(self.config.profile):
+            return self.rates
+        benchmark: Benchmark | None = "alfworld"
+        if reading.env == "robotouille":
+            problem = self.kitchen.problem_for(reading.goal)
+            split = None if problem is None else problem.name.partition("/")[0]
+            benchmark = _ROBOTOUILLE_BENCHMARKS.get(split or "")
+        if benchmark not in self._by_benchmark:
+            self._by_benchmark[benchmark] = self.config.effective_rates(benchmark)
+        return self._by_benchmark[benchmark]
 
     def _plan(self, reading: Reading, dice: Dice) -> PlanAnswer:
         if reading.env == "robotouille":
