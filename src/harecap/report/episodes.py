@@ -15,7 +15,14 @@ from pathlib import Path
 from typing import Any
 
 from harecap.errors import TrajectoryError
-from harecap.trajectory import Episode, EpisodeCounts, EpisodeStart, FailedCall, totals
+from harecap.trajectory import (
+    Episode,
+    EpisodeCounts,
+    EpisodeStart,
+    FailedCall,
+    local_usage,
+    totals,
+)
 
 METHOD_ORDER: Mapping[str, int] = {"cot": 0, "react": 1, "recap": 2, "harecap": 3}
 """The paper's row order."""
@@ -155,9 +162,7 @@ def episode_row(episode: Episode) -> EpisodeRow:
         completion_tokens=sums.usage.completion_tokens,
         cached_tokens=sums.usage.cached_tokens,
         calls_reporting_cache=sums.calls_reporting_cache,
-        n_local_usage_calls=sums.n_local_usage_calls,
-        local_usage_tokens=sums.local_usage_tokens,
-        n_unmetered_calls=sums.n_unmetered_calls,
+        **local_usage(sums),
         path=episode.path,
     )
 

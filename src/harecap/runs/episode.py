@@ -40,6 +40,7 @@ from harecap.trajectory import (
     Event,
     Recorder,
     Termination,
+    local_usage,
     totals,
 )
 
@@ -205,9 +206,7 @@ def end_event(
         **sums.counts(),
         usage=sums.usage,
         local_prompt_tokens=sums.local_prompt_tokens,
-        n_local_usage_calls=sums.n_local_usage_calls,
-        local_usage_tokens=sums.local_usage_tokens,
-        n_unmetered_calls=sums.n_unmetered_calls,
+        **local_usage(sums),
         llm_latency_s=sums.llm_latency_s,
         wall_s=wall_s,
         error=error,

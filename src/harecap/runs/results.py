@@ -15,6 +15,7 @@ from harecap.trajectory import (
     EpisodeEnd,
     EpisodeStart,
     Termination,
+    local_usage,
 )
 
 ResultStatus = Literal["done", "error", "not_run"]
@@ -103,9 +104,7 @@ class EpisodeResult(EpisodeCounts, _ResultHead):
             cached_tokens=end.usage.cached_tokens,
             reasoning_tokens=end.usage.reasoning_tokens,
             local_prompt_tokens=end.local_prompt_tokens,
-            n_local_usage_calls=end.n_local_usage_calls,
-            local_usage_tokens=end.local_usage_tokens,
-            n_unmetered_calls=end.n_unmetered_calls,
+            **local_usage(end),
             wall_s=end.wall_s,
             episode_file=episode_file,
             error=end.error,

@@ -12,6 +12,7 @@ from harecap.files import append_whole, open_inside
 from harecap.trajectory.events import (
     Action,
     EpisodeCounts,
+    EpisodeEnd,
     Event,
     FailedCall,
     LLMCall,
@@ -40,6 +41,19 @@ class Totals(EpisodeCounts):
     """The prompt plus completion tokens of those calls."""
     n_unmetered_calls: int = 0
     """Calls with no usage at all (no server usage, no local counter): 0 tokens each."""
+
+
+def local_usage(source: Totals | EpisodeEnd) -> dict[str, int]:
+    """The counters of the calls without server usage, by name, to build another holder of them.
+
+    >>> local_usage(totals([]))
+    {'n_local_usage_calls': 0, 'local_usage_tokens': 0, 'n_unmetered_calls': 0}
+    """
+    return {
+        "n_local_usage_calls": source.n_local_usage_calls,
+        "local_usage_tokens": source.local_usage_tokens,
+        "n_unmetered_calls": source.n_unmetered_calls,
+    }
 
 
 def totals(events: Iterable[Event]) -> Totals:
