@@ -17,7 +17,6 @@ and *segments* (consecutive units about the same item); ``phrasing`` words them.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,9 +45,6 @@ from harecap.errors import DataNotFoundError, HarecapError
 from harecap.sim.memo import Memo, digest
 from harecap.sim.planning import plan_state
 from harecap.sim.reading import VALID_ACTIONS, Reading, SeenObservation
-
-ID = re.compile(r"\b([a-z][a-z_]*?)(\d+)\b")
-"""Object ids in Robotouille text (``bread12``)."""
 
 ROBOT = "robot1"
 
