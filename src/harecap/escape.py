@@ -6,7 +6,8 @@ output format has one function here that every writer of that format calls on su
 - :func:`markdown_text` for a Markdown table cell, title or note (no HTML, no links, no table
   breaks);
 - :func:`csv_cell` for a CSV cell that a spreadsheet would otherwise evaluate as a formula;
-- :func:`terminal_text` for a line printed to a terminal (no control sequences).
+- :func:`terminal_text` for a line printed to a terminal (no control sequences), and
+  :func:`terminal_line` for a text the terminal viewer prints within one line.
 """
 
 from __future__ import annotations
@@ -62,7 +63,11 @@ def csv_cell(text: str) -> str:
     return text
 
 
-_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+_CONTROLS = "\x00-\x1f\x7f-\x9f"
+"""C0 and C1 control characters (ESC, CSI, BEL, backspace, line breaks, ...), as a regex range."""
+_CONTROL = re.compile(f"[{_CONTROLS}]")
+_CONTROL_OR_BIDI = re.compile(f"[{_CONTROLS}\u200e\u200f\u202a-\u202e\u2066-\u2069]")
+"""The control characters and the bidirectional marks and overrides."""
 
 
 def terminal_text(text: str) -> str:
@@ -71,7 +76,18 @@ def terminal_text(text: str) -> str:
     ESC (and so every ANSI or OSC sequence), BEL, backspace, carriage return and the C1 controls
     cannot move the cursor, recolour the terminal or rewrite its title.
 
-    >>> terminal_text("cut \x1b[31monion1\x1b[0m\rX")
-    'cut ?[31monion1?[0m?X'
+    >>> terminal_text("cut \x1b[31monion1\x1b[0m\rX\tY")
+    'cut ?[31monion1?[0m?X\tY'
     """
-    return _CONTROL.sub("?", text)
+    return _CONTROL.sub(lambda m: m[0] if m[0] in "\n\t" else "?", text)
+
+
+def terminal_line(text: object) -> str:
+    r"""``text`` within a line of a terminal: no control character, no bidirectional override.
+
+    Line breaks and tabs become spaces; the other control characters are removed.
+
+    >>> terminal_line("put\x1b[2J bread\non table\x07\u202e")
+    'put[2J bread on table'
+    """
+    return _CONTROL_OR_BIDI.sub(lambda m: " " if m[0] in "\n\r\t" else "", str(text))

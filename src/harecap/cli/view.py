@@ -62,13 +62,14 @@ def view(
         harecap view runs/recap-sync runs/harecap-sync -o harecap-out/view
         harecap view --tree runs/harecap-sync/episodes/synchronous__0_cheese_sandwich__42.jsonl
     """
+    from harecap.escape import terminal_line
     from harecap.view.load import read_trace
     from harecap.view.site import build_site
-    from harecap.view.terminal import episode_tree, plain, shown
+    from harecap.view.terminal import episode_tree, shown
 
     if tree is not None:
         if not tree.is_file():
-            raise ConfigError(f"--tree {plain(tree)}: no such episode file")
+            raise ConfigError(f"--tree {terminal_line(tree)}: no such episode file")
         console.print(episode_tree(read_trace(tree)))
         return
     if not runs:
@@ -76,9 +77,8 @@ def view(
     site = build_site(runs, out, report=report)
     for problem in site.problems:
         err_console.print(f"[yellow]warning:[/] {shown(problem)}", highlight=False, soft_wrap=True)
-    typer.echo(
-        f"{site.runs} runs, {site.episodes} episodes, {site.pairs} pairs: {plain(site.index)}"
-    )
+    counts = f"{site.runs} runs, {site.episodes} episodes, {site.pairs} pairs"
+    typer.echo(f"{counts}: {terminal_line(site.index)}")
     if serve:
         _serve(out, port)
 

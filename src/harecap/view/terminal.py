@@ -8,26 +8,13 @@ are removed (no escape sequence from a run reaches the terminal) and rich markup
 
 from __future__ import annotations
 
-import re
-
 from rich.markup import escape
 from rich.text import Text
 from rich.tree import Tree
 
+from harecap.escape import terminal_line
 from harecap.view.episode import PlanNode, plan_tree, summary
 from harecap.view.load import Trace
-
-_CONTROL = re.compile("[\x00-\x1f\x7f-\x9f\u200e\u200f\u202a-\u202e\u2066-\u2069]")
-"""C0 and C1 control characters (ESC, CSI, BEL, newlines, ...) and bidirectional overrides."""
-
-
-def plain(text: object) -> str:
-    r"""``text`` without control characters; line breaks and tabs become spaces.
-
-    >>> plain("put\x1b[2J bread\non table\x07")
-    'put[2J bread on table'
-    """
-    return _CONTROL.sub(lambda m: " " if m.group() in "\n\r\t" else "", str(text))
 
 
 def shown(text: object) -> str:
@@ -36,7 +23,7 @@ def shown(text: object) -> str:
     >>> shown("n[/x]\x1b[31m")
     'n\\[/x][31m'
     """
-    return escape(plain(text))
+    return escape(terminal_line(text))
 
 
 def _grounding(node: PlanNode) -> str:
@@ -97,5 +84,5 @@ def episode_tree(trace: Trace) -> Tree:
         parent = branches.get(node.parent or "", root)
         branches[node.id] = parent.add(Text.from_markup(_label(node)))
     if row["problem"]:
-        root.add(Text(f"problem: {plain(row['problem'])}", style="red"))
+        root.add(Text(f"problem: {terminal_line(row['problem'])}", style="red"))
     return root
