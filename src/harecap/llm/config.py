@@ -21,7 +21,10 @@ TokenizerName = Literal["qwen3.5", "qwen3", "qwen2.5", "none"]
 """Offline tokenizers for local counts (see :mod:`harecap.llm.tokens`); ``none`` turns them off."""
 
 LOCAL_HOSTS = frozenset({"127.0.0.1", "localhost", "::1", "0.0.0.0"})
-"""Hosts for which a missing API key is replaced by ``"EMPTY"`` (local servers need any string)."""
+"""Hosts for which a missing API key is replaced by :data:`NO_KEY` (they need any string)."""
+
+NO_KEY = "EMPTY"
+"""The key sent to a local server when none is set: not a secret."""
 
 _ENV_VAR_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -130,8 +133,17 @@ class ModelConfig(BaseModel):
         return value.rstrip("/")
 
 
+def key_secrets(key: str) -> tuple[str, ...]:
+    """The secrets to redact for ``key``: none for :data:`NO_KEY`.
+
+    >>> key_secrets("EMPTY"), key_secrets("sk-123456")
+    ((), ('sk-123456',))
+    """
+    return (key,) if key != NO_KEY else ()
+
+
 def resolve_api_key(config: ModelConfig) -> str:
-    """The API key for ``config``: from ``$api_key_env``, or ``"EMPTY"`` for a local server.
+    """The API key for ``config``: from ``$api_key_env``, or :data:`NO_KEY` for a local server.
 
     Raises:
         ConfigError: The variable is unset or empty and ``base_url`` is not local.
@@ -141,7 +153,7 @@ def resolve_api_key(config: ModelConfig) -> str:
         return key
     host = urlsplit(config.base_url or "").hostname or ""
     if host in LOCAL_HOSTS:
-        return "EMPTY"
+        return NO_KEY
     raise ConfigError(
         f"model.api_key_env: environment variable {config.api_key_env} is not set; export the API "
         f"key for {config.base_url} in it (or name another variable in model.api_key_env)"

@@ -42,6 +42,7 @@ from harecap.errors import ConfigError, ContextLengthExceeded, LLMError
 from harecap.llm.config import (
     ModelConfig,
     check_consistent,
+    key_secrets,
     resolve_api_key,
     thinking_for_count,
 )
@@ -135,7 +136,7 @@ class OpenAICompatModel:
         self._json_refused = False
         """Set once the server rejected ``response_format``; later requests go without it."""
         api_key = resolve_api_key(config)
-        self._secrets = (api_key,) if api_key != "EMPTY" else ()
+        self._secrets = key_secrets(api_key)
         """Text never kept from a reply (redacted from errors and replies)."""
         self._client = _build_client(config, api_key)
         self._simulated: bool | None = None

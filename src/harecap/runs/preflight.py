@@ -18,7 +18,7 @@ from typing import Any
 
 from harecap.core import Message
 from harecap.errors import ConfigError
-from harecap.llm.config import ModelConfig, resolve_api_key
+from harecap.llm.config import ModelConfig, key_secrets, resolve_api_key
 from harecap.llm.secrets import redact
 from harecap.llm.wire import request_body
 from harecap.runs.results import EpisodeResult
@@ -81,7 +81,7 @@ def check_server(config: ModelConfig) -> None:
     if status in (429, 408) or status >= 500:
         _log.warning("%s answered HTTP %d to a test request; starting anyway", url, status)
         return
-    body = _excerpt(redact(text, [key] if key != "EMPTY" else []))
+    body = _excerpt(redact(text, key_secrets(key)))
     raise ServerCheckError(
         f"{url} rejected a one-token test request for model {config.model!r} (HTTP {status}: "
         f"{body}); check model.extra_body, model.json_mode and the other request "
