@@ -34,7 +34,7 @@ from harecap.report.published import PAPER_MODELS, scoreboard_table
 from harecap.report.risk_curve import RiskCurveView
 from harecap.report.risk_table import with_risk
 from harecap.report.tables import Cell, Table
-from harecap.trajectory import Episode, read_episodes
+from harecap.trajectory import Episode, UsageSources, read_episodes
 
 RiskHook = Callable[[Sequence[Episode]], tuple[Sequence[RiskCurveView], Sequence[str]]]
 """Risk-coverage curves (and notes on runs left out) from a report's episodes."""
@@ -168,24 +168,14 @@ def _with_note(table: Table, note: str) -> Table:
 
 def _usage_notes(group: Group) -> list[str]:
     """Notes on a group's calls whose tokens are not the server's own count."""
-    calls = sum(r.n_calls for r in group.rows)
-    tokens = sum(r.total_tokens for r in group.rows)
-    local_calls = sum(r.n_local_usage_calls for r in group.rows)
-    local_tokens = sum(r.local_usage_tokens for r in group.rows)
-    unmetered = sum(r.n_unmetered_calls for r in group.rows)
+    used = UsageSources.of(group.rows)
+    where = f"'{group.label}' on {group.key.suite}"
     notes = []
-    if local_calls:
-        share = f"{100 * local_tokens / tokens:.1f}%" if tokens else "0%"
-        notes.append(
-            f"'{group.label}' on {group.key.suite}: {local_calls:,} of {calls:,} calls had no "
-            f"usage from the server; their {local_tokens:,} tokens ({share} of the group's "
-            "tokens) are the local tokenizer's count."
-        )
-    if unmetered:
-        notes.append(
-            f"'{group.label}' on {group.key.suite}: {unmetered:,} of {calls:,} calls had no "
-            "usage from the server and no local count; they add 0 tokens."
-        )
+    if used.local_calls:
+        share = f"{100 * used.local_tokens / used.tokens:.1f}%" if used.tokens else "0%"
+        notes.append(f"{where}: " + used.local_clause(f"{share} of the group's tokens") + ".")
+    if used.unmetered:
+        notes.append(f"{where}: {used.unmetered_clause()} and no local count; they add 0 tokens.")
     return notes
 
 

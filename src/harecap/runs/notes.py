@@ -13,6 +13,7 @@ from typing import Any
 
 from harecap.runs.layout import RunDir
 from harecap.runs.results import EpisodeResult
+from harecap.trajectory import UsageSources
 
 
 def fidelity_notes(results: Sequence[EpisodeResult], run_dir: RunDir) -> list[str]:
@@ -43,23 +44,16 @@ def usage_notes(results: Sequence[EpisodeResult]) -> list[str]:
     local token counts: 1 of 4 calls had no usage from the server; their 250 tokens (25.0% of
     1,000) are the local tokenizer's count
     """
-    finished = [r for r in results if r.finished]
-    calls = sum(r.n_calls for r in finished)
-    tokens = sum(r.total_tokens for r in finished)
-    local_calls = sum(r.n_local_usage_calls for r in finished)
-    local_tokens = sum(r.local_usage_tokens for r in finished)
-    unmetered = sum(r.n_unmetered_calls for r in finished)
+    used = UsageSources.of([r for r in results if r.finished])
     lines = []
-    if local_calls:
-        share = f"{100 * local_tokens / tokens:.1f}% of {tokens:,}" if tokens else "of 0"
+    if used.local_calls:
+        tokens = used.tokens
+        share = f"{100 * used.local_tokens / tokens:.1f}% of {tokens:,}" if tokens else "of 0"
+        lines.append(f"local token counts: {used.local_clause(share)}")
+    if used.unmetered:
         lines.append(
-            f"local token counts: {local_calls:,} of {calls:,} calls had no usage from the "
-            f"server; their {local_tokens:,} tokens ({share}) are the local tokenizer's count"
-        )
-    if unmetered:
-        lines.append(
-            f"unmetered calls: {unmetered:,} of {calls:,} calls had no usage from the server "
-            "and no local count (model.tokenizer: none), so they add 0 tokens to the totals"
+            f"unmetered calls: {used.unmetered_clause()} and no local count (model.tokenizer: "
+            "none), so they add 0 tokens to the totals"
         )
     return lines
 

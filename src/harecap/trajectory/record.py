@@ -5,7 +5,9 @@ from __future__ import annotations
 import hashlib
 import os
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 from harecap.core import Message
 from harecap.files import append_whole, open_inside
@@ -54,6 +56,61 @@ def local_usage(source: Totals | EpisodeEnd) -> dict[str, int]:
         "local_usage_tokens": source.local_usage_tokens,
         "n_unmetered_calls": source.n_unmetered_calls,
     }
+
+
+class _UsageCounted(Protocol):
+    @property
+    def n_calls(self) -> int: ...
+    @property
+    def total_tokens(self) -> int: ...
+    @property
+    def n_local_usage_calls(self) -> int: ...
+    @property
+    def local_usage_tokens(self) -> int: ...
+    @property
+    def n_unmetered_calls(self) -> int: ...
+
+
+@dataclass(frozen=True, slots=True)
+class UsageSources:
+    """How many of some episodes' calls and tokens are not the server's own count."""
+
+    calls: int
+    tokens: int
+    local_calls: int
+    local_tokens: int
+    unmetered: int
+
+    @classmethod
+    def of(cls, rows: Sequence[_UsageCounted]) -> UsageSources:
+        """The sums over ``rows`` (results rows or report rows)."""
+        return cls(
+            calls=sum(r.n_calls for r in rows),
+            tokens=sum(r.total_tokens for r in rows),
+            local_calls=sum(r.n_local_usage_calls for r in rows),
+            local_tokens=sum(r.local_usage_tokens for r in rows),
+            unmetered=sum(r.n_unmetered_calls for r in rows),
+        )
+
+    def local_clause(self, share: str) -> str:
+        """What the locally counted calls are; ``share`` says what part of the tokens they are.
+
+        >>> print(UsageSources(4, 1000, 1, 250, 0).local_clause("25%"))
+        1 of 4 calls had no usage from the server; their 250 tokens (25%) are the local
+        tokenizer's count
+        """
+        return (
+            f"{self.local_calls:,} of {self.calls:,} calls had no usage from the server; their "
+            f"{self.local_tokens:,} tokens ({share}) are the local tokenizer's count"
+        )
+
+    def unmetered_clause(self) -> str:
+        """What the unmetered calls are (the caller says what follows for the totals).
+
+        >>> UsageSources(4, 1000, 0, 0, 2).unmetered_clause()
+        '2 of 4 calls had no usage from the server'
+        """
+        return f"{self.unmetered:,} of {self.calls:,} calls had no usage from the server"
 
 
 def totals(events: Iterable[Event]) -> Totals:
