@@ -25,20 +25,21 @@ from harecap.errors import ConfigError, validation_summary
 from harecap.merge import apply_overrides
 
 FLAG_KEYS: Mapping[str, str] = {
-    "model.base_url": "--base-url",
-    "model.model": "--model",
-    "model.cache": "--no-cache",
-    "model.seed": "--sim-seed",
-    "model.profile": "--sim-profile",
-    "suite.limit": "--limit",
-    "suite.tasks": "--tasks",
-    "suite.shard": "--shard",
     "workers": "--workers",
     "executor": "--executor",
     "ray_address": "--ray-address",
+    "suite.limit": "--limit",
+    "suite.tasks": "--tasks",
+    "suite.shard": "--shard",
+    "model.cache": "--no-cache",
+    "model.base_url": "--base-url",
+    "model.model": "--model",
+    "model.seed": "--sim-seed",
+    "model.profile": "--sim-profile",
     "env.data_dir": "--data-dir",
 }
-"""The config key each shorthand flag sets (:class:`harecap.cli.run.Shorthands`)."""
+"""The config key each shorthand flag sets, in the order the flags' updates are built
+(:class:`harecap.cli.run.Shorthands`, whose field for ``--sim-seed`` is ``sim_seed``)."""
 
 
 def reconcile(

@@ -21,7 +21,7 @@ from rich.progress import (
 )
 
 from harecap.cli.common import console, err_console
-from harecap.cli.overrides import reconcile
+from harecap.cli.overrides import FLAG_KEYS, reconcile
 from harecap.config import RunConfig, config_hash, load_config
 from harecap.errors import ConfigError, HarecapError
 from harecap.runs.facts import abstention_line, plan_line, run_facts
@@ -335,25 +335,22 @@ class Shorthands:
                 f"--sim-seed and --sim-profile set the simulated LLM; --model {self.model} is a "
                 "server model: add --model sim to play the simulated LLM"
             )
-        runner = {"workers": self.workers, "executor": self.executor,
-                  "ray_address": self.ray_address}  # fmt: skip
-        updates: dict[str, Any] = {k: v for k, v in runner.items() if v is not None}
-        suite = {k: v for k, v in (("limit", self.limit), ("tasks", self.tasks),
-                                   ("shard", self.shard)) if v is not None}  # fmt: skip
-        if suite:
-            updates["suite"] = suite
-        if model := self._model_updates():
-            updates["model"] = model
-        if self.data_dir is not None:
-            updates["env"] = {"data_dir": str(self.data_dir.resolve())}
+        updates: dict[str, Any] = {}
+        for key, flag in FLAG_KEYS.items():
+            value = self._value(flag.removeprefix("--").replace("-", "_"))
+            if value is not None:
+                section, _, leaf = key.rpartition(".")
+                (updates.setdefault(section, {}) if section else updates)[leaf] = value
         return updates
 
-    def _model_updates(self) -> dict[str, Any]:
-        found: dict[str, Any] = {"cache": False} if self.no_cache else {}
-        named = (("base_url", self.base_url), ("model", self.model), ("seed", self.sim_seed),
-                 ("profile", self.sim_profile))  # fmt: skip
-        found.update({key: value for key, value in named if value is not None})
-        return found
+    def _value(self, field: str) -> Any:
+        """What the flag of ``field`` sets its key to; ``None``: the flag was not given."""
+        value = getattr(self, field)
+        if field == "no_cache":
+            return False if value else None
+        if field == "data_dir" and value is not None:
+            return str(value.resolve())
+        return value
 
 
 def sim_model(seed: int | None, profile: str | None) -> SimConfig:
