@@ -42,13 +42,6 @@ KeepLoc = Annotated[
 ]
 
 
-def register(*, play: typer.Typer, dump: typer.Typer, list_: typer.Typer) -> None:
-    """Add the alfworld commands to the `env` verb groups."""
-    play.command("alfworld")(play_alfworld)
-    dump.command("alfworld")(dump_alfworld)
-    list_.command("alfworld")(list_alfworld)
-
-
 def play_alfworld(
     game: Game,
     data_dir: DataDir = None,

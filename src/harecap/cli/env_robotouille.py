@@ -39,13 +39,6 @@ GoalLine = Annotated[
 ]
 
 
-def register(*, play: typer.Typer, dump: typer.Typer, list_: typer.Typer) -> None:
-    """Add the robotouille commands to the `env` verb groups."""
-    play.command("robotouille")(play_robotouille)
-    dump.command("robotouille")(dump_robotouille)
-    list_.command("robotouille")(list_robotouille)
-
-
 def play_robotouille(
     task: TaskName,
     seed: Seed = 42,
