@@ -16,8 +16,8 @@ names the known kinds, or what failed and in which distribution.
 
 >>> colours = Registry("colour", "harecap.colours", str)
 >>> colours.add("red", "#f00")
->>> colours.get("red"), colours.names()
-('#f00', ('red',))
+>>> colours.get("red"), colours.names(), colours.loadable()
+('#f00', ('red',), ['#f00'])
 >>> colours.get("blue")
 Traceback (most recent call last):
 ...
@@ -74,6 +74,19 @@ class Registry(Generic[T]):
         """Every known kind: harecap's own, then the plugins' (sorted), without loading any."""
         plugins = sorted(set(self._entry_points()) - set(self._builtin))
         return (*self._builtin, *plugins)
+
+    def loadable(self) -> list[T]:
+        """The entry of every known kind, in :meth:`names` order, but plugins that fail to load.
+
+        Those say what failed when a run asks for their kind.
+        """
+        entries = []
+        for name in self.names():
+            try:
+                entries.append(self.get(name))
+            except ConfigError:
+                continue
+        return entries
 
     def __contains__(self, name: object) -> bool:
         return isinstance(name, str) and (name in self._builtin or name in self._entry_points())

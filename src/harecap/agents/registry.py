@@ -16,7 +16,6 @@ from pydantic import BaseModel
 
 from harecap.agents.context import TokenCounter
 from harecap.core import Agent, ChatModel, Grounder, Message, Planner
-from harecap.errors import ConfigError
 from harecap.registry import Registry
 from harecap.trajectory import Recorder
 
@@ -79,13 +78,7 @@ AGENTS: Registry[AgentEntry] = Registry("agent", "harecap.agents", AgentEntry)
 
 def agent_configs() -> list[type[BaseModel]]:
     """The config model of every known agent (a plugin that fails to load is left out)."""
-    models = []
-    for kind in AGENTS.names():
-        try:
-            models.append(AGENTS.get(kind).config)
-        except ConfigError:
-            continue
-    return models
+    return [entry.config for entry in AGENTS.loadable()]
 
 
 def agent_config(value: Any) -> AgentSettings:

@@ -132,13 +132,7 @@ def env_configs() -> list[type[EnvSettings]]:
 
     A plugin that fails to load is left out here; it says what failed when a run uses it.
     """
-    models = []
-    for kind in ENVS.names():
-        try:
-            models.append(ENVS.get(kind).config)
-        except ConfigError:
-            continue
-    return models
+    return [entry.config for entry in ENVS.loadable()]
 
 
 EnvConfig = SerializeAsAny[Annotated[EnvSettings, PlainValidator(env_config)]]
