@@ -90,12 +90,7 @@ def read_game_file(path: Path) -> GameFile:
     """Read and check a ``game.tw-pddl`` file; a broken file is a ConfigError naming it."""
     if not path.is_file():
         raise DataNotFoundError(f"{path}: no such game file")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ConfigError(f"{path}: corrupt game file, not valid JSON ({e})") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: corrupt game file, expected a JSON object")
+    data = _read_json(path, "corrupt game file, not valid JSON", "corrupt game file, expected")
     for key in ("pddl_domain", "grammar", "pddl_problem"):
         if not isinstance(data.get(key), str) or not data[key].strip():
             raise ConfigError(f"{path}: corrupt game file, key {key!r} missing or not a string")
@@ -282,11 +277,14 @@ def _task(folder: Path, *, root: Path | None, suite: str, max_steps: int) -> Tas
     )
 
 
-def _read_json(path: Path) -> dict[str, Any]:
+def _read_json(
+    path: Path, not_json: str = "corrupt JSON", expected: str = "expected"
+) -> dict[str, Any]:
+    """The JSON object in ``path``; the errors start with ``not_json`` or ``expected``."""
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ConfigError(f"{path}: corrupt JSON ({e})") from None
+        raise ConfigError(f"{path}: {not_json} ({e})") from None
     if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a JSON object")
+        raise ConfigError(f"{path}: {expected} a JSON object")
     return data
