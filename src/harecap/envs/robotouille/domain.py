@@ -398,20 +398,33 @@ def _created(spec: EffectSpec) -> Iterator[CreatedObject]:
         yield from _created(sub)
 
 
+def checked_predicate(
+    predicates: Mapping[str, PredicateDef],
+    name: str,
+    n_args: int,
+    where: str,
+    args: str = "parameters",
+) -> PredicateDef:
+    """The predicate ``name``, which a literal at ``where`` gives ``n_args`` ``args``.
+
+    Raises:
+        ConfigError: No such predicate, or it takes another number of arguments.
+    """
+    pdef = predicates.get(name)
+    if pdef is None:
+        raise ConfigError(f"{where}: unknown predicate {name!r}")
+    if len(pdef.param_types) != n_args:
+        raise ConfigError(f"{where}: {name} takes {len(pdef.param_types)} {args}, got {n_args}")
+    return pdef
+
+
 def _lit(
     lit: LiteralJson,
     predicates: Mapping[str, PredicateDef],
     param_table: dict[str, str],
     where: str,
 ) -> Lit:
-    pdef = predicates.get(lit.predicate)
-    if pdef is None:
-        raise ConfigError(f"{where}: unknown predicate {lit.predicate!r}")
-    if len(lit.params) != len(pdef.param_types):
-        raise ConfigError(
-            f"{where}: {lit.predicate} takes {len(pdef.param_types)} parameters, "
-            f"got {len(lit.params)}"
-        )
+    pdef = checked_predicate(predicates, lit.predicate, len(lit.params), where)
     for name, t in zip(lit.params, pdef.param_types, strict=True):
         param_table.setdefault(name, t)
     return Lit(lit.predicate, tuple(lit.params), lit.is_true)

@@ -23,10 +23,9 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
-from harecap.envs.robotouille.domain import Domain
+from harecap.envs.robotouille.domain import Domain, checked_predicate
 from harecap.envs.robotouille.effects import Atom, Entity
 from harecap.envs.robotouille.problem import TYPE_OF_BASE, GoalLiteral
-from harecap.errors import ConfigError
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,14 +64,9 @@ def compile_goal(
         ConfigError: a literal names an unknown predicate or has the wrong arity.
     """
     for i, lit in enumerate(literals):
-        pdef = domain.predicate_by_name.get(lit.predicate)
-        if pdef is None:
-            raise ConfigError(f"goal[{i}]: unknown predicate {lit.predicate!r}")
-        if len(pdef.param_types) != len(lit.args):
-            raise ConfigError(
-                f"goal[{i}]: {lit.predicate} takes {len(pdef.param_types)} arguments, "
-                f"got {len(lit.args)}"
-            )
+        checked_predicate(
+            domain.predicate_by_name, lit.predicate, len(lit.args), f"goal[{i}]", "arguments"
+        )
     ids_of: dict[str, list[int]] = {}
     for lit in literals:
         for arg, ident in zip(lit.args, lit.ids, strict=True):
