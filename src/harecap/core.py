@@ -8,9 +8,10 @@ answers each action with a :class:`StepResult`. Agents talk to a :class:`ChatMod
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, NamedTuple, Protocol
+from typing import Any, Literal, NamedTuple, Protocol, Self
 
 EnvName = str
 """An environment's kind (``robotouille``, ``alfworld``, or one a plugin registers: see
@@ -80,6 +81,20 @@ class TextEnv(Protocol):
     def reset(self, task: Task) -> ResetResult: ...
     def step(self, action: str) -> StepResult: ...
     def close(self) -> None: ...
+
+
+class Closing(ABC):
+    """A part that holds something to release: ``with part:`` calls its ``close()`` at the end."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Release what the part holds (connections, an engine, a port)."""
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 Role = Literal["system", "user", "assistant"]

@@ -34,10 +34,9 @@ import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
-from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
-from harecap.core import CallContext, Completion, Message, Usage, UsageSource
+from harecap.core import CallContext, Closing, Completion, Message, Usage, UsageSource
 from harecap.errors import ConfigError, ContextLengthExceeded, LLMError
 from harecap.llm.config import (
     ModelConfig,
@@ -103,7 +102,7 @@ class _Refused(LLMError):
     """
 
 
-class OpenAICompatModel:
+class OpenAICompatModel(Closing):
     """A :class:`~harecap.core.ChatModel` on an OpenAI-compatible HTTP server.
 
     Args:
@@ -221,17 +220,6 @@ class OpenAICompatModel:
     def close(self) -> None:
         """Close the HTTP connections."""
         self._client.close()
-
-    def __enter__(self) -> OpenAICompatModel:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def _post_with_fallback(self, body: dict[str, Any], budget: _Budget) -> tuple[bytes, bool]:
         """POST ``body``; if the server refuses it and it asks for JSON mode, once more without.

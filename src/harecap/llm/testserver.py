@@ -45,10 +45,9 @@ from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from types import TracebackType
 from typing import Any, cast
 
-from harecap.core import Completion, Message, Role
+from harecap.core import Closing, Completion, Message, Role
 from harecap.errors import ConfigError
 from harecap.llm.chat_template import Family
 from harecap.llm.server_replies import ReasoningField as ReasoningField
@@ -94,7 +93,7 @@ class RecordedRequest:
     """Position among all chat requests (0-based), i.e. which script step answered it."""
 
 
-class OpenAICompatServer:
+class OpenAICompatServer(Closing):
     """An OpenAI-compatible server on a real socket; use it as a context manager.
 
     Args:
@@ -230,14 +229,6 @@ class OpenAICompatServer:
 
     def __enter__(self) -> OpenAICompatServer:
         return self.start()
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # -- called by the handler -------------------------------------------------------------
 

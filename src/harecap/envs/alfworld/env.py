@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
-from harecap.core import Observation, ResetResult, StepResult, Task
+from harecap.core import Closing, Observation, ResetResult, StepResult, Task
 from harecap.envs.alfworld.dialect import (
     DIALECTS,
     NOTHING_HAPPENS,
@@ -23,7 +22,7 @@ from harecap.envs.alfworld.games import game_path, read_game_file
 from harecap.errors import ConfigError, HarecapError
 
 
-class AlfworldEnv:
+class AlfworldEnv(Closing):
     """ALFWorld text games on the real engine, with one command dialect for agents.
 
     ``reset(task)`` loads the task's game (an unchanged game is not loaded again) and returns
@@ -122,17 +121,6 @@ class AlfworldEnv:
             self._engine.close()
         self._engine = None
         self._observation = None
-
-    def __enter__(self) -> AlfworldEnv:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def _observe(self, text: str, admissible: list[str]) -> Observation:
         valid = tuple(to_dialect(c, self.dialect) for c in admissible)

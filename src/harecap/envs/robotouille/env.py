@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from harecap.core import Observation, ResetResult, StepResult, Task
+from harecap.core import Closing, Observation, ResetResult, StepResult, Task
 from harecap.envs.robotouille.datafiles import domain_path, task_path
 from harecap.envs.robotouille.domain import Domain, load_domain
 from harecap.envs.robotouille.instance import Instance, build_instance
@@ -52,7 +52,7 @@ def parse_task_id(task: Task) -> tuple[str, int]:
     return name, seed
 
 
-class RobotouilleEnv:
+class RobotouilleEnv(Closing):
     """The Robotouille text environment, byte-identical to upstream.
 
     ``reset(task)`` builds the instance named by the task (``synchronous/0_cheese_sandwich/42``)
@@ -143,12 +143,6 @@ class RobotouilleEnv:
         self._state = None
         self._instance = None
         self._groundings = []
-
-    def __enter__(self) -> RobotouilleEnv:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     def _set_state(self, state: State) -> None:
         self._state = state
