@@ -91,6 +91,13 @@ class _Kitchen:
         found = self.find("item_at", obj) or self.find("container_at", obj)
         return found[0][2] if found else None
 
+    def located(self, obj: str, name: str) -> str:
+        """The station of ``obj``; the plan is stuck (``{name} is nowhere``) without one."""
+        where = self.station_of(obj)
+        if where is None:
+            raise _Stuck(f"{name} is nowhere")
+        return where
+
     def stations(self, kind: str) -> list[str]:
         return [s for s in self.state.table.by_type["station"] if self.has(kind, s)]
 
@@ -159,9 +166,7 @@ class _Kitchen:
         if self.held() == obj:
             return
         self.wait_for(obj)
-        where = self.station_of(obj)
-        if where is None:
-            raise _Stuck(f"{obj} is nowhere")
+        where = self.located(obj, obj)
         keep_off = {where, *avoid}
         self.park(keep_off)
         if self.has("container_at", obj, where):
@@ -307,10 +312,7 @@ class _Kitchen:
         if bowl is None:
             return
         self.take(pot)
-        where = self.station_of(bowl)
-        if where is None:
-            raise _Stuck("the bowl is nowhere")
-        self.goto(where)
+        self.goto(self.located(bowl, "the bowl"))
         self.do("fill-bowl", c1=bowl, c2=pot)
         self.park()
         table_var = needs.bowls[bowl_var].table if bowl_var in needs.bowls else None
@@ -324,10 +326,7 @@ class _Kitchen:
         if self.has("addedto", item, water):
             return
         self.take(item)
-        where = self.station_of(pot)
-        if where is None:
-            raise _Stuck("the pot is nowhere")
-        self.goto(where)
+        self.goto(self.located(pot, "the pot"))
         self.do("add-to", i1=item, c1=pot)
 
     def build(self, chosen: dict[int, str], needs: GoalNeeds, table_var: int) -> None:
