@@ -9,13 +9,15 @@ skipped call saves less than its raw tokens when the calls that remain share its
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from harecap.errors import ConfigError
 from harecap.report.episodes import Comparison, EpisodeRow, Group, Metric, tokens
+from harecap.report.episodes import billable_tokens as billable_tokens
+from harecap.report.group_tables import GroupValue, per_group_table, reporting_cache
 from harecap.report.metrics import mean_se, paired_reduction
-from harecap.report.paired_tables import ReductionInterval
+from harecap.report.paired_tables import Pairs, ReductionInterval
 from harecap.report.tables import Cell, Column, Table
 
 
@@ -81,11 +83,6 @@ def parse_prices(text: str) -> Prices:
     )
 
 
-def billable_tokens(row: EpisodeRow) -> float:
-    """Uncached prompt tokens plus completion tokens of one episode."""
-    return row.prompt_tokens - (row.cached_tokens or 0) + row.completion_tokens
-
-
 def billing_table(
     groups: Sequence[Group],
     comparisons: Sequence[Comparison],
@@ -98,65 +95,56 @@ def billing_table(
     Reductions are paired against the group's baseline on both-success tasks.
     """
     base_of = {id(c.method): c for c in comparisons}
-    cost = prices.cost if prices is not None else None
-    rows = tuple(_billing_row(g, base_of.get(id(g)), cost, ci) for g in groups)
-    names = ["Raw token", "Billable token", *(["Cost"] if prices is not None else [])]
-    notes = [
+    metrics: list[tuple[str, Metric]] = [("Raw token", tokens), ("Billable token", billable_tokens)]
+    columns: list[tuple[Column, GroupValue]] = [
+        (Column("Episodes", "int"), lambda g: len(g.rows)),
+        (Column("Calls reporting cache"), reporting_cache),
+        (Column("Raw tokens / episode", "int"), _per_episode(tokens)),
+        (Column("Billable tokens / episode", "int"), _per_episode(billable_tokens)),
+    ]
+    if prices is not None:
+        cost = prices.cost
+        columns.append(
+            (Column("Cost / 1k episodes", "num"), _per_episode(lambda r: 1000 * cost(r)))
+        )
+        metrics.append(("Cost", cost))
+    for name, metric in metrics:
+        reduced, interval = _reduction(base_of, metric, ci)
+        columns += [(Column(f"{name} red. (both succ.)", "pct"), reduced),
+                    (Column(f"{name} red. 95% CI", "pct"), interval)]  # fmt: skip
+    notes = (
         "Billable tokens = uncached prompt tokens + completion tokens, per episode (mean ± SE). "
         "Calls that report no cached tokens count as uncached. Reductions are paired, on "
         "tasks both the method and its baseline solve, with 95% bootstrap intervals.",
         f"Cost under the price table: {prices.describe()}."
         if prices is not None
         else "Give --prices input=...,cached=...,output=... to add cost columns.",
-    ]
-    return Table(
-        key="billable",
-        title="Billable tokens and cost",
-        columns=(
-            Column("Model"),
-            Column("Suite"),
-            Column("Method"),
-            Column("Episodes", "int"),
-            Column("Calls reporting cache"),
-            Column("Raw tokens / episode", "int"),
-            Column("Billable tokens / episode", "int"),
-            *((Column("Cost / 1k episodes", "num"),) if prices is not None else ()),
-            *(
-                Column(f"{name} {what}", "pct")
-                for name in names
-                for what in ("red. (both succ.)", "red. 95% CI")
-            ),
-        ),
-        rows=rows,
-        notes=tuple(notes),
     )
+    return per_group_table(
+        key="billable", title="Billable tokens and cost", groups=groups, columns=columns,
+        notes=notes,
+    )  # fmt: skip
 
 
-def _billing_row(
-    g: Group, comparison: Comparison | None, cost: Metric | None, ci: ReductionInterval
-) -> tuple[Cell, ...]:
-    """One group's row: tokens (and cost) per episode, then each metric's paired reduction."""
-    reporting = sum(r.calls_reporting_cache for r in g.rows)
-    calls = sum(r.n_calls for r in g.rows)
-    cells: list[Cell] = [
-        g.model_label,
-        g.key.suite,
-        g.label,
-        len(g.rows),
-        f"{reporting}/{calls}",
-        mean_se([tokens(r) for r in g.rows]),
-        mean_se([billable_tokens(r) for r in g.rows]),
-    ]
-    metrics: list[Metric] = [tokens, billable_tokens]
-    if cost is not None:
-        cells.append(mean_se([1000 * cost(r) for r in g.rows]))
-        metrics.append(cost)
-    pairs = comparison.both_success if comparison is not None else ()
-    for metric in metrics:
-        if pairs:
-            reduced = paired_reduction([metric(b) for b, _ in pairs],
-                                       [metric(m) for _, m in pairs])  # fmt: skip
-            cells += [reduced, ci(pairs, metric)]
-        else:
-            cells += [None, None]
-    return tuple(cells)
+def _per_episode(metric: Metric) -> GroupValue:
+    return lambda g: mean_se([metric(r) for r in g.rows])
+
+
+def _reduction(
+    base_of: Mapping[int, Comparison], metric: Metric, ci: ReductionInterval
+) -> tuple[GroupValue, GroupValue]:
+    """The cells of a metric's paired reduction against the group's baseline, and its interval."""
+
+    def pairs(g: Group) -> Pairs:
+        comparison = base_of.get(id(g))
+        return comparison.both_success if comparison is not None else ()
+
+    def reduced(g: Group) -> Cell:
+        p = pairs(g)
+        return paired_reduction([metric(b) for b, _ in p], [metric(m) for _, m in p]) if p else None
+
+    def interval(g: Group) -> Cell:
+        p = pairs(g)
+        return ci(p, metric) if p else None
+
+    return reduced, interval

@@ -84,6 +84,11 @@ def calls(row: EpisodeRow) -> float:
     return row.n_calls
 
 
+def billable_tokens(row: EpisodeRow) -> float:
+    """Uncached prompt tokens plus completion tokens of one episode (see :mod:`.billing`)."""
+    return row.prompt_tokens - (row.cached_tokens or 0) + row.completion_tokens
+
+
 @dataclass(frozen=True, slots=True, order=True)
 class GroupKey:
     """What identifies a group; sorts in the paper's order within a suite and model."""

@@ -9,8 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Literal
 
-from harecap.report.billing import billable_tokens
-from harecap.report.episodes import Comparison, EpisodeRow, Group
+from harecap.report.episodes import Comparison, EpisodeRow, Group, billable_tokens
 from harecap.report.metrics import mean, paired_reduction, proportion, ratio
 from harecap.report.tables import Cell, Column, Table
 
@@ -122,6 +121,11 @@ PLAN_NOTE = (
 )
 
 
+def reporting_cache(g: Group) -> Cell:
+    """``reporting/calls``: how many of the group's calls reported cached tokens."""
+    return f"{_total(g.rows, 'calls_reporting_cache')}/{_total(g.rows, 'n_calls')}"
+
+
 def per_success_table(groups: Sequence[Group]) -> Table:
     """Tokens and calls spent per solved task, over all episodes (failures included)."""
     return per_group_table(
@@ -168,10 +172,7 @@ def cache_table(groups: Sequence[Group], comparisons: Sequence[Comparison]) -> T
             (Column("Cached", "int"), _cached),
             (Column("Uncached", "int"), _uncached),
             (Column("Cached share", "pct"), _cached_share),
-            (
-                Column("Calls reporting cache"),
-                lambda g: f"{_total(g.rows, 'calls_reporting_cache')}/{_total(g.rows, 'n_calls')}",
-            ),
+            (Column("Calls reporting cache"), reporting_cache),
             (Column("Uncached+completion reduction (both succ.)", "pct"), reduction),
         ),
         notes=(
