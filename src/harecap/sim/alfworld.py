@@ -18,7 +18,6 @@ episode, so the sim does not walk straight to hidden objects.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Callable, Mapping
 from typing import Literal
 
@@ -32,7 +31,7 @@ from harecap.sim.alfworld_goal import (
 from harecap.sim.alfworld_room import class_of, ids_in, room_of
 from harecap.sim.errors import Dice
 from harecap.sim.memo import unit
-from harecap.sim.phrasing import choose, favourite
+from harecap.sim.phrasing import Verbs, choose, favourite
 from harecap.sim.reading import Reading
 from harecap.sim.replies import PlanAnswer, StepAnswer
 
@@ -70,28 +69,24 @@ _LEAF_WORDS: Mapping[str, tuple[str, ...]] = {
     "clean": ("clean the {o} in {r}", "wash {o} in {r}"),
     "use": ("turn on the {o}", "use the {o}", "switch on {o}"),
 }
-_VERBS: tuple[tuple[str, re.Pattern[str]], ...] = tuple(
-    (name, re.compile(pattern))
-    for name, pattern in (
-        ("use", r"\buse\b|\bturn on\b|\bswitch on\b|\bunder\b|\bexamine\b.*\bwith\b"),
-        ("heat", r"\bheat"),
-        ("cool", r"\bcool"),
-        ("clean", r"\bclean|\bwash|\brinse"),
-        ("open", r"\bopen\b"),
-        ("close", r"\bclose\b"),
-        ("take", r"\btake\b|\bpick up\b|\bgrab\b"),
-        ("find", r"\bfind\b|\blook for\b|\bsearch the room\b"),
-        ("put", r"\bput\b|\bplace\b|\bmove\b"),
-        ("go", r"\bgo to\b|\bcheck\b|\bsearch\b|\bhead to\b|\bvisit\b"),
-        ("examine", r"\bexamine\b"),
-    )
+_VERBS = Verbs(
+    ("use", r"\buse\b|\bturn on\b|\bswitch on\b|\bunder\b|\bexamine\b.*\bwith\b"),
+    ("heat", r"\bheat"),
+    ("cool", r"\bcool"),
+    ("clean", r"\bclean|\bwash|\brinse"),
+    ("open", r"\bopen\b"),
+    ("close", r"\bclose\b"),
+    ("take", r"\btake\b|\bpick up\b|\bgrab\b"),
+    ("find", r"\bfind\b|\blook for\b|\bsearch the room\b"),
+    ("put", r"\bput\b|\bplace\b|\bmove\b"),
+    ("go", r"\bgo to\b|\bcheck\b|\bsearch\b|\bhead to\b|\bvisit\b"),
+    ("examine", r"\bexamine\b"),
 )
 
 
 def verb_of(text: str) -> str | None:
     """The verb class of an ALFWorld subtask (``go``, ``take``, ``put``, ``find`` ...)."""
-    lowered = text.lower()
-    return next((name for name, pattern in _VERBS if pattern.search(lowered)), None)
+    return _VERBS.of(text.lower())
 
 
 class Household:

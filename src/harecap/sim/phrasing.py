@@ -18,6 +18,8 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from harecap.envs.robotouille import ROBOTOUILLE_IDS
+
 # -- nouns ---------------------------------------------------------------------------------
 
 NOUNS: Mapping[str, str] = {
@@ -159,27 +161,41 @@ def favourite(options: Sequence[str], draw: random.Random) -> str:
 
 # -- reading subtasks back -----------------------------------------------------------------
 
+
+class Verbs:
+    r"""Verb classes tried in order: a text's verb is the first whose pattern it matches.
+
+    >>> Verbs(("wait", r"\bwait\b"), ("go", r"\bgo\b|\bwait\b")).of("wait here")
+    'wait'
+    """
+
+    def __init__(self, *patterns: tuple[str, str]) -> None:
+        self._patterns = tuple((name, re.compile(pattern)) for name, pattern in patterns)
+
+    def of(self, text: str) -> str | None:
+        """The first verb whose pattern matches somewhere in ``text``; ``None``: none does."""
+        return next((name for name, pattern in self._patterns if pattern.search(text)), None)
+
+
 _SPLIT = re.compile(r",\s*then\s+|\s+and then\s+|\s+then\s+|,\s*and\s+|\s+and\s+|;\s*|,\s+")
-_VERBS: tuple[tuple[str, re.Pattern[str]], ...] = tuple(
-    (name, re.compile(pattern))
-    for name, pattern in (
-        ("wait", r"\bwait\b|\bdo nothing\b"),
-        ("unstack", r"\bunstack\b|\boff\b"),
-        ("fill-bowl", r"\bserve\b|\bfill\b.*(\bsoup\b|\bcontents\b)"),
-        ("fill-pot", r"\bfill\b"),
-        ("boil-water", r"\bboil"),
-        ("add-to", r"\badd\b|\binto\b"),
-        ("stack", r"\bstack|\bon top\b|\bonto\b"),
-        ("cut", r"\bcut\b|\bchop|\bslic"),
-        ("fry", r"\bfry\b|\bfried\b|\bfrying\b"),
-        ("cook", r"\bcook"),
-        ("pick", r"\bpick\b|\bgrab|\btake\b|\bfetch|\blift\b"),
-        ("put", r"\bplace\b|\bput\b|\bset\b|\bbring\b|\bcarry\b|\bdrop\b|\bget\b"),
-        ("move", r"\bgo\b|\bmove\b|\bhead\b|\bwalk"),
-        ("prepare", r"\bprepar|\bready\b|\bmake\b|\bassemble|\bhandle|\bfinish"),
-    )
+_VERBS = Verbs(
+    ("wait", r"\bwait\b|\bdo nothing\b"),
+    ("unstack", r"\bunstack\b|\boff\b"),
+    ("fill-bowl", r"\bserve\b|\bfill\b.*(\bsoup\b|\bcontents\b)"),
+    ("fill-pot", r"\bfill\b"),
+    ("boil-water", r"\bboil"),
+    ("add-to", r"\badd\b|\binto\b"),
+    ("stack", r"\bstack|\bon top\b|\bonto\b"),
+    ("cut", r"\bcut\b|\bchop|\bslic"),
+    ("fry", r"\bfry\b|\bfried\b|\bfrying\b"),
+    ("cook", r"\bcook"),
+    ("pick", r"\bpick\b|\bgrab|\btake\b|\bfetch|\blift\b"),
+    ("put", r"\bplace\b|\bput\b|\bset\b|\bbring\b|\bcarry\b|\bdrop\b|\bget\b"),
+    ("move", r"\bgo\b|\bmove\b|\bhead\b|\bwalk"),
+    ("prepare", r"\bprepar|\bready\b|\bmake\b|\bassemble|\bhandle|\bfinish"),
 )
-_ID = re.compile(r"\b([a-z][a-z_]*?)(\d+)\b")
+_ID = re.compile(ROBOTOUILLE_IDS.pattern)
+"""A Robotouille id (``bread12``): the env's own id syntax."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -219,7 +235,7 @@ def clauses(text: str, type_of: Mapping[str, str]) -> tuple[Clause, ...]:
         if not part:
             continue
         bare = _ID.sub("X", part)
-        verb = next((name for name, pattern in _VERBS if pattern.search(bare)), None)
+        verb = _VERBS.of(bare)
         objects = _objects(part, type_of)
         ids = tuple(o for o in objects if not o.startswith("~") and type_of.get(o) != "player")
         things = [o for o in objects if _kind(o, type_of) in ("item", "container")]
