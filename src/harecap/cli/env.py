@@ -5,6 +5,8 @@ own command to them, so ``harecap env dump robotouille ...`` and ``harecap env d
 take the options that fit their env.
 """
 
+from collections.abc import Callable
+
 import typer
 
 from harecap.cli import env_alfworld, env_robotouille
@@ -27,15 +29,19 @@ app.add_typer(dump_app, name="dump")
 app.add_typer(list_app, name="list")
 
 
+_Command = Callable[..., None]
+
+
 def _add_env_commands() -> None:
     """Each environment's play, dump and list commands, under its name in the verb groups."""
-    for name, commands in (
-        ("robotouille", (env_robotouille.play_robotouille, env_robotouille.dump_robotouille,
-                         env_robotouille.list_robotouille)),
-        ("alfworld", (env_alfworld.play_alfworld, env_alfworld.dump_alfworld,
-                      env_alfworld.list_alfworld)),
-    ):  # fmt: skip
-        for group, command in zip((play_app, dump_app, list_app), commands, strict=True):
+    commands: dict[str, tuple[_Command, _Command, _Command]] = {
+        "robotouille": (env_robotouille.play_robotouille, env_robotouille.dump_robotouille,
+                        env_robotouille.list_robotouille),
+        "alfworld": (env_alfworld.play_alfworld, env_alfworld.dump_alfworld,
+                     env_alfworld.list_alfworld),
+    }  # fmt: skip
+    for name, verbs in commands.items():
+        for group, command in zip((play_app, dump_app, list_app), verbs, strict=True):
             group.command(name)(command)
 
 
