@@ -10,6 +10,7 @@ from harecap.core import Task
 from harecap.envs.alfworld.dialect import Dialect
 from harecap.envs.alfworld.env import AlfworldEnv
 from harecap.envs.alfworld.expert import walkthrough
+from harecap.envs.dump import step_record
 
 
 def dump_episode(
@@ -31,24 +32,10 @@ def dump_episode(
         if actions is None:
             actions = walkthrough(task, data_dir, dialect=dialect, env=env)
         reset = env.reset(task)
-        steps: list[dict[str, Any]] = [
-            {
-                "action": None,
-                "observation": reset.observation.text,
-                "valid_actions": list(reset.observation.valid_actions),
-                "done": bool(reset.info["won"]),
-            }
-        ]
+        steps = [step_record(None, reset.observation, bool(reset.info["won"]))]
         for action in actions:
             if steps[-1]["done"]:
                 break
             result = env.step(action)
-            steps.append(
-                {
-                    "action": action,
-                    "observation": result.observation.text,
-                    "valid_actions": list(result.observation.valid_actions),
-                    "done": result.terminated,
-                }
-            )
+            steps.append(step_record(action, result.observation, result.terminated))
     return {"task": task.id, "seed": task.seed, "effective_seed": task.seed, "steps": steps}

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from harecap.core import Task
+from harecap.envs.dump import step_record
 from harecap.envs.robotouille.env import RobotouilleEnv
 from harecap.errors import ConfigError
 
@@ -30,14 +31,7 @@ def dump_episode(
     env = RobotouilleEnv(data_dir, goal_line=goal_line)
     task = Task(id=f"{task_name}/{seed}", env="robotouille", suite="", goal="", seed=seed)
     reset = env.reset(task)
-    steps: list[dict[str, Any]] = [
-        {
-            "action": None,
-            "observation": reset.observation.text,
-            "valid_actions": list(reset.observation.valid_actions),
-            "done": False,
-        }
-    ]
+    steps = [step_record(None, reset.observation, False)]
     valid = reset.observation.valid_actions
     for i, action in enumerate(actions, 1):
         result = env.step(action)
@@ -47,14 +41,7 @@ def dump_episode(
                 f"action {i} ({action!r}) is not valid in that state; valid were:\n  {listed}"
             )
         valid = result.observation.valid_actions
-        steps.append(
-            {
-                "action": action,
-                "observation": result.observation.text,
-                "valid_actions": list(valid),
-                "done": result.terminated,
-            }
-        )
+        steps.append(step_record(action, result.observation, result.terminated))
     return {
         "task": task_name,
         "seed": seed,
