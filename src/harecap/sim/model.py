@@ -50,6 +50,9 @@ NOT_AN_AGENT = (
 _SPECIAL = ("<think>", "</think>", "<tool_response>", "<|im_start|>", "<|im_end|>")
 
 
+_NO_KITCHEN = "I see no observation of the kitchen yet."
+
+
 class SimModel:
     """harecap's simulated LLM: deterministic, offline, clearly labelled.
 
@@ -166,20 +169,19 @@ class SimModel:
         return render_step(step)
 
     def _plan(self, reading: Reading, dice: Dice) -> PlanAnswer:
-        if reading.env == "robotouille":
-            view = self.kitchen.view(reading)
-            if view is None:
-                return PlanAnswer("I see no observation of the kitchen yet.", ())
-            return Kitchen(reading, view, dice).recap()
-        return Household(reading, dice).recap()
+        player = self._player(reading, dice)
+        return player.recap() if player is not None else PlanAnswer(_NO_KITCHEN, ())
 
     def _step(self, reading: Reading, dice: Dice) -> StepAnswer:
-        if reading.env == "robotouille":
-            view = self.kitchen.view(reading)
-            if view is None:
-                return StepAnswer("I see no observation of the kitchen yet.", "Do nothing")
-            return Kitchen(reading, view, dice).step()
-        return Household(reading, dice).step()
+        player = self._player(reading, dice)
+        return player.step() if player is not None else StepAnswer(_NO_KITCHEN, "Do nothing")
+
+    def _player(self, reading: Reading, dice: Dice) -> Kitchen | Household | None:
+        """The policy that answers ``reading``; ``None``: no kitchen observation is shown yet."""
+        if reading.env != "robotouille":
+            return Household(reading, dice)
+        view = self.kitchen.view(reading)
+        return Kitchen(reading, view, dice) if view is not None else None
 
     # -- usage -------------------------------------------------------------------------
 
