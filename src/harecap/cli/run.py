@@ -27,7 +27,7 @@ from harecap.errors import ConfigError, HarecapError
 from harecap.runs.facts import abstention_line, plan_line, run_facts
 from harecap.runs.layout import RunDir
 from harecap.runs.notes import fidelity_notes
-from harecap.runs.progress import RunTotals, counts_line, resume_line
+from harecap.runs.progress import NoProgress, RunTotals, counts_line, resume_line
 from harecap.runs.results import EpisodeResult
 from harecap.runs.runner import run_suite
 from harecap.sim import PROFILE_NAMES, SimConfig
@@ -421,18 +421,12 @@ def summary(results: list[EpisodeResult], cfg: RunConfig, run_dir: RunDir) -> st
     return "\n".join(lines)
 
 
-class ResumeNote:
+class ResumeNote(NoProgress):
     """No progress bar (``--quiet``): only the line saying what a resumed run found."""
 
     def start(self, totals: RunTotals) -> None:
         if (line := resume_line(totals)) is not None:
             err_console.print(line, markup=False, highlight=False, soft_wrap=True)
-
-    def update(self, totals: RunTotals) -> None:
-        del totals
-
-    def stop(self, totals: RunTotals) -> None:
-        del totals
 
     def close(self) -> None:
         """Nothing to stop."""
