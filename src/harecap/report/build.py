@@ -83,7 +83,7 @@ def build_report(
     tables = _tables(groups, comparisons, resamples=resamples, seed=seed, prices=prices,
                      paper_model=paper_model, view=view)  # fmt: skip
     if simulated:
-        tables = tuple(_with_note(t, SIMULATED_BANNER) for t in tables)
+        tables = tuple(t.with_note(SIMULATED_BANNER) for t in tables)
     notes = _notes(groups, comparisons, seed=seed, resamples=resamples)
     report = Report(
         tables=tables,
@@ -154,16 +154,6 @@ def run_dirs(paths: Sequence[Path]) -> list[Path]:
         else:
             expanded.append(path)
     return expanded
-
-
-def _with_note(table: Table, note: str) -> Table:
-    return Table(
-        key=table.key,
-        title=table.title,
-        columns=table.columns,
-        rows=table.rows,
-        notes=(*table.notes, note),
-    )
 
 
 def _usage_notes(group: Group) -> list[str]:

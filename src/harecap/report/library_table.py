@@ -51,5 +51,5 @@ def with_libraries(report: Report, rows: Sequence[LibraryRow], supports: Sequenc
         return report
     table = library_table(rows, supports)
     if report.simulated:
-        table = dataclasses.replace(table, notes=(*table.notes, SIMULATED_BANNER))
+        table = table.with_note(SIMULATED_BANNER)
     return dataclasses.replace(report, tables=(table, *report.tables))

@@ -73,5 +73,5 @@ def with_risk(report: Report, curves: Sequence[RiskCurveView], notes: Sequence[s
         return report
     table = risk_table(curves)
     if report.simulated:
-        table = dataclasses.replace(table, notes=(*table.notes, SIMULATED_BANNER))
+        table = table.with_note(SIMULATED_BANNER)
     return dataclasses.replace(report, tables=(*report.tables, table), risk=tuple(curves))

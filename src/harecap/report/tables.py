@@ -26,7 +26,7 @@ from __future__ import annotations
 import csv
 import io
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from harecap.escape import csv_cell, markdown_text
@@ -79,6 +79,10 @@ class Table:
                     f"table {self.key!r}: a row has {len(row)} cells for {len(self.columns)} "
                     "columns"
                 )
+
+    def with_note(self, note: str) -> Table:
+        """The same table with ``note`` added after its notes."""
+        return replace(self, notes=(*self.notes, note))
 
     def to_markdown(self) -> str:
         """A Markdown section: a ``###`` title, a pipe table, the notes in italics.
