@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from harecap.agents import RecapAgent, RecapConfig
+from harecap.agents import EpisodeParts, RecapAgent, RecapConfig
 from harecap.agents.config import PackName
 from harecap.core import Message, Task, TextEnv
 from harecap.demos import load_demo
@@ -63,13 +63,15 @@ def play(
     recorder = JsonlRecorder(path)
     try:
         agent = RecapAgent(
-            model,
-            ExactGrounder() if exact else NoGrounder(),
-            config=RecapConfig(prompt_pack=pack),
-            recorder=recorder,
-            demo=load_demo(pack, str(task.meta.get("task_type", ""))),
-            count_tokens=get_counter("qwen3").count_prompt,
-            episode_id=task.id,
+            RecapConfig(prompt_pack=pack),
+            EpisodeParts(
+                model=model,
+                grounder=ExactGrounder() if exact else NoGrounder(),
+                recorder=recorder,
+                demo=load_demo(pack, str(task.meta.get("task_type", ""))),
+                count_tokens=get_counter("qwen3").count_prompt,
+                episode_id=task.id,
+            ),
         )
         run_episode(
             env, agent, task, recorder=recorder, header=RunHeader(method="recap", model="m")

@@ -8,7 +8,7 @@ from typing import Any
 import jinja2
 import pytest
 
-from harecap.agents import RecapAgent, RecapConfig
+from harecap.agents import EpisodeParts, RecapAgent, RecapConfig
 from harecap.agents.prompts import PACK_NAMES, Prompt, PromptPack
 from harecap.core import Message, Observation, Task
 from harecap.llm import ScriptedModel
@@ -36,11 +36,8 @@ def test_robotouille_layout(tiny: Any, drive: Any) -> None:
         ]
     )
     agent = RecapAgent(
-        model,
-        ExactGrounder(),
-        config=RecapConfig(prompt_pack="robotouille_sync"),
-        recorder=Recorder(),
-        demo=DEMO,
+        RecapConfig(prompt_pack="robotouille_sync"),
+        EpisodeParts(model=model, grounder=ExactGrounder(), recorder=Recorder(), demo=DEMO),
     )
     env = tiny(ACTIONS, (PICK, PLACE))
     drive(agent, env)
@@ -81,11 +78,8 @@ def test_alfworld_layout(tiny: Any, drive: Any) -> None:
     env = tiny(("go to desk 1", "take mug 1 from desk 1", "look"), style="alfworld")
     model = ScriptedModel([plan("go to the desk", "take the mug"), plan("go to desk 1"), plan()])
     agent = RecapAgent(
-        model,
-        NoGrounder(),
-        config=RecapConfig(prompt_pack="alfworld"),
-        recorder=Recorder(),
-        demo=DEMO,
+        RecapConfig(prompt_pack="alfworld"),
+        EpisodeParts(model=model, grounder=NoGrounder(), recorder=Recorder(), demo=DEMO),
     )
     drive(agent, env, Task(id="a", env="alfworld", suite="s", goal="put a mug in desk"))
     first = model.calls[0]
@@ -104,11 +98,8 @@ def test_alfworld_layout(tiny: Any, drive: Any) -> None:
 def test_no_demo_means_init_is_pinned_first(tiny: Any, drive: Any) -> None:
     model = ScriptedModel([plan()])
     agent = RecapAgent(
-        model,
-        ExactGrounder(),
-        config=RecapConfig(prompt_pack="robotouille_async"),
-        recorder=Recorder(),
-        demo=None,
+        RecapConfig(prompt_pack="robotouille_async"),
+        EpisodeParts(model=model, grounder=ExactGrounder(), recorder=Recorder(), demo=None),
     )
     drive(agent, tiny(ACTIONS))
     assert len(model.calls[0]) == 1

@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from harecap.agents import RecapAgent, RecapConfig
+from harecap.agents import EpisodeParts, RecapAgent, RecapConfig
 from harecap.agents.config import PackName
 from harecap.core import (
     Act,
@@ -58,14 +58,16 @@ def make(
     model = ScriptedModel(replies)
     recorder = Recorder()
     agent = RecapAgent(
-        model,
-        grounder or ExactGrounder(),
-        config=RecapConfig(prompt_pack=pack, **config),
-        recorder=recorder,
-        demo=demo,
-        count_tokens=count_tokens,
-        episode_id="ep-1",
-        sample_index=2,
+        RecapConfig(prompt_pack=pack, **config),
+        EpisodeParts(
+            model=model,
+            grounder=grounder or ExactGrounder(),
+            recorder=recorder,
+            demo=demo,
+            count_tokens=count_tokens,
+            episode_id="ep-1",
+            sample_index=2,
+        ),
     )
     return agent, model, recorder
 

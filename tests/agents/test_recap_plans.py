@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from harecap.agents import RecapAgent, RecapConfig, make_agent
+from harecap.agents import EpisodeParts, RecapAgent, RecapConfig, make_agent
 from harecap.core import Observation, PlanDecision
 from harecap.errors import HarecapError
 from harecap.llm import ScriptedModel
@@ -60,12 +60,10 @@ def make(
     model = ScriptedModel(replies)
     recorder = Recorder()
     agent = RecapAgent(
-        model,
-        ExactGrounder(),
-        planner=planner,
-        config=RecapConfig(prompt_pack="robotouille_sync", **config),
-        recorder=recorder,
-        demo=None,
+        RecapConfig(prompt_pack="robotouille_sync", **config),
+        EpisodeParts(
+            model=model, grounder=ExactGrounder(), recorder=recorder, demo=None, planner=planner
+        ),
     )
     return agent, model, recorder
 

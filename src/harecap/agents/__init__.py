@@ -56,33 +56,6 @@ def make_agent(
     return AGENTS.get(config.kind).make(config, parts)
 
 
-def _recap(config: RecapConfig, parts: EpisodeParts) -> Agent:
-    return RecapAgent(
-        parts.model,
-        parts.grounder,
-        planner=parts.planner,
-        config=config,
-        recorder=parts.recorder,
-        demo=parts.demo,
-        count_tokens=parts.count_tokens,
-        episode_id=parts.episode_id,
-        sample_index=parts.sample_index,
-    )
-
-
-def _flat(config: ReactConfig | CotConfig, parts: EpisodeParts) -> Agent:
-    flat = ReactAgent if isinstance(config, ReactConfig) else CotAgent
-    return flat(  # the flat baselines call the model for every step: no grounder, no planner
-        parts.model,
-        config=config,
-        recorder=parts.recorder,
-        demo=parts.demo,
-        count_tokens=parts.count_tokens,
-        episode_id=parts.episode_id,
-        sample_index=parts.sample_index,
-    )
-
-
-AGENTS.add("recap", AgentEntry(config=RecapConfig, make=_recap, demo="recap", json_mode=True))
-AGENTS.add("react", AgentEntry(config=ReactConfig, make=_flat))
-AGENTS.add("cot", AgentEntry(config=CotConfig, make=_flat))
+AGENTS.add("recap", AgentEntry(config=RecapConfig, make=RecapAgent, demo="recap", json_mode=True))
+AGENTS.add("react", AgentEntry(config=ReactConfig, make=ReactAgent))
+AGENTS.add("cot", AgentEntry(config=CotConfig, make=CotAgent))

@@ -21,10 +21,11 @@ from harecap.agents.calls import ModelCalls
 from harecap.agents.config import CotConfig, ReactConfig
 from harecap.agents.context import TokenCounter, approx_tokens, fit_tokens
 from harecap.agents.prompts import PromptPack
+from harecap.agents.registry import EpisodeParts
 from harecap.agents.replies import StepReply, parse_step_reply
-from harecap.core import Act, ChatModel, Completion, Finish, Message, Observation, Task
+from harecap.core import Act, Completion, Finish, Message, Observation, Task
 from harecap.errors import InvalidActionError
-from harecap.trajectory import LLMCall, Recorder, WindowTrim
+from harecap.trajectory import LLMCall, WindowTrim
 
 MODEL_FINISHED = "agent_finished"
 """Finish reason: the model answered ``Action: Finish``."""
@@ -33,23 +34,16 @@ MODEL_FINISHED = "agent_finished"
 class FlatAgent:
     """The step loop of the flat baselines; subclasses build the request of each try."""
 
-    def __init__(
-        self,
-        model: ChatModel,
-        *,
-        config: ReactConfig | CotConfig,
-        recorder: Recorder,
-        demo: Sequence[Message] | None,
-        count_tokens: TokenCounter | None = None,
-        episode_id: str = "",
-        sample_index: int = 0,
-    ) -> None:
+    def __init__(self, config: ReactConfig | CotConfig, parts: EpisodeParts) -> None:
+        """``parts``' grounder and planner are not used: every step is a model call."""
         self.config = config
-        self.recorder = recorder
-        self.calls = ModelCalls(model, recorder, config.max_calls, episode_id, sample_index)
+        self.recorder = parts.recorder
+        self.calls = ModelCalls(
+            parts.model, parts.recorder, config.max_calls, parts.episode_id, parts.sample_index
+        )
         self.pack = PromptPack(config.prompt_pack, extra_rules=config.extra_rules)
-        self.demo = list(demo or [])
-        self.count_tokens: TokenCounter = count_tokens or approx_tokens
+        self.demo = list(parts.demo or [])
+        self.count_tokens: TokenCounter = parts.count_tokens or approx_tokens
         self.goal = ""
         self.system = Message("system", "")
         self._strikes = 0

@@ -11,20 +11,20 @@ and :class:`~harecap.agents.reflexes.Reflexes` (leaf grounding, plan reflexes, s
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import assert_never
 
 from harecap.agents.calls import ModelCalls
 from harecap.agents.config import RecapConfig
-from harecap.agents.context import ChatContext, TokenCounter, approx_tokens
+from harecap.agents.context import ChatContext, approx_tokens
 from harecap.agents.plan_calls import PlanCalls
 from harecap.agents.prompts import Prompt, PromptPack
 from harecap.agents.reflexes import Reflex, Reflexes
+from harecap.agents.registry import EpisodeParts
 from harecap.agents.replies import PlanReply, plan_json
 from harecap.agents.tree import Ask, Descend, Execute, Outcome, PlanNode, PlanTree, Pop, Stop
-from harecap.core import Act, ChatModel, Finish, Grounder, Message, Observation, Planner, Task
+from harecap.core import Act, Finish, Message, Observation, Task
 from harecap.errors import HarecapError
-from harecap.trajectory import Deviation, NodePop, NodePush, Recorder
+from harecap.trajectory import Deviation, NodePop, NodePush
 
 
 class RecapAgent:
@@ -36,51 +36,44 @@ class RecapAgent:
     instead of its DOWN call.
 
     Args:
-        model: the chat model; each call gets a :class:`~harecap.core.CallContext`.
-        grounder: asked before every DOWN call whether the new child is an action already.
-        planner: asked next, when the grounder abstained and the child is neither the root nor
-            at the depth limit, whether a learned decomposition replaces the DOWN call
-            (``None``: never; ReCAP and the paper's HaReCAP).
         config: the agent's settings.
-        recorder: takes the episode's ``llm_call``, ``node_*``, ``ground_*``, ``plan_*``,
-            ``window_trim`` and ``deviation`` events (the runner writes the others).
-        demo: the one-shot demo conversation; it is flattened into ONE pinned user message.
-        count_tokens: counts a request's prompt tokens for the token budget; by default a
-            conservative character estimate (:func:`~harecap.agents.context.approx_tokens`).
-        episode_id: passed to the model in every call context.
-        sample_index: passed to the model in every call context.
+        parts: the episode's parts. ``model``: each call gets a
+            :class:`~harecap.core.CallContext` (with ``episode_id`` and ``sample_index``).
+            ``grounder``: asked before every DOWN call whether the new child is an action
+            already. ``planner``: asked next, when the grounder abstained and the child is
+            neither the root nor at the depth limit, whether a learned decomposition replaces
+            the DOWN call (``None``: never; ReCAP and the paper's HaReCAP). ``recorder``: takes
+            the episode's ``llm_call``, ``node_*``, ``ground_*``, ``plan_*``, ``window_trim``
+            and ``deviation`` events (the runner writes the others). ``demo``: the one-shot demo
+            conversation, flattened into ONE pinned user message. ``count_tokens``: counts a
+            request's prompt tokens for the token budget; by default a conservative character
+            estimate (:func:`~harecap.agents.context.approx_tokens`).
     """
 
-    def __init__(
-        self,
-        model: ChatModel,
-        grounder: Grounder,
-        *,
-        planner: Planner | None = None,
-        config: RecapConfig,
-        recorder: Recorder,
-        demo: Sequence[Message] | None,
-        count_tokens: TokenCounter | None = None,
-        episode_id: str = "",
-        sample_index: int = 0,
-    ) -> None:
+    def __init__(self, config: RecapConfig, parts: EpisodeParts) -> None:
         self.config = config
-        self.recorder = recorder
+        self.recorder = recorder = parts.recorder
         self.pack = PromptPack(config.prompt_pack, extra_rules=config.extra_rules)
-        self.demo_message = Message("user", self.pack.demo(demo)) if demo else None
+        self.demo_message = Message("user", self.pack.demo(parts.demo)) if parts.demo else None
         self.context = ChatContext(
             ctx_len=config.ctx_len,
             max_context_tokens=config.max_context_tokens,
             reserve=config.max_generation_tokens,
-            count=count_tokens or approx_tokens,
+            count=parts.count_tokens or approx_tokens,
             recorder=recorder,
         )
-        calls = ModelCalls(model, recorder, config.max_calls, episode_id, sample_index)
+        calls = ModelCalls(
+            parts.model, recorder, config.max_calls, parts.episode_id, parts.sample_index
+        )
         self.calls = PlanCalls(
             calls, self.context, pack=self.pack, config=config, recorder=recorder
         )
         self.reflexes = Reflexes(
-            grounder, planner, pack=self.pack, recorder=recorder, max_depth=config.max_depth
+            parts.grounder,
+            parts.planner,
+            pack=self.pack,
+            recorder=recorder,
+            max_depth=config.max_depth,
         )
         self._tree: PlanTree | None = None
         self._prompt = Prompt(kind="init", task="")
