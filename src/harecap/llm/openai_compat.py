@@ -34,14 +34,14 @@ import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
-from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
-from harecap.core import CallContext, Completion, Message, Usage, UsageSource
+from harecap.core import CallContext, Closing, Completion, Message, Usage, UsageSource
 from harecap.errors import ConfigError, ContextLengthExceeded, LLMError
 from harecap.llm.config import (
     ModelConfig,
     check_consistent,
+    key_secrets,
     resolve_api_key,
     thinking_for_count,
 )
@@ -102,7 +102,7 @@ class _Refused(LLMError):
     """
 
 
-class OpenAICompatModel:
+class OpenAICompatModel(Closing):
     """A :class:`~harecap.core.ChatModel` on an OpenAI-compatible HTTP server.
 
     Args:
@@ -135,7 +135,7 @@ class OpenAICompatModel:
         self._json_refused = False
         """Set once the server rejected ``response_format``; later requests go without it."""
         api_key = resolve_api_key(config)
-        self._secrets = (api_key,) if api_key != "EMPTY" else ()
+        self._secrets = key_secrets(api_key)
         """Text never kept from a reply (redacted from errors and replies)."""
         self._client = _build_client(config, api_key)
         self._simulated: bool | None = None
@@ -220,17 +220,6 @@ class OpenAICompatModel:
     def close(self) -> None:
         """Close the HTTP connections."""
         self._client.close()
-
-    def __enter__(self) -> OpenAICompatModel:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def _post_with_fallback(self, body: dict[str, Any], budget: _Budget) -> tuple[bytes, bool]:
         """POST ``body``; if the server refuses it and it asks for JSON mode, once more without.
