@@ -7,11 +7,15 @@
 simulated ReCAP solves the share of episodes the paper reports for that model
 (``benchmarks/sim_fit_targets.json``: ReCAP rows only, never a HaReCAP number). Success falls as
 the scale grows, so it brackets the target by doubling or halving the scale, then bisects the
-bracket in log scale, ``--steps`` runs in all, and keeps the scale whose success was nearest.
+bracket in log scale, ``--steps`` runs in all or until success is within half an episode of
+the goal, and keeps the scale whose success was nearest.
 Each run is ``harecap run`` of the ReCAP preset with the simulated LLM at ``--seed`` on a fixed
-sample (``--sample``: the first seeds of every Robotouille task, one ALFWorld game in four),
-without token counting (calls and success do not need it, and it is most of a run's time). The
-search is deterministic: the same seed, sample and targets give the same scales. It prints the
+sample (``--sample``: the first seeds of every Robotouille task, one ALFWorld game in four; 10:
+the whole benchmark), without token counting unless ``--tokens`` (calls and success do not need
+it, and it is most of a run's time; but the token budget trims the window, so a run without it
+plays other prompts and draws other dice: its success is the same only up to sampling noise).
+``--start`` starts the bracket at another log2 scale. The search is deterministic: the same
+seed, sample and targets give the same scales. It prints the
 lines of ``FITTED`` in ``harecap/sim/config.py`` to paste.
 
 ``check`` plays the paper's protocol (``configs/experiments/paper.yaml``: ReCAP on the whole
@@ -112,7 +116,7 @@ def measure(run: Path) -> Measured:
 
 def _sample(benchmark: str, seeds: int) -> list[str]:
     if benchmark == "alfworld":
-        return ["--shard", "1/4"]
+        return [] if seeds >= 10 else ["--shard", "1/4"]
     return ["--limit", str(10 * seeds)]
 
 
@@ -130,16 +134,20 @@ def fit(benchmark: str, goal: float, ns: argparse.Namespace) -> tuple[float, Mea
     def above(log_scale: float) -> bool | None:
         """Whether success at ``2 ** log_scale`` is above the goal (``None``: close enough)."""
         scale = round(2.0**log_scale, 4)
-        folder = ns.out / ns.model / benchmark.replace("/", "-") / f"scale-{scale}"
+        name = f"scale-{scale}" + (f"-n{ns.sample}-tokens" if ns.tokens else "")
+        folder = ns.out / ns.model / benchmark.replace("/", "-") / name
         extra = [*_sample(benchmark, ns.sample), *_rates(scale), "--sim-seed", str(ns.seed)]
-        extra += ["--set", 'model.tokenizer="none"']
+        if not ns.tokens:
+            extra += ["--set", 'model.tokenizer="none"']
         got = tried[scale] = _run(folder, benchmark, ns.data, extra)
         print(f"  {benchmark} scale {scale:8.4f}: success {got.success:.3f}", flush=True)
-        return None if abs(got.success - goal) < 0.005 else got.success > goal
+        if abs(got.success - goal) <= 0.5 / got.episodes:  # as near as the sample can tell
+            return None
+        return got.success > goal
 
-    side = above(0.0)
+    side = above(ns.start)
     step = 1.0 if side else -1.0
-    near, far = 0.0, None  # near: on the first run's side of the goal; far: past it
+    near, far = ns.start, None  # near: on the first run's side of the goal; far: past it
     while side is not None and far is None and len(tried) < ns.steps:
         here = above(near + step)
         if here is None or here != side:
@@ -217,6 +225,8 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0, help="the simulated LLM's seed")
     parser.add_argument("--sample", type=int, default=3, help="Robotouille seeds per task")
     parser.add_argument("--steps", type=int, default=6, help="runs per benchmark (fit)")
+    parser.add_argument("--start", type=float, default=0.0, help="first log2 scale (fit)")
+    parser.add_argument("--tokens", action="store_true", help="count tokens in the fit's runs")
     parser.add_argument("--benchmark", action="append", choices=sorted(PRESETS))
     parser.add_argument("--supports", default="[2]", help="HaReCAP's m in the check (JSON)")
     ns = parser.parse_args()

@@ -150,6 +150,7 @@ SCALED = ("json_error", "ground_inexact", "ground_wrong", "detour", "early_done"
 FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
     "qwen3.5-27b": {
         "robotouille/synchronous": scaled_rates(2.0),
+        "robotouille/asynchronous": scaled_rates(8.0),
     },
     "qwen3.5-9b": {},
     "gemma4-26b": {},
