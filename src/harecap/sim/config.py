@@ -149,11 +149,17 @@ SCALED = ("json_error", "ground_inexact", "ground_wrong", "detour", "early_done"
 
 FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
     "qwen3.5-27b": {
-        "robotouille/synchronous": scaled_rates(2.0),
+        "robotouille/synchronous": scaled_rates(2.8284),
         "robotouille/asynchronous": scaled_rates(8.0),
     },
-    "qwen3.5-9b": {},
-    "gemma4-26b": {},
+    "qwen3.5-9b": {
+        "robotouille/synchronous": scaled_rates(8.0),
+        "robotouille/asynchronous": scaled_rates(32.0),
+    },
+    "gemma4-26b": {
+        "robotouille/synchronous": scaled_rates(4.0),
+        "robotouille/asynchronous": scaled_rates(16.0),
+    },
 }
 """The per-benchmark rates of the fitted profiles, as ``benchmarks/fit_sim.py`` found them: the
 scale of the ``default`` error rates and the style knobs that bring the simulated ReCAP to the
