@@ -17,6 +17,7 @@ so it runs on Linux or macOS. Not part of CI: a full run takes hours on two core
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 from collections import Counter
@@ -33,13 +34,41 @@ CORE = (
     "src/harecap/agents/tree.py",
     "src/harecap/agents/context.py",
 )
-EQUIVALENT: dict[str, str] = {}
+_G = "harecap.rules.ground."
+_ZIP_CHECKED = "zip's strict: the lengths were compared just before"
+_DEFAULT_UNUSED = "error_bounds gives every rule of the library a bound: the default is unused"
+_DRAW_EDGE = "the draw is k/2**64: it equals the rate, or 1, with probability about 2**-53"
+EQUIVALENT: dict[str, str] = {
+    **{f"{_G}x__bound__mutmut_{n}": _ZIP_CHECKED for n in (9, 12, 13)},
+    **{f"{_G}xǁRuleGrounderǁ_bound_types__mutmut_{n}": _ZIP_CHECKED for n in (12, 15, 16)},
+    **{f"{_G}xǁRuleGrounderǁ_certified__mutmut_{n}": _DEFAULT_UNUSED for n in (6, 8, 9)},
+    f"{_G}xǁRuleGrounderǁ_is_shadow__mutmut_1": "a rate of 0 draws, and no draw is below 0",
+    **{f"{_G}xǁRuleGrounderǁ_is_shadow__mutmut_{n}": _DRAW_EDGE for n in (4, 5, 24)},
+    f"{_G}xǁRuleGrounderǁ_is_shadow__mutmut_16": "int.from_bytes is big-endian by default",
+}
 """Mutant name (as ``mutmut results`` prints it) -> why no behaviour can tell it apart."""
 
 
-def _mutmut(*args: str) -> subprocess.CompletedProcess[str]:
-    command = [sys.executable, "-m", "mutmut", *args]
-    return subprocess.run(command, cwd=ROOT, capture_output=True, text=True, check=False)
+_LAUNCH = """
+import json, sys
+from mutmut.__main__ import cli
+from mutmut.configuration import config
+narrow = json.loads(sys.argv[1])
+settings = config()
+settings.only_mutate = narrow["files"]
+if narrow["tests"]:
+    settings.pytest_add_cli_args_test_selection = narrow["tests"]
+cli(args=sys.argv[2:], prog_name="mutmut")
+"""
+"""Runs mutmut with ``only_mutate`` set to the files asked (no other file gets trampolines, so
+the stats run is faster) and, with ``--tests``, only those tests."""
+
+
+def _mutmut(
+    narrow: dict[str, list[str]], *args: str, capture: bool = True
+) -> subprocess.CompletedProcess[str]:
+    command = [sys.executable, "-c", _LAUNCH, json.dumps(narrow), *args]
+    return subprocess.run(command, cwd=ROOT, capture_output=capture, text=True, check=False)
 
 
 def _module(path: str) -> str:
@@ -47,9 +76,9 @@ def _module(path: str) -> str:
     return path.removeprefix("src/").removesuffix(".py").replace("/", ".")
 
 
-def _results() -> dict[str, str]:
+def _results(narrow: dict[str, list[str]]) -> dict[str, str]:
     """Every mutant's name -> its status (``killed``, ``survived``, ``timeout``, ...)."""
-    listed = _mutmut("results", "--all", "true")
+    listed = _mutmut(narrow, "results", "--all", "true")
     found: dict[str, str] = {}
     for line in listed.stdout.splitlines():
         name, sep, status = line.strip().rpartition(": ")
@@ -62,13 +91,20 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("files", nargs="*", default=list(CORE), help="files under src/ to mutate")
     parser.add_argument("--max-children", type=int, default=2, help="mutants tested at once")
+    parser.add_argument(
+        "--tests",
+        nargs="+",
+        default=[],
+        metavar="PATH",
+        help="run only these tests (default: pyproject's pytest_add_cli_args_test_selection)",
+    )
     args = parser.parse_args()
+    narrow = {"files": list(args.files), "tests": list(args.tests)}
     patterns = [f"{_module(f)}*" for f in args.files]
-    ran = _mutmut("run", "--max-children", str(args.max_children), *patterns)
+    ran = _mutmut(narrow, "run", "--max-children", str(args.max_children), *patterns, capture=False)
     if ran.returncode != 0:
-        print(ran.stdout[-2000:], ran.stderr[-2000:], sep="\n")
         return 2
-    results = _results()
+    results = _results(narrow)
     left = 0
     for path in args.files:
         prefix = _module(path) + "."
@@ -85,7 +121,7 @@ def main() -> int:
         for name, status in sorted(mine.items()):
             if status == "survived" and name not in EQUIVALENT:
                 left += 1
-                print(f"--- {name}\n{_mutmut('show', name).stdout.strip()}")
+                print(f"--- {name}\n{_mutmut(narrow, 'show', name).stdout.strip()}")
     return 1 if left else 0
 
 

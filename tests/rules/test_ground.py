@@ -129,6 +129,15 @@ def test_margin_rule_with_concrete_supports(low: int, high: int, fires: bool) ->
         assert (decision.action, decision.reason) == (None, "ambiguous_margin")
 
 
+def test_the_details_list_each_candidate_best_first() -> None:
+    pick, place = rule("handle bread#", PICK, 10), rule("handle bread#", PLACE, 1)
+    decision = grounder(pick, place, min_support=1).ground("handle bread1", VALID)
+    assert decision.details["candidates"] == [
+        {"action": VALID[1], "score": pytest.approx(rho(10)), "rule_id": pick.id, "support": 10},
+        {"action": VALID[2], "score": pytest.approx(rho(1)), "rule_id": place.id, "support": 1},
+    ]
+
+
 def test_a_low_support_rule_below_the_gate_does_not_block() -> None:
     g = grounder(rule("handle bread#", PICK, 5), rule("handle bread#", PLACE, 1), min_support=2)
     assert g.ground("handle bread1", VALID).action == VALID[1]
@@ -189,6 +198,60 @@ def test_order_aware_binding_resolves_the_stacking_order() -> None:
     unbound = Rule(task_key=stack.task_key, action_key=stack.action_key, support=3)
     loose = RuleGrounder(RuleLibrary([unbound]), RT, GroundingSettings(order_aware=True))
     assert loose.ground("stack patty1 on patty2", valid).reason == "no_unique_match"
+
+
+@pytest.mark.parametrize(
+    ("support", "score"),
+    [
+        (1, 1.6 * 2 / 3 + 0.1),
+        (3, 1.6 * 4 / 5 + 0.3),
+        (10, 1.6 * 11 / 12 + 1.0),
+        (30, 1.6 * 31 / 32 + 1.0),
+    ],
+)
+def test_a_firing_scores_rho_of_its_support(support: int, score: float) -> None:
+    # rho(n) = 1.6 (n+1)/(n+2) + 0.1 min(n, 10), written out: the score is recorded per firing.
+    decision = grounder(rule("pick up bread#", PICK, support), min_support=1).ground(
+        "Pick up bread1", VALID
+    )
+    assert decision.score == pytest.approx(score)
+
+
+def test_a_binding_that_does_not_fit_its_keys_never_fires() -> None:
+    # A library file's binding is not checked against the keys (a hand edit can break it):
+    # one too short, or pointing past the action's ids, binds nothing.
+    key, action_key = "stack patty# on patty#", "stack patty# on top of patty# using robot#"
+    valid = ["Stack patty1 on top of patty2 using robot1"]
+    aware = GroundingSettings(order_aware=True)
+    for binding in [(0,), (0, 1, 2), (0, 3)]:
+        bad = Rule(task_key=key, action_key=action_key, support=3, binding=binding)
+        decision = RuleGrounder(RuleLibrary([bad]), RT, aware).ground(
+            "stack patty1 on patty2", valid
+        )
+        assert decision.reason == "no_unique_match"
+        assert decision.details["rules"][0]["matches_bound"] == 0
+
+
+def test_a_type_word_binding_that_does_not_fit_its_keys_never_fires() -> None:
+    settings = LibrarySettings(id_pattern=RT.pattern, typed_ids=False, type_words=True)
+    valid = ["Pick up cheese1 from table3 using robot1"]
+    for binding in [(0, 1), (3,)]:
+        bad = Rule(task_key="grab the #", action_key="pick up # from # using #", support=5,
+                   binding=binding)  # fmt: skip
+        g = RuleGrounder(RuleLibrary([bad], settings=settings), RT)
+        assert g.ground("grab the cheese", valid).reason == "no_unique_match"
+
+
+def test_the_shadow_sample_of_a_seed_is_fixed() -> None:
+    # The sample depends on the seed and the call only, so a rerun of a run (any version)
+    # shadow-checks the same firings: x marks the shadowed ones of these 24 calls.
+    library = RuleLibrary([rule("pick up bread#", PICK, 3)])
+    g = RuleGrounder(library, RT, GroundingSettings(shadow_rate=0.5, shadow_seed=7))
+    flags = [
+        g.ground(f"pick up bread{i}", [f"Pick up bread{i} from table2 using robot1"]).shadow
+        for i in range(24)
+    ]
+    assert "".join("x" if f else "." for f in flags) == "..xxx....xx..x...x.x.xxx"
 
 
 def test_shadow_sample_is_deterministic_and_near_its_rate() -> None:
