@@ -45,6 +45,7 @@ EQUIVALENT: dict[str, str] = {
     f"{_G}xǁRuleGrounderǁ_is_shadow__mutmut_1": "a rate of 0 draws, and no draw is below 0",
     **{f"{_G}xǁRuleGrounderǁ_is_shadow__mutmut_{n}": _DRAW_EDGE for n in (4, 5, 24)},
     f"{_G}xǁRuleGrounderǁ_is_shadow__mutmut_16": "int.from_bytes is big-endian by default",
+    f"{_G}xǁRuleGrounderǁ_candidates__mutmut_1": "by_type's default: its one caller passes it",
 }
 """Mutant name (as ``mutmut results`` prints it) -> why no behaviour can tell it apart."""
 

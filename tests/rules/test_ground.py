@@ -254,6 +254,36 @@ def test_the_shadow_sample_of_a_seed_is_fixed() -> None:
     assert "".join("x" if f else "." for f in flags) == "..xxx....xx..x...x.x.xxx"
 
 
+def test_only_an_order_aware_bound_rule_counts_the_bound_matches() -> None:
+    key, action_key = "stack patty# on patty#", "stack patty# on top of patty# using robot#"
+    valid = [
+        "Stack patty1 on top of patty2 using robot1",
+        "Stack patty2 on top of patty1 using robot1",
+    ]
+    bound = Rule(task_key=key, action_key=action_key, support=3, binding=(0, 1))
+    loose = Rule(task_key=key, action_key=action_key, support=3)
+
+    def trace(rule: Rule, **kw: Any) -> dict[str, Any]:
+        g = RuleGrounder(RuleLibrary([rule]), RT, GroundingSettings(**kw))
+        entry: dict[str, Any] = g.ground("stack patty1 on patty2", valid).details["rules"][0]
+        return entry
+
+    assert trace(bound, order_aware=True)["matches_bound"] == 1
+    for entry in (trace(bound), trace(loose), trace(loose, order_aware=True)):
+        assert entry["matches"] == 2
+        assert "matches_bound" not in entry
+    # by type word the binding is the match itself: no second count
+    settings = LibrarySettings(id_pattern=RT.pattern, typed_ids=False, type_words=True)
+    grab = Rule(task_key="grab the #", action_key="pick up # from # using #", support=5,
+                binding=(0,))  # fmt: skip
+    typed = RuleGrounder(
+        RuleLibrary([grab], settings=settings), RT, GroundingSettings(order_aware=True)
+    )
+    decision = typed.ground("grab the cheese", ["Pick up cheese1 from table3 using robot1"])
+    assert decision.fired
+    assert "matches_bound" not in decision.details["rules"][0]
+
+
 def test_shadow_sample_is_deterministic_and_near_its_rate() -> None:
     library = RuleLibrary([rule("pick up bread#", PICK, 3)])
     g = RuleGrounder(library, RT, GroundingSettings(shadow_rate=0.3, shadow_seed=7))
