@@ -34,9 +34,21 @@ CORE = (
     "src/harecap/agents/tree.py",
     "src/harecap/agents/context.py",
 )
+TESTS: dict[str, tuple[str, ...]] = {
+    "src/harecap/rules/ground.py": (
+        "tests/rules/test_ground.py",
+        "tests/rules/test_ground_properties.py",
+        "tests/rules/test_type_words.py",
+        "tests/rules/test_certify.py",
+        "tests/rules/test_settings.py",
+    ),
+    "src/harecap/rules/certify.py": ("tests/rules/test_certify.py", "tests/rules/test_settings.py"),
+}
+"""With ``--narrow``: the tests that exercise a file (the stats run then takes about a minute)."""
 _G = "harecap.rules.ground."
 _ZIP_CHECKED = "zip's strict: the lengths were compared just before"
 _DEFAULT_UNUSED = "error_bounds gives every rule of the library a bound: the default is unused"
+_CACHE_ONLY = "the cache of scanned actions only saves time: a miss scans again"
 _DRAW_EDGE = "the draw is k/2**64: it equals the rate, or 1, with probability about 2**-53"
 EQUIVALENT: dict[str, str] = {
     **{f"{_G}x__bound__mutmut_{n}": _ZIP_CHECKED for n in (9, 12, 13)},
@@ -46,6 +58,7 @@ EQUIVALENT: dict[str, str] = {
     **{f"{_G}xǁRuleGrounderǁ_is_shadow__mutmut_{n}": _DRAW_EDGE for n in (4, 5, 24)},
     f"{_G}xǁRuleGrounderǁ_is_shadow__mutmut_16": "int.from_bytes is big-endian by default",
     f"{_G}xǁRuleGrounderǁ_candidates__mutmut_1": "by_type's default: its one caller passes it",
+    **{f"{_G}xǁRuleGrounderǁ_scan_action__mutmut_{n}": _CACHE_ONLY for n in (1, 2, 4)},
 }
 """Mutant name (as ``mutmut results`` prints it) -> why no behaviour can tell it apart."""
 
@@ -99,8 +112,17 @@ def main() -> int:
         metavar="PATH",
         help="run only these tests (default: pyproject's pytest_add_cli_args_test_selection)",
     )
+    parser.add_argument(
+        "--narrow", action="store_true", help="run only the tests that TESTS lists for the files"
+    )
     args = parser.parse_args()
-    narrow = {"files": list(args.files), "tests": list(args.tests)}
+    tests = list(args.tests)
+    if args.narrow and not tests:
+        unlisted = [f for f in args.files if f not in TESTS]
+        if unlisted:
+            parser.error(f"--narrow: TESTS lists no tests for {', '.join(unlisted)}; use --tests")
+        tests = list(dict.fromkeys(t for f in args.files for t in TESTS[f]))
+    narrow = {"files": list(args.files), "tests": tests}
     patterns = [f"{_module(f)}*" for f in args.files]
     ran = _mutmut(narrow, "run", "--max-children", str(args.max_children), *patterns, capture=False)
     if ran.returncode != 0:

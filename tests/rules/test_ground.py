@@ -176,6 +176,20 @@ def test_a_rule_without_a_match_does_not_compete() -> None:
     assert outcomes == {PICK: "candidate", PLACE: "no_match"}
 
 
+def test_a_better_supported_rule_without_a_match_does_not_hide_the_next() -> None:
+    # rules are tried highest support first; one that matches nothing passes the turn on
+    library = RuleLibrary([rule("handle bread#", PLACE, 9), rule("handle bread#", PICK, 3)])
+    decision = RuleGrounder(library, RT).ground("handle bread1", [VALID[1]])
+    assert decision.action == VALID[1]
+    assert [r["outcome"] for r in decision.details["rules"]] == ["no_match", "candidate"]
+
+
+def test_an_abstention_before_the_rules_still_names_the_task() -> None:
+    g = grounder(rule("pick up bread#", PICK, 3))
+    assert g.ground(" ... ", VALID).details == {"task_key": "", "task_ids": []}
+    assert g.ground("Do nothing", VALID).details == {"task_key": "do nothing", "task_ids": []}
+
+
 def test_order_aware_binding_resolves_the_stacking_order() -> None:
     stack = Rule(
         task_key="stack patty# on patty#",
