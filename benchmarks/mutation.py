@@ -59,6 +59,8 @@ EQUIVALENT: dict[str, str] = {
     f"{_G}xǁRuleGrounderǁ_is_shadow__mutmut_16": "int.from_bytes is big-endian by default",
     f"{_G}xǁRuleGrounderǁ_candidates__mutmut_1": "by_type's default: its one caller passes it",
     **{f"{_G}xǁRuleGrounderǁ_scan_action__mutmut_{n}": _CACHE_ONLY for n in (1, 2, 4)},
+    f"{_G}xǁRuleGrounderǁground__mutmut_40": "every traced rule's outcome is set before it shows",
+    f"{_G}xǁRuleGrounderǁground__mutmut_50": "an eligible rule's outcome is set again by matching",
 }
 """Mutant name (as ``mutmut results`` prints it) -> why no behaviour can tell it apart."""
 

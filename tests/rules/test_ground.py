@@ -136,6 +136,11 @@ def test_the_details_list_each_candidate_best_first() -> None:
         {"action": VALID[1], "score": pytest.approx(rho(10)), "rule_id": pick.id, "support": 10},
         {"action": VALID[2], "score": pytest.approx(rho(1)), "rule_id": place.id, "support": 1},
     ]
+    assert decision.details["rules"] == [
+        {"rule_id": r.id, "action_key": r.action_key, "support": r.support, "outcome": "candidate",
+         "matches": 1}
+        for r in (pick, place)
+    ]  # fmt: skip
 
 
 def test_a_low_support_rule_below_the_gate_does_not_block() -> None:
@@ -188,6 +193,18 @@ def test_an_abstention_before_the_rules_still_names_the_task() -> None:
     g = grounder(rule("pick up bread#", PICK, 3))
     assert g.ground(" ... ", VALID).details == {"task_key": "", "task_ids": []}
     assert g.ground("Do nothing", VALID).details == {"task_key": "do nothing", "task_ids": []}
+
+
+@pytest.mark.parametrize("n", [20, 21, 25])
+def test_the_trace_lists_twenty_rules_and_all_of_them_compete(n: int) -> None:
+    # n rules of one key, highest support first; only the last (beyond the trace) matches
+    rules = [rule("handle bread#", f"verb{i} bread#", 40 - i) for i in range(n - 1)]
+    library = RuleLibrary([*rules, rule("handle bread#", PICK, 2)])
+    decision = RuleGrounder(library, RT).ground("handle bread1", VALID)
+    assert decision.action == VALID[1]
+    assert len(decision.details["rules"]) == 20
+    assert decision.details.get("n_rules") == (n if n > 20 else None)
+    assert decision.details["candidates"][0]["support"] == 2
 
 
 def test_order_aware_binding_resolves_the_stacking_order() -> None:
