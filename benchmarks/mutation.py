@@ -103,6 +103,10 @@ def _results(narrow: dict[str, list[str]]) -> dict[str, str]:
     return found
 
 
+def _survivors(results: dict[str, str]) -> list[str]:
+    return sorted(n for n, s in results.items() if s == "survived" and n not in EQUIVALENT)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("files", nargs="*", default=list(CORE), help="files under src/ to mutate")
@@ -117,6 +121,12 @@ def main() -> int:
     parser.add_argument(
         "--narrow", action="store_true", help="run only the tests that TESTS lists for the files"
     )
+    parser.add_argument(
+        "--rerun-survivors",
+        action="store_true",
+        help="test the survivors not in EQUIVALENT again (after adding tests; a plain run keeps "
+        "every earlier result)",
+    )
     args = parser.parse_args()
     tests = list(args.tests)
     if args.narrow and not tests:
@@ -125,10 +135,12 @@ def main() -> int:
             parser.error(f"--narrow: TESTS lists no tests for {', '.join(unlisted)}; use --tests")
         tests = list(dict.fromkeys(t for f in args.files for t in TESTS[f]))
     narrow = {"files": list(args.files), "tests": tests}
-    patterns = [f"{_module(f)}*" for f in args.files]
-    ran = _mutmut(narrow, "run", "--max-children", str(args.max_children), *patterns, capture=False)
-    if ran.returncode != 0:
-        return 2
+    # only_mutate limits the mutants to the files asked; named mutants are tested again
+    names = _survivors(_results(narrow)) if args.rerun_survivors else []
+    if names or not args.rerun_survivors:
+        run = ("run", "--max-children", str(args.max_children), *names)
+        if _mutmut(narrow, *run, capture=False).returncode != 0:
+            return 2
     results = _results(narrow)
     left = 0
     for path in args.files:

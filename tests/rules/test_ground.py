@@ -379,6 +379,7 @@ def test_make_grounder_kinds(tmp_path: Path) -> None:
     )
     assert isinstance(rules, RuleGrounder)
     assert (rules.settings.min_support, rules.settings.margin) == (3, 0.5)
+    assert rules.ids == RT
     chain = make_grounder(GrounderConfig(kind="exact+rules", library=path), RT)
     assert isinstance(chain, ChainGrounder)
     assert chain.name == "exact_shortcut+rules"

@@ -120,6 +120,17 @@ def test_the_grounder_binds_a_type_word_at_the_rules_position(
     assert grounder.ground("move over to the board", valid).reason == "no_unique_match"
 
 
+def test_a_decision_by_type_word_records_the_key_it_looked_up() -> None:
+    settings = LibrarySettings(id_pattern=RT.pattern, typed_ids=False, type_words=True)
+    bound = Rule(task_key="grab the #", action_key="pick up # from # using #", support=5,
+                 binding=(0,))  # fmt: skip
+    grounder = RuleGrounder(RuleLibrary([bound], settings=settings), RT)
+    decision = grounder.ground("grab the cheese", [PICK_CHEESE])
+    assert decision.action == PICK_CHEESE
+    assert decision.details["task_key"] == "grab the #"
+    assert decision.details["type_words"] == ["cheese"]
+
+
 def test_a_rule_without_binding_never_fires_by_type_word() -> None:
     settings = LibrarySettings(id_pattern=RT.pattern, typed_ids=False, type_words=True)
     rule = Rule(task_key="grab the #", action_key="pick up # from # using #", support=5)
