@@ -46,6 +46,8 @@ TESTS: dict[str, tuple[str, ...]] = {
 }
 """With ``--narrow``: the tests that exercise a file (the stats run then takes about a minute)."""
 _G = "harecap.rules.ground."
+_C = "harecap.rules.certify."
+_FLOAT_TIE = "differs only on an exact float tie of the bisection (the CDF or the width)"
 _ZIP_CHECKED = "zip's strict: the lengths were compared just before"
 _DEFAULT_UNUSED = "error_bounds gives every rule of the library a bound: the default is unused"
 _CACHE_ONLY = "the cache of scanned actions only saves time: a miss scans again"
@@ -61,6 +63,13 @@ EQUIVALENT: dict[str, str] = {
     **{f"{_G}xǁRuleGrounderǁ_scan_action__mutmut_{n}": _CACHE_ONLY for n in (1, 2, 4)},
     f"{_G}xǁRuleGrounderǁground__mutmut_40": "every traced rule's outcome is set before it shows",
     f"{_G}xǁRuleGrounderǁground__mutmut_50": "an eligible rule's outcome is set again by matching",
+    f"{_C}x_clopper_pearson_upper__mutmut_39": "the bisection is down to 1e-12 in 40 halvings",
+    f"{_C}x_clopper_pearson_upper__mutmut_53": "never stopping early moves the bound by < 1e-12",
+    **{f"{_C}x_clopper_pearson_upper__mutmut_{n}": _FLOAT_TIE for n in (50, 54)},
+    **{
+        f"{_C}x_pool_key__mutmut_{n}": "the library pool's key only has to be one string"
+        for n in (10, 11)
+    },
 }
 """Mutant name (as ``mutmut results`` prints it) -> why no behaviour can tell it apart."""
 
@@ -103,6 +112,16 @@ def _results(narrow: dict[str, list[str]]) -> dict[str, str]:
     return found
 
 
+def _drop_plain_copies(files: list[str]) -> None:
+    """Remove the plain ``mutants/`` copy of each file (one left by a run that did not mutate
+    it is newer than its source, so mutmut would take it as already mutated); mutmut then
+    mutates the file again and keeps the results of its unchanged functions."""
+    for path in files:
+        copy = ROOT / "mutants" / path
+        if copy.is_file() and "_mutmut_mutated" not in copy.read_text(encoding="utf-8"):
+            copy.unlink()
+
+
 def _survivors(results: dict[str, str]) -> list[str]:
     return sorted(n for n, s in results.items() if s == "survived" and n not in EQUIVALENT)
 
@@ -135,6 +154,7 @@ def main() -> int:
             parser.error(f"--narrow: TESTS lists no tests for {', '.join(unlisted)}; use --tests")
         tests = list(dict.fromkeys(t for f in args.files for t in TESTS[f]))
     narrow = {"files": list(args.files), "tests": tests}
+    _drop_plain_copies(args.files)
     # only_mutate limits the mutants to the files asked; named mutants are tested again
     names = _survivors(_results(narrow)) if args.rerun_survivors else []
     if names or not args.rerun_survivors:

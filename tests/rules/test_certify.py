@@ -14,7 +14,13 @@ from harecap.core import IdSyntax
 from harecap.errors import ConfigError
 from harecap.rules import LibrarySettings, Rule, RuleGrounder, RuleLibrary, load_library
 from harecap.rules.calibrate import calibrate, risk_coverage
-from harecap.rules.certify import binomial_cdf, certified, clopper_pearson_upper
+from harecap.rules.certify import (
+    binomial_cdf,
+    certified,
+    clopper_pearson_upper,
+    error_bounds,
+    pool_key,
+)
 from harecap.rules.settings import Certification, GroundingSettings
 from harecap.trajectory import read_episodes
 from tests.rules.conftest import WriteEpisode
@@ -63,6 +69,50 @@ def test_bound_known_values() -> None:
         clopper_pearson_upper(0, 5, 1.0)
     with pytest.raises(ValueError, match="disagree"):
         clopper_pearson_upper(6, 5)
+
+
+def test_binomial_cdf_at_the_edges() -> None:
+    # P(X <= k) for X ~ Binomial(n, p): nothing below 0, everything at n or more, and the
+    # degenerate p = 0 and p = 1 (where the log-space sum cannot be taken).
+    assert binomial_cdf(-1, 5, 0.3) == 0.0
+    assert binomial_cdf(5, 5, 0.3) == 1.0
+    assert binomial_cdf(7, 5, 0.3) == 1.0
+    assert binomial_cdf(5, 5, 1.0) == 1.0
+    assert binomial_cdf(0, 5, 0.0) == 1.0
+    assert binomial_cdf(4, 5, 1.0) == 0.0
+    # the log-space sum rounds to just above 1 here: a probability stays at most 1
+    assert binomial_cdf(9, 10, 0.01) == 1.0
+
+
+def test_a_confidence_of_zero_is_refused() -> None:
+    with pytest.raises(ValueError, match="confidence"):
+        clopper_pearson_upper(0, 5, 0.0)
+
+
+def test_the_confidence_level_is_used() -> None:
+    # 299 agreeing checks give a 1 % bound at 95 % but not at 99 % (that needs 459).
+    assert certified(299, 299, max_error=0.01, confidence=0.95)
+    assert not certified(299, 299, max_error=0.01, confidence=0.99)
+    assert certified(459, 459, max_error=0.01, confidence=0.99)
+    library = _library(299, 299)
+    for confidence, fires in ((0.95, True), (0.99, False)):
+        settings = GroundingSettings(certify=Certification(max_error=0.01, confidence=confidence))
+        decision = RuleGrounder(library, RT, settings).ground("pick up bread1", VALID)
+        assert decision.fired == fires
+        assert decision.details["error_bound"] == pytest.approx(
+            clopper_pearson_upper(0, 299, confidence)
+        )
+
+
+def test_error_bounds_are_per_rule_by_default() -> None:
+    rules = list(_pair(200, 150))
+    by_rule = error_bounds(rules, confidence=0.95)
+    assert by_rule == error_bounds(rules, confidence=0.95, pool="rule")
+    assert sorted(by_rule.values()) == pytest.approx([1 - 0.05 ** (1 / 200), 1 - 0.05 ** (1 / 150)])
+    with pytest.raises(
+        ValueError, match="unknown certify pool 'task'; choose rule, action_key, library"
+    ):
+        pool_key(rules[0], "task")  # type: ignore[arg-type]
 
 
 def _library(checks: int, agree: int) -> RuleLibrary:
