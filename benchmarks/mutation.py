@@ -1,17 +1,33 @@
 """Mutation testing of the decision core with mutmut: which changes to a decision no test notices.
 
     .venv/bin/pip install "mutmut==3.8.*"
-    HARECAP_SHARED=../shared .venv/bin/python benchmarks/mutation.py [--max-children N] [FILE ...]
+    HARECAP_SHARED=../shared .venv/bin/python benchmarks/mutation.py [--max-children N]
+        [--narrow | --tests PATH ...] [--rerun-survivors] [FILE ...]
 
-It mutates the files of :data:`CORE` (or the ``FILE`` arguments, paths under ``src/``) with the
-settings of ``[tool.mutmut]`` in ``pyproject.toml`` (the tests of ``tests/rules`` and
-``tests/agents``), then prints, per file, the mutants killed, the survivors and the score. A
-survivor listed in :data:`EQUIVALENT` with its reason (a change no behaviour can show, such as
-a different but equal way of writing a bound) counts as equivalent, not as surviving; any other
-survivor is printed with its diff, and the exit code is 1 while one is left.
+It mutates the files of :data:`CORE` (or the ``FILE`` arguments, paths under ``src/``; no other
+file) with the settings of ``[tool.mutmut]`` in ``pyproject.toml`` (the tests of
+``tests/rules`` and ``tests/agents``), then prints, per file, the mutants killed, the survivors
+and the score. ``--narrow`` runs only the tests that :data:`TESTS` lists for the files (give the
+files first), ``--tests`` the tests named. A survivor listed in :data:`EQUIVALENT` with its
+reason (a change no behaviour can show, such as a different but equal way of writing a bound)
+counts as equivalent, not as surviving; any other survivor is printed with its diff, and the
+exit code is 1 while one is left.
 
-mutmut writes its work under ``mutants/`` (ignored by git) and resumes from it; it needs fork,
-so it runs on Linux or macOS. Not part of CI: a full run takes hours on two cores.
+mutmut writes its work under ``mutants/`` (ignored by git; delete it when done, it is large) and
+resumes from it: a plain run tests only the mutants without a result (and those of functions
+changed since), ``--rerun-survivors`` tests the open survivors again after tests were added. A
+run with another test selection (another ``--narrow`` file set) tests the files' mutants anew.
+It needs fork, so it runs on Linux or macOS. Not part of CI. Times on two shared cores, one
+mutant at a time (``--max-children 1``), ``--narrow``, first run / ``--rerun-survivors``:
+
+=========================  =======  =================
+file                       mutants  time
+=========================  =======  =================
+rules/ground.py            393      29 min / 40 s
+rules/certify.py           170      2 min / 25 s
+=========================  =======  =================
+
+The whole default selection over all of :data:`CORE` takes hours (its stats run alone is long).
 """
 
 from __future__ import annotations
@@ -43,10 +59,15 @@ TESTS: dict[str, tuple[str, ...]] = {
         "tests/rules/test_settings.py",
     ),
     "src/harecap/rules/certify.py": ("tests/rules/test_certify.py", "tests/rules/test_settings.py"),
+    "src/harecap/rules/plans.py": ("tests/rules/test_plans.py",),
 }
 """With ``--narrow``: the tests that exercise a file (the stats run then takes about a minute)."""
 _G = "harecap.rules.ground."
 _C = "harecap.rules.certify."
+_P = "harecap.rules.plans."
+_SLOTTED = "every id of the lower-case text was scanned into the slots: the default is unused"
+_ZIP_SAME = "zip's strict: one plan's examples have the same free slots"
+_UNTYPED_NONE = "IdMatcher reads typed as a truth value: None is False"
 _FLOAT_TIE = "differs only on an exact float tie of the bisection (the CDF or the width)"
 _ZIP_CHECKED = "zip's strict: the lengths were compared just before"
 _DEFAULT_UNUSED = "error_bounds gives every rule of the library a bound: the default is unused"
@@ -70,6 +91,18 @@ EQUIVALENT: dict[str, str] = {
         f"{_C}x_pool_key__mutmut_{n}": "the library pool's key only has to be one string"
         for n in (10, 11)
     },
+    f"{_P}x_down_examples__mutmut_14": "the first two events are the start and the root's push",
+    f"{_P}x_down_examples__mutmut_24": "no step before and none after: both give no actions",
+    f"{_P}x_down_examples__mutmut_29": "an episode has one INIT call, before any other call",
+    f"{_P}x_down_examples__mutmut_62": "no node has an empty id or that one: both find no task",
+    f"{_P}x__template__mutmut_19": "text[None:i] is text[0:i]",
+    f"{_P}x__template__mutmut_22": "an env's id needs a digit: a match is never empty",
+    **{f"{_P}x__template__mutmut_{n}": _SLOTTED for n in (25, 27, 30)},
+    f"{_P}x__binders__mutmut_5": "a free slot's id was found by the pattern: it matches itself",
+    f"{_P}xǁ_PlanGroupǁadd__mutmut_4": "counting wordings by two keeps their order",
+    **{f"{_P}xǁ_PlanGroupǁadd__mutmut_{n}": _ZIP_SAME for n in (12, 15, 16)},
+    f"{_P}x_learn_plans__mutmut_11": _UNTYPED_NONE,
+    f"{_P}xǁPlanGrounderǁ__init____mutmut_14": _UNTYPED_NONE,
 }
 """Mutant name (as ``mutmut results`` prints it) -> why no behaviour can tell it apart."""
 

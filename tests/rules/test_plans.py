@@ -18,7 +18,14 @@ from harecap.rules.canonical import IdMatcher
 from harecap.rules.library import Rule, RuleLibrary, from_data, to_json
 from harecap.rules.plan_audit import audit_plans
 from harecap.rules.plan_rule import PlanRule
-from harecap.rules.plans import DownExample, PlanGrounder, down_examples, learn_plans
+from harecap.rules.plans import (
+    DownExample,
+    PlanGrounder,
+    down_examples,
+    episode_down_examples,
+    first_observation,
+    learn_plans,
+)
 from harecap.rules.settings import LearningSettings
 from harecap.trajectory import (
     Action,
@@ -466,3 +473,213 @@ def test_a_subtask_whose_text_hides_an_id_from_its_template_is_not_learned() -> 
     library = learn_plans([odd, odd._replace(episode_id="e2")], aw)
     assert library.plans == ()  # "apple  1" scans as apple 1 but would stay raw in the template
     assert library.stats["plan_rejected_text"] == 2
+
+
+def test_the_planner_gate_and_its_details() -> None:
+    library = learn_plans([_example("e1"), _example("e2")], RT)
+    fired = PlanGrounder(library, RT).plan("bring tomato1 to sink1", Observation(text=START))
+    assert fired.fired  # the default gate m = 2 lets a plan of two episodes fire
+    assert fired.planner == "plans"
+    assert fired.details["binders"] == {
+        "F0": "fact:{F0} is holding {P0}",
+        "F1": "fact:{F0} is at {F1}",
+    }
+    strict = PlanGrounder(library, RT, min_support=3)
+    low = strict.plan("bring tomato1 to sink1", Observation(text=START))
+    assert (low.reason, low.details) == (
+        "below_support",
+        {"task_key": "bring tomato# to sink#", "best_support": 2},
+    )
+    assert strict.plan("cut onion1", Observation(text=START)).details == {"task_key": "cut onion#"}
+    assert strict.plan("bring it", Observation(text=START)).details == {"task_key": "bring it"}
+    with pytest.raises(ConfigError, match="min_support must be >= 1, got 0"):
+        PlanGrounder(library, RT, min_support=0)
+
+
+def test_untyped_plans_fire_for_another_object_type() -> None:
+    untyped = LearningSettings(typed_ids=False)
+    library = learn_plans([_example("e1"), _example("e2")], RT, untyped)
+    assert library.settings.typed_ids is False
+    (plan,) = library.plans
+    assert plan.task_key == "bring # to #"
+    now = Observation(text=START.replace("tomato1", "lettuce4"))
+    decision = PlanGrounder(library, RT).plan("bring lettuce4 to sink1", now)
+    assert decision.subtasks == ("Move robot1 from fryer1 to sink1", "place lettuce4 on sink1")
+
+
+def test_a_plan_library_records_the_id_syntax() -> None:
+    nested = IdSyntax(pattern=r"\b(([a-z]+)(\d+))\b", type_group=2)
+    library = learn_plans([_example("e1")], nested)
+    assert library.settings.id_pattern == nested.pattern
+    assert library.settings.id_type_group == 2
+    assert library.settings.typed_ids is True
+
+
+def test_plans_below_min_episodes_or_unbindable_are_counted_and_skipped() -> None:
+    lone = [
+        _example("x", task="cut tomato1", subtasks=("go to board1", "cut tomato1")),
+        _example("y", task="wash tomato1", subtasks=("go to sink1", "wash tomato1")),
+    ]
+    kept = [_example("e1"), _example("e2")]
+    library = learn_plans([*lone, *kept], RT, LearningSettings(min_episodes=2))
+    assert [p.task_key for p in library.plans] == ["bring tomato# to sink#"]
+    assert library.stats["plans_below_min_episodes"] == 2
+    # nothing in sight ties the robot and the place of these two calls: unbindable
+    blind = Observation(text="tomato1 is on table1")
+    stray = [
+        _example("a", task="cut tomato1", subtasks=("Move robot1 to board1", "cut tomato1"),
+                 observation=blind),
+        _example("b", task="wash tomato1", subtasks=("Move robot2 to sink1", "wash tomato1"),
+                 observation=blind),
+    ]  # fmt: skip
+    library = learn_plans([*stray, *kept], RT)
+    assert [p.task_key for p in library.plans] == ["bring tomato# to sink#"]
+    assert library.stats["plans_unbindable"] == 2
+
+
+def test_a_plan_keeps_its_most_common_wording() -> None:
+    lower = ("move robot1 from fryer1 to sink1", BRING[1])
+    examples = [_example("e1"), _example("e2", subtasks=lower), _example("e3", subtasks=lower)]
+    (plan,) = learn_plans(examples, RT).plans
+    assert plan.subtasks[0] == "move {F0} from {F1} to {P1}"
+
+
+def test_binders_and_conditions_are_those_of_every_example() -> None:
+    two_robots = Observation(text=START + "\nrobot2 is at sink1")
+    (plan,) = learn_plans([_example("e3", observation=two_robots), _example("e1")], RT).plans
+    assert plan.binders[0] == ("fact:{F0} is holding {P0}",)
+    extra = Observation(text=START + "\nsink1 is clean")
+    (plan,) = learn_plans([_example("e1"), _example("e2", observation=extra)], RT).plans
+    assert "{P1} is clean" not in plan.conditions
+    assert "{P1} is a sink" in plan.conditions
+
+
+def test_a_fact_naming_every_bound_id_binds() -> None:
+    cook = ("Move robot1 to fryer1", "cook tomato1")
+    seen = Observation(text="robot1 is holding tomato1\nrobot1 is at board1\nfryer1 is a fryer")
+    examples = [_example(e, task="fry tomato1", subtasks=cook, observation=seen) for e in "ab"]
+    (plan,) = learn_plans(examples, RT).plans
+    assert plan.binders[0] == ("fact:{F0} is holding {P0}", "only:robot")
+
+
+def test_a_fact_of_another_robot_listed_first_does_not_hide_the_binding() -> None:
+    seen = Observation(text="robot2 is at fryer2\n" + START + "\nrobot2 is holding lettuce1")
+    (plan,) = learn_plans(
+        [_example("e1", observation=seen), _example("e2", observation=seen)], RT
+    ).plans
+    assert plan.binders[1] == ("fact:{F0} is at {F1}",)
+
+
+@pytest.mark.parametrize("bad", ["place tomato1 on {sink1", "place tomato1 on sink1}"])
+def test_a_subtask_with_a_brace_is_not_learned(bad: str) -> None:
+    library = learn_plans([_example("e1", subtasks=(BRING[0], bad))], RT)
+    assert library.plans == ()
+    assert library.stats["plan_rejected_text"] == 1
+
+
+def test_a_subtask_whose_lower_case_is_longer_is_learned_in_lower_case() -> None:
+    odd = (BRING[0], "place tomato1 on sink1 \u0130")
+    (plan,) = learn_plans([_example("e1", subtasks=odd)], RT).plans
+    assert plan.subtasks[1] == "place {P0} on {P1} i\u0307"
+
+
+def test_a_task_without_ids_is_rejected_as_such() -> None:
+    library = learn_plans([_example("e1", task="bring the tomato over")], RT)
+    assert library.plans == ()
+    assert library.stats["plan_rejected_no_ids"] == 1
+
+
+def _record(path: Path, *events: object, finished: bool = True, init: bool = True) -> Path:
+    """An episode: the start, the root's INIT (with its prompt unless ``init`` is false), then
+    ``events`` and, when ``finished``, the end."""
+    recorder = JsonlRecorder(path)
+    recorder.record(
+        EpisodeStart(episode_id="e1", task_id="e1", env="robotouille", suite="robotouille/test",
+                     goal="make lunch", max_steps=20, method="recap", model="scripted",
+                     id_pattern=RT.pattern)
+    )  # fmt: skip
+    messages = recorder.message_refs([Message("user", PROMPT)]) if init else []
+    recorder.record(NodePush(node_id="n0", parent_id=None, depth=0, task="make lunch"))
+    root = _call(0, "n0", 0, "init", ["bring tomato1 to sink1", "cut onion1"])
+    recorder.record(root.model_copy(update={"messages": messages}))
+    recorder.record(NodePush(node_id="n1", parent_id="n0", depth=1, task="bring tomato1 to sink1"))
+    for event in events:
+        recorder.record(event)  # type: ignore[arg-type]
+    if finished:
+        recorder.record(EpisodeEnd(success=True, steps=1, termination="goal"))
+    recorder.close()
+    return path
+
+
+def _step(t: int, valid: Sequence[str], observation: str = "later") -> Action:
+    return Action(t=t, action=valid[0], source="llm", node_id="n1", valid_actions=list(valid),
+                  observation=observation)  # fmt: skip
+
+
+def test_a_down_call_after_the_last_step_sees_that_steps_valid_actions(tmp_path: Path) -> None:
+    path = _record(
+        tmp_path / "e.jsonl",
+        _step(1, ["Do nothing"]),
+        _step(2, ["Do nothing", "Move robot1 from fryer1 to sink1"], "robot1 is at fryer1"),
+        _call(1, "n1", 1, "down", BRING),
+        finished=False,
+    )
+    (example,) = down_examples(read_episode(path))
+    assert example.observation.valid_actions == ("Do nothing", "Move robot1 from fryer1 to sink1")
+    assert example.observation.text == "robot1 is at fryer1"
+
+
+def test_a_down_call_before_the_last_event_sees_the_next_steps_actions(tmp_path: Path) -> None:
+    path = _record(
+        tmp_path / "e.jsonl",
+        _step(1, ["Do nothing"]),
+        _call(1, "n1", 1, "down", BRING),
+        _step(2, ["Move robot1 from fryer1 to sink1"]),
+        finished=False,
+    )
+    (example,) = down_examples(read_episode(path))
+    assert example.observation.valid_actions == ("Move robot1 from fryer1 to sink1",)
+
+
+def test_an_init_prompt_without_a_user_message_gives_an_empty_observation(tmp_path: Path) -> None:
+    path = _record(tmp_path / "e.jsonl", _call(1, "n1", 1, "down", BRING), init=False)
+    (example,) = down_examples(read_episode(path))
+    assert example.observation.text == ""
+
+
+def test_only_down_calls_below_the_root_of_known_nodes_are_examples(tmp_path: Path) -> None:
+    deep = NodePush(node_id="n2", parent_id="n1", depth=2, task="bring tomato1 to sink1")
+    unparsed = _call(2, "n1", 1, "down", BRING).model_copy(update={"parsed": None})
+    path = _record(
+        tmp_path / "e.jsonl",
+        _call(1, "n1", 1, "up", BRING),  # not a DOWN
+        _call(2, "n0", 0, "down", BRING),  # at the root
+        _call(3, "n9", 1, "down", BRING),  # a node never pushed
+        unparsed,
+        deep,
+        _call(4, "n2", 2, "down", BRING),
+    )
+    found = list(down_examples(read_episode(path), min_subtasks=0))
+    assert [(e.call_id, e.depth, e.task) for e in found] == [(4, 2, "bring tomato1 to sink1")]
+    assert [e.episode_id for e in down_examples(read_episode(path), "mine")] == ["mine"]
+
+
+def test_a_reply_whose_subtasks_are_not_a_list_of_texts_has_none(tmp_path: Path) -> None:
+    text = _call(1, "n1", 1, "down", BRING).model_copy(update={"parsed": {"subtasks": "abc"}})
+    numbers = _call(2, "n1", 1, "down", BRING).model_copy(update={"parsed": {"subtasks": [1, 2]}})
+    path = _record(tmp_path / "e.jsonl", text, numbers)
+    assert list(down_examples(read_episode(path))) == []
+
+
+def test_a_repeated_episode_id_is_numbered(tmp_path: Path) -> None:
+    path = _record(tmp_path / "e.jsonl", _call(1, "n1", 1, "down", BRING))
+    episode = read_episode(path)
+    found = list(episode_down_examples([episode, episode, episode]))
+    assert [e.episode_id for e in found] == ["e1", "e1@2", "e1@3"]
+
+
+def test_the_first_observation_without_a_header_or_a_tail() -> None:
+    assert first_observation("robot1 is at sink1\n\nGoal: lunch") == "robot1 is at sink1"
+    assert first_observation("Here is the observation:\nrobot1 is at sink1\n") == (
+        "robot1 is at sink1"
+    )
