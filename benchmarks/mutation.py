@@ -24,7 +24,8 @@ mutant at a time (``--max-children 1``), ``--narrow``, first run / ``--rerun-sur
 file                       mutants  time
 =========================  =======  =================
 rules/ground.py            393      29 min / 40 s
-rules/certify.py           170      2 min / 25 s
+rules/certify.py           170      3 min / 25 s
+rules/plans.py             628      8 min / 40 s
 =========================  =======  =================
 
 The whole default selection over all of :data:`CORE` takes hours (its stats run alone is long).
@@ -60,11 +61,17 @@ TESTS: dict[str, tuple[str, ...]] = {
     ),
     "src/harecap/rules/certify.py": ("tests/rules/test_certify.py", "tests/rules/test_settings.py"),
     "src/harecap/rules/plans.py": ("tests/rules/test_plans.py",),
+    "src/harecap/rules/canonical.py": (
+        "tests/rules/test_canonical.py",
+        "tests/rules/test_type_words.py",
+    ),
 }
 """With ``--narrow``: the tests that exercise a file (the stats run then takes about a minute)."""
 _G = "harecap.rules.ground."
 _C = "harecap.rules.certify."
 _P = "harecap.rules.plans."
+_K = "harecap.rules.canonical."
+_POSITION = (("scan", 14), ("scan_type_words", 18))
 _SLOTTED = "every id of the lower-case text was scanned into the slots: the default is unused"
 _ZIP_SAME = "zip's strict: one plan's examples have the same free slots"
 _UNTYPED_NONE = "IdMatcher reads typed as a truth value: None is False"
@@ -96,13 +103,13 @@ EQUIVALENT: dict[str, str] = {
     f"{_P}x_down_examples__mutmut_29": "an episode has one INIT call, before any other call",
     f"{_P}x_down_examples__mutmut_62": "no node has an empty id or that one: both find no task",
     f"{_P}x__template__mutmut_19": "text[None:i] is text[0:i]",
-    f"{_P}x__template__mutmut_22": "an env's id needs a digit: a match is never empty",
     **{f"{_P}x__template__mutmut_{n}": _SLOTTED for n in (25, 27, 30)},
     f"{_P}x__binders__mutmut_5": "a free slot's id was found by the pattern: it matches itself",
     f"{_P}xǁ_PlanGroupǁadd__mutmut_4": "counting wordings by two keeps their order",
     **{f"{_P}xǁ_PlanGroupǁadd__mutmut_{n}": _ZIP_SAME for n in (12, 15, 16)},
     f"{_P}x_learn_plans__mutmut_11": _UNTYPED_NONE,
     f"{_P}xǁPlanGrounderǁ__init____mutmut_14": _UNTYPED_NONE,
+    **{f"{_K}xǁIdMatcherǁ{f}__mutmut_{n}": "text[None:i] is text[0:i]" for f, n in _POSITION},
 }
 """Mutant name (as ``mutmut results`` prints it) -> why no behaviour can tell it apart."""
 

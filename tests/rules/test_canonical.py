@@ -144,3 +144,39 @@ def test_alfworld_commands_with_the_env_syntax(action: str, key: str) -> None:
     from harecap.envs.alfworld import ALFWORLD_IDS
 
     assert canonical_leaf_text(action, ALFWORLD_IDS) == key
+
+
+@pytest.mark.parametrize(
+    ("pattern", "type_group", "text", "key"),
+    [
+        # the type name after the number, an id at the very start of the text
+        (r"\b(\d+)([a-z]+)\b", 2, "3apple on 12table", "#apple on #table"),
+        # a group inside another: the outer one is the placeholder
+        (r"\b([a-z]+)((\d)\d*)\b", 1, "take bread12", "take bread#"),
+        # a group that took no part in the match is skipped
+        (r"\b([a-z]+)(x)?(\d+)\b", 1, "take bread12", "take bread#"),
+        # two number groups after the type
+        (r"\b([a-z]+) (\d+) (\d+)\b", 1, "look at shelf 1 2", "look at shelf # #"),
+    ],
+)
+def test_every_group_but_the_type_becomes_a_placeholder(
+    pattern: str, type_group: int, text: str, key: str
+) -> None:
+    assert IdMatcher(IdSyntax(pattern=pattern, type_group=type_group)).scan(text).key == key
+
+
+def test_a_pattern_that_can_match_nothing_finds_the_ids_after_its_empty_matches() -> None:
+    loose = IdMatcher(IdSyntax(pattern=r"(?:([a-z]+)(\d+))?"))
+    assert loose.scan("pick up bread1") == ("pick up bread#", ("bread1",))
+    assert loose.scan_type_words("grab the cheese", {"cheese": "cheese1"}) == (
+        "grab the cheese#",
+        ("cheese1",),
+    )
+
+
+def test_a_type_word_whose_referent_is_no_id_stays_a_word() -> None:
+    matcher = IdMatcher(RT, typed=False)
+    found = matcher.scan_type_words(
+        "grab the cheese and the pan", {"cheese": "brie", "pan": "pan1"}
+    )
+    assert found == ("grab the cheese and the #", ("pan1",))

@@ -683,3 +683,9 @@ def test_the_first_observation_without_a_header_or_a_tail() -> None:
     assert first_observation("Here is the observation:\nrobot1 is at sink1\n") == (
         "robot1 is at sink1"
     )
+
+
+def test_plans_learn_with_an_id_pattern_that_can_match_nothing() -> None:
+    loose = IdSyntax(pattern=r"(?:([a-z]+)(\d+))?")
+    (plan,) = learn_plans([_example("e1")], loose).plans
+    assert plan.subtasks == ("Move {F0} from {F1} to {P1}", "place {P0} on {P1}")
