@@ -17,7 +17,9 @@ mutmut writes its work under ``mutants/`` (ignored by git; delete it when done, 
 resumes from it: a plain run tests only the mutants without a result (and those of functions
 changed since), ``--rerun-survivors`` tests the open survivors again after tests were added. A
 run with another test selection (another ``--narrow`` file set) tests the files' mutants anew.
-It needs fork, so it runs on Linux or macOS. Not part of CI. Times on two shared cores, one
+To see that a new test kills a survivor, run it against the mutated copy with the mutant on:
+``MUTANT_UNDER_TEST=<name> PYTHONPATH=mutants/src python -m pytest tests/... -k <test>`` (only
+the files of the last run are mutated there). It needs fork, so it runs on Linux or macOS. Not part of CI. Times on two shared cores, one
 mutant at a time (``--max-children 1``), ``--narrow``, first run / ``--rerun-survivors``:
 
 =========================  =======  =================
@@ -26,6 +28,7 @@ file                       mutants  time
 rules/ground.py            393      29 min / 40 s
 rules/certify.py           170      3 min / 25 s
 rules/plans.py             628      8 min / 40 s
+rules/canonical.py         178      2 min / 20 s
 =========================  =======  =================
 
 The whole default selection over all of :data:`CORE` takes hours (its stats run alone is long).
@@ -61,6 +64,7 @@ TESTS: dict[str, tuple[str, ...]] = {
     ),
     "src/harecap/rules/certify.py": ("tests/rules/test_certify.py", "tests/rules/test_settings.py"),
     "src/harecap/rules/plans.py": ("tests/rules/test_plans.py",),
+    "src/harecap/rules/learn.py": ("tests/rules/test_learn.py", "tests/rules/test_type_words.py"),
     "src/harecap/rules/canonical.py": (
         "tests/rules/test_canonical.py",
         "tests/rules/test_type_words.py",
