@@ -19,8 +19,9 @@ changed since), ``--rerun-survivors`` tests the open survivors again after tests
 run with another test selection (another ``--narrow`` file set) tests the files' mutants anew.
 To see that a new test kills a survivor, run it against the mutated copy with the mutant on:
 ``MUTANT_UNDER_TEST=<name> PYTHONPATH=mutants/src python -m pytest tests/... -k <test>`` (only
-the files of the last run are mutated there). It needs fork, so it runs on Linux or macOS. Not part of CI. Times on two shared cores, one
-mutant at a time (``--max-children 1``), ``--narrow``, first run / ``--rerun-survivors``:
+the files of the last run are mutated there). It needs fork, so it runs on Linux or macOS. Not
+part of CI. Times on two shared cores, one mutant at a time (``--max-children 1``),
+``--narrow``, first run / ``--rerun-survivors``:
 
 =========================  =======  =================
 file                       mutants  time
@@ -29,9 +30,12 @@ rules/ground.py            393      29 min / 40 s
 rules/certify.py           170      3 min / 25 s
 rules/plans.py             628      8 min / 40 s
 rules/canonical.py         178      2 min / 20 s
+rules/learn.py             400      3 min (without test_plans.py)
 =========================  =======  =================
 
 The whole default selection over all of :data:`CORE` takes hours (its stats run alone is long).
+``rules/plan_scene.py``, ``agents/tree.py`` and ``agents/context.py`` have no :data:`TESTS`
+entry yet (give ``--tests``).
 """
 
 from __future__ import annotations
@@ -64,7 +68,11 @@ TESTS: dict[str, tuple[str, ...]] = {
     ),
     "src/harecap/rules/certify.py": ("tests/rules/test_certify.py", "tests/rules/test_settings.py"),
     "src/harecap/rules/plans.py": ("tests/rules/test_plans.py",),
-    "src/harecap/rules/learn.py": ("tests/rules/test_learn.py", "tests/rules/test_type_words.py"),
+    "src/harecap/rules/learn.py": (
+        "tests/rules/test_learn.py",
+        "tests/rules/test_type_words.py",
+        "tests/rules/test_plans.py",
+    ),
     "src/harecap/rules/canonical.py": (
         "tests/rules/test_canonical.py",
         "tests/rules/test_type_words.py",
@@ -75,6 +83,9 @@ _G = "harecap.rules.ground."
 _C = "harecap.rules.certify."
 _P = "harecap.rules.plans."
 _K = "harecap.rules.canonical."
+_L = "harecap.rules.learn."
+_IDS_RECORDED = "given ids become the library's syntax, which with_plans reads first"
+_LAZY = "without a matcher the first event builds the same one from the given syntax"
 _POSITION = (("scan", 14), ("scan_type_words", 18))
 _SLOTTED = "every id of the lower-case text was scanned into the slots: the default is unused"
 _ZIP_SAME = "zip's strict: one plan's examples have the same free slots"
@@ -114,6 +125,15 @@ EQUIVALENT: dict[str, str] = {
     f"{_P}x_learn_plans__mutmut_11": _UNTYPED_NONE,
     f"{_P}xǁPlanGrounderǁ__init____mutmut_14": _UNTYPED_NONE,
     **{f"{_K}xǁIdMatcherǁ{f}__mutmut_{n}": "text[None:i] is text[0:i]" for f, n in _POSITION},
+    f"{_L}x_read_leaf_events__mutmut_4": "'UTF-8' and 'utf-8' name one codec",
+    f"{_L}x_learn_library__mutmut_21": "keeping the episodes without plans only costs memory",
+    **{f"{_L}x_learn_library__mutmut_{n}": _IDS_RECORDED for n in (26, 29)},
+    **{
+        f"{_L}xǁ_Groupǁadd__mutmut_{n}": "zip's strict: one task key has one id count"
+        for n in (13, 16, 17)
+    },
+    f"{_L}xǁ_SyntaxChoiceǁ__init____mutmut_1": "typed's default: its one caller passes it",
+    **{f"{_L}xǁ_SyntaxChoiceǁ__init____mutmut_{n}": _LAZY for n in (4, 5)},
 }
 """Mutant name (as ``mutmut results`` prints it) -> why no behaviour can tell it apart."""
 

@@ -16,7 +16,7 @@ from harecap.rules import (
     learn_library,
 )
 from harecap.rules.settings import GroundingSettings, LearningSettings
-from harecap.trajectory import read_episodes
+from harecap.trajectory import Action, read_episodes
 
 RT = IdSyntax(pattern=r"\b([a-z]+)(\d+)\b")
 AW = IdSyntax(pattern=r"\b([a-z]+) (\d+)\b")
@@ -32,6 +32,7 @@ VALID = [
 PICK = ("pick up bread1", "Pick up bread1 from table2 using robot1", "llm", VALID)
 PLACE = ("place bread1 on table3", "Place bread1 on table3 using robot1", "llm", VALID)
 PICK_KEYS = ("pick up bread#", "pick up bread# from table# using robot#")
+PLACE_KEY = "place bread# on table# using robot#"
 
 
 def keys(library: object) -> dict[tuple[str, str], int]:
@@ -232,3 +233,93 @@ def test_leaf_events_file_errors_name_the_line(tmp_path: Path, line: str, messag
         learn_from_leaf_events(path, ids=RT)
     with pytest.raises(ConfigError, match="no such leaf-events file"):
         learn_from_leaf_events(tmp_path / "missing.jsonl", ids=RT)
+
+
+def _leaf(episode_id: str, task: str = PICK[0], action: str = PICK[1], **kw: object) -> LeafEvent:
+    return LeafEvent(episode_id=episode_id, success=True, task=task, action=action, **kw)  # type: ignore[arg-type]
+
+
+def test_the_stats_count_every_event_and_episode() -> None:
+    leaves = [
+        _leaf("a", source="rule"),
+        _leaf("a", source="agent"),
+        _leaf("a"),
+        _leaf("b", task=PLACE[0], action=PLACE[1]),
+        LeafEvent(episode_id="c", success=False, task=PICK[0], action=PICK[1]),
+    ]
+    library = learn_from_leaves(leaves, LearningSettings(max_examples=1), ids=RT)
+    assert keys(library) == {PICK_KEYS: 1, ("place bread# on table#", PLACE_KEY): 1}
+    assert {k: library.stats[k] for k in ("leaf_events", "skipped_source", "rules")} == {
+        "leaf_events": 5,
+        "skipped_source": 2,
+        "rules": 2,
+    }
+    assert (library.stats["episodes"], library.stats["successful_episodes"]) == (3, 2)
+    assert library.settings.max_examples == 1
+
+
+def test_at_most_max_examples_are_kept_per_rule() -> None:
+    leaves = [_leaf("a"), _leaf("b", task="Pick up bread1")]
+    (rule,) = learn_from_leaves(leaves, LearningSettings(max_examples=1), ids=RT)
+    assert rule.support == 2
+    assert len(rule.examples) == 1
+
+
+def test_episodes_without_leaves_still_count(write_episode: WriteEpisode, tmp_path: Path) -> None:
+    write_episode("a", episode_id="a", success=True, leaves=[PICK])
+    write_episode("b", episode_id="b", success=True, leaves=[])
+    library = learn_library(read_episodes([tmp_path / "run"]))
+    assert (library.stats["episodes"], library.stats["successful_episodes"]) == (2, 2)
+
+
+def test_an_empty_stream_records_no_env_and_no_syntax() -> None:
+    settings = learn_from_leaves([]).settings
+    assert (settings.env, settings.id_pattern, settings.id_type_group) == ("", "", 1)
+
+
+def test_the_type_group_of_the_syntax_is_recorded(
+    write_episode: WriteEpisode, tmp_path: Path
+) -> None:
+    nested = IdSyntax(pattern=r"\b(([a-z]+)(\d+))\b", type_group=2)
+    assert learn_from_leaves([_leaf("a")], ids=nested).settings.id_type_group == 2
+    recorded = [_leaf("a", id_pattern=nested.pattern, id_type_group=2)]
+    assert learn_from_leaves(recorded).settings.id_type_group == 2
+    write_episode("a", episode_id="a", success=True, leaves=[PICK], syntax=nested)
+    library = learn_library(read_episodes([tmp_path / "run"]), LearningSettings(plans=False))
+    assert library.settings.id_type_group == 2
+    assert "plans" not in library.stats
+
+
+def test_untyped_keys_with_a_given_syntax() -> None:
+    library = learn_from_leaves([_leaf("a")], LearningSettings(typed_ids=False), ids=RT)
+    assert keys(library) == {("pick up #", "pick up # from # using #"): 1}
+
+
+def test_a_missing_syntax_says_how_to_give_it() -> None:
+    with pytest.raises(ConfigError, match=r"give the id syntax \(ids=\.\.\., or --env on the"):
+        learn_from_leaves([_leaf("a")])
+
+
+def test_a_rejected_step_does_not_end_the_episode(
+    write_episode: WriteEpisode, tmp_path: Path
+) -> None:
+    write_episode("a", episode_id="a", success=True, leaves=[PICK, PLACE])
+    (episode,) = read_episodes([tmp_path / "run"])
+    first = next(i for i, e in enumerate(episode.events) if isinstance(e, Action))
+    episode.events[first] = episode.events[first].model_copy(update={"valid": False})
+    assert keys(learn_library([episode])) == {("place bread# on table#", PLACE_KEY): 1}
+
+
+def test_leaf_events_file_with_blank_lines_settings_and_a_syntax(tmp_path: Path) -> None:
+    path = tmp_path / "leaves.jsonl"
+    line = (
+        '{{"episode_id": "{}", "success": true, "task": "check cabinet 1", '
+        '"action": "go to cabinet 1"}}'
+    )
+    path.write_text(f"{line.format('e1')}\n\n{line.format('e2')}\n", encoding="utf-8")
+    (rule,) = learn_from_leaf_events(path, ids=AW)
+    assert rule.support == 2
+    assert len(learn_from_leaf_events(path, LearningSettings(min_episodes=3), ids=AW)) == 0
+    path.write_bytes(b'{"episode_id": "\xff"}\n')
+    with pytest.raises(ConfigError, match="not UTF-8 text"):
+        learn_from_leaf_events(path, ids=AW)

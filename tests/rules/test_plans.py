@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -15,7 +16,8 @@ from harecap.envs.robotouille import ROBOTOUILLE_IDS
 from harecap.errors import ConfigError
 from harecap.rules import learn_library, load_library
 from harecap.rules.canonical import IdMatcher
-from harecap.rules.library import Rule, RuleLibrary, from_data, to_json
+from harecap.rules.learn import with_plans
+from harecap.rules.library import LibrarySettings, Rule, RuleLibrary, from_data, to_json
 from harecap.rules.plan_audit import audit_plans
 from harecap.rules.plan_rule import PlanRule
 from harecap.rules.plans import (
@@ -689,3 +691,22 @@ def test_plans_learn_with_an_id_pattern_that_can_match_nothing() -> None:
     loose = IdSyntax(pattern=r"(?:([a-z]+)(\d+))?")
     (plan,) = learn_plans([_example("e1")], loose).plans
     assert plan.subtasks == ("Move {F0} from {F1} to {P1}", "place {P0} on {P1}")
+
+
+def test_with_plans_learns_with_the_librarys_settings_or_the_episodes_syntax(
+    tmp_path: Path,
+) -> None:
+    for name in ("a", "b"):
+        _write_episode(tmp_path / "run" / "episodes" / f"{name}.jsonl", name)
+    episodes = read_episodes([tmp_path / "run"])
+    # a library without an id syntax takes the one the episodes record
+    plain = with_plans(RuleLibrary(()), episodes)
+    assert {p.task_key for p in plain.plans} == {"bring tomato# to sink#", "serve onion#"}
+    # a library's own syntax serves episodes that record none
+    bare = [replace(e, start=e.start.model_copy(update={"id_pattern": ""})) for e in episodes]
+    settings = LibrarySettings(id_pattern=RT.pattern, typed_ids=False, max_examples=1)
+    untyped = with_plans(RuleLibrary((), settings=settings), bare)
+    assert {p.task_key for p in untyped.plans} == {"bring # to #", "serve #"}
+    assert all(len(p.examples) == 1 for p in untyped.plans)
+    strict = LibrarySettings(id_pattern=RT.pattern, min_episodes=3)
+    assert with_plans(RuleLibrary((), settings=strict), episodes).plans == ()
