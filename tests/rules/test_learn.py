@@ -236,7 +236,7 @@ def test_leaf_events_file_errors_name_the_line(tmp_path: Path, line: str, messag
 
 
 def _leaf(episode_id: str, task: str = PICK[0], action: str = PICK[1], **kw: object) -> LeafEvent:
-    return LeafEvent(episode_id=episode_id, success=True, task=task, action=action, **kw)  # type: ignore[arg-type]
+    return LeafEvent(episode_id=episode_id, success=True, task=task, action=action, **kw)
 
 
 def test_the_stats_count_every_event_and_episode() -> None:
