@@ -323,3 +323,15 @@ def test_leaf_events_file_with_blank_lines_settings_and_a_syntax(tmp_path: Path)
     path.write_bytes(b'{"episode_id": "\xff"}\n')
     with pytest.raises(ConfigError, match="not UTF-8 text"):
         learn_from_leaf_events(path, ids=AW)
+
+
+def test_a_step_without_a_node_task_has_an_empty_key(
+    write_episode: WriteEpisode, tmp_path: Path
+) -> None:
+    write_episode("a", episode_id="a", success=True, leaves=[PICK])
+    (episode,) = read_episodes([tmp_path / "run"])
+    step = next(i for i, e in enumerate(episode.events) if isinstance(e, Action))
+    episode.events[step] = episode.events[step].model_copy(update={"node_task": None})
+    library = learn_library([episode])
+    assert len(library) == 0
+    assert library.stats["rejected_empty_key"] == 1

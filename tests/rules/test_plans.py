@@ -6,6 +6,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -710,3 +711,17 @@ def test_with_plans_learns_with_the_librarys_settings_or_the_episodes_syntax(
     assert all(len(p.examples) == 1 for p in untyped.plans)
     strict = LibrarySettings(id_pattern=RT.pattern, min_episodes=3)
     assert with_plans(RuleLibrary((), settings=strict), episodes).plans == ()
+
+
+def test_with_plans_reads_the_type_group_the_episodes_record(tmp_path: Path) -> None:
+    nested: dict[str, Any] = {"id_pattern": r"\b(([a-z]+)(\d+))\b", "id_type_group": 2}
+    for name in ("a", "b"):
+        _write_episode(tmp_path / "run" / "episodes" / f"{name}.jsonl", name)
+    episodes = [
+        replace(e, start=e.start.model_copy(update=nested))
+        for e in read_episodes([tmp_path / "run"])
+    ]
+    library = with_plans(RuleLibrary(()), episodes)
+    matcher = IdMatcher(IdSyntax(pattern=nested["id_pattern"], type_group=2))
+    expected = {matcher.scan(t).key for t in ("bring tomato1 to sink1", "serve onion1")}
+    assert {p.task_key for p in library.plans} == expected
