@@ -30,12 +30,14 @@ rules/ground.py            393      29 min / 40 s
 rules/certify.py           170      3 min / 25 s
 rules/plans.py             628      8 min / 40 s
 rules/canonical.py         178      2 min / 20 s
-rules/learn.py             400      3 min (without test_plans.py)
+rules/learn.py             400      3 min
 =========================  =======  =================
 
 The whole default selection over all of :data:`CORE` takes hours (its stats run alone is long).
 ``rules/plan_scene.py``, ``agents/tree.py`` and ``agents/context.py`` have no :data:`TESTS`
 entry yet (give ``--tests``).
+One survivor is left open: ``learn.x_read_leaf_events__mutmut_2`` (``read_text`` with the
+locale's encoding) differs only under a non-UTF-8 locale.
 """
 
 from __future__ import annotations
