@@ -129,6 +129,20 @@ def test_margin_rule_with_concrete_supports(low: int, high: int, fires: bool) ->
         assert (decision.action, decision.reason) == (None, "ambiguous_margin")
 
 
+def test_the_details_list_each_candidate_best_first() -> None:
+    pick, place = rule("handle bread#", PICK, 10), rule("handle bread#", PLACE, 1)
+    decision = grounder(pick, place, min_support=1).ground("handle bread1", VALID)
+    assert decision.details["candidates"] == [
+        {"action": VALID[1], "score": pytest.approx(rho(10)), "rule_id": pick.id, "support": 10},
+        {"action": VALID[2], "score": pytest.approx(rho(1)), "rule_id": place.id, "support": 1},
+    ]
+    assert decision.details["rules"] == [
+        {"rule_id": r.id, "action_key": r.action_key, "support": r.support, "outcome": "candidate",
+         "matches": 1}
+        for r in (pick, place)
+    ]  # fmt: skip
+
+
 def test_a_low_support_rule_below_the_gate_does_not_block() -> None:
     g = grounder(rule("handle bread#", PICK, 5), rule("handle bread#", PLACE, 1), min_support=2)
     assert g.ground("handle bread1", VALID).action == VALID[1]
@@ -167,6 +181,32 @@ def test_a_rule_without_a_match_does_not_compete() -> None:
     assert outcomes == {PICK: "candidate", PLACE: "no_match"}
 
 
+def test_a_better_supported_rule_without_a_match_does_not_hide_the_next() -> None:
+    # rules are tried highest support first; one that matches nothing passes the turn on
+    library = RuleLibrary([rule("handle bread#", PLACE, 9), rule("handle bread#", PICK, 3)])
+    decision = RuleGrounder(library, RT).ground("handle bread1", [VALID[1]])
+    assert decision.action == VALID[1]
+    assert [r["outcome"] for r in decision.details["rules"]] == ["no_match", "candidate"]
+
+
+def test_an_abstention_before_the_rules_still_names_the_task() -> None:
+    g = grounder(rule("pick up bread#", PICK, 3))
+    assert g.ground(" ... ", VALID).details == {"task_key": "", "task_ids": []}
+    assert g.ground("Do nothing", VALID).details == {"task_key": "do nothing", "task_ids": []}
+
+
+@pytest.mark.parametrize("n", [20, 21, 25])
+def test_the_trace_lists_twenty_rules_and_all_of_them_compete(n: int) -> None:
+    # n rules of one key, highest support first; only the last (beyond the trace) matches
+    rules = [rule("handle bread#", f"verb{i} bread#", 40 - i) for i in range(n - 1)]
+    library = RuleLibrary([*rules, rule("handle bread#", PICK, 2)])
+    decision = RuleGrounder(library, RT).ground("handle bread1", VALID)
+    assert decision.action == VALID[1]
+    assert len(decision.details["rules"]) == 20
+    assert decision.details.get("n_rules") == (n if n > 20 else None)
+    assert decision.details["candidates"][0]["support"] == 2
+
+
 def test_order_aware_binding_resolves_the_stacking_order() -> None:
     stack = Rule(
         task_key="stack patty# on patty#",
@@ -189,6 +229,90 @@ def test_order_aware_binding_resolves_the_stacking_order() -> None:
     unbound = Rule(task_key=stack.task_key, action_key=stack.action_key, support=3)
     loose = RuleGrounder(RuleLibrary([unbound]), RT, GroundingSettings(order_aware=True))
     assert loose.ground("stack patty1 on patty2", valid).reason == "no_unique_match"
+
+
+@pytest.mark.parametrize(
+    ("support", "score"),
+    [
+        (1, 1.6 * 2 / 3 + 0.1),
+        (3, 1.6 * 4 / 5 + 0.3),
+        (10, 1.6 * 11 / 12 + 1.0),
+        (30, 1.6 * 31 / 32 + 1.0),
+    ],
+)
+def test_a_firing_scores_rho_of_its_support(support: int, score: float) -> None:
+    # rho(n) = 1.6 (n+1)/(n+2) + 0.1 min(n, 10), written out: the score is recorded per firing.
+    decision = grounder(rule("pick up bread#", PICK, support), min_support=1).ground(
+        "Pick up bread1", VALID
+    )
+    assert decision.score == pytest.approx(score)
+
+
+def test_a_binding_that_does_not_fit_its_keys_never_fires() -> None:
+    # A library file's binding is not checked against the keys (a hand edit can break it):
+    # one too short, or pointing past the action's ids, binds nothing.
+    key, action_key = "stack patty# on patty#", "stack patty# on top of patty# using robot#"
+    valid = ["Stack patty1 on top of patty2 using robot1"]
+    aware = GroundingSettings(order_aware=True)
+    for binding in [(0,), (0, 1, 2), (0, 3)]:
+        bad = Rule(task_key=key, action_key=action_key, support=3, binding=binding)
+        decision = RuleGrounder(RuleLibrary([bad]), RT, aware).ground(
+            "stack patty1 on patty2", valid
+        )
+        assert decision.reason == "no_unique_match"
+        assert decision.details["rules"][0]["matches_bound"] == 0
+
+
+def test_a_type_word_binding_that_does_not_fit_its_keys_never_fires() -> None:
+    settings = LibrarySettings(id_pattern=RT.pattern, typed_ids=False, type_words=True)
+    valid = ["Pick up cheese1 from table3 using robot1"]
+    for binding in [(0, 1), (3,)]:
+        bad = Rule(task_key="grab the #", action_key="pick up # from # using #", support=5,
+                   binding=binding)  # fmt: skip
+        g = RuleGrounder(RuleLibrary([bad], settings=settings), RT)
+        assert g.ground("grab the cheese", valid).reason == "no_unique_match"
+
+
+def test_the_shadow_sample_of_a_seed_is_fixed() -> None:
+    # The sample depends on the seed and the call only, so a rerun of a run (any version)
+    # shadow-checks the same firings: x marks the shadowed ones of these 24 calls.
+    library = RuleLibrary([rule("pick up bread#", PICK, 3)])
+    g = RuleGrounder(library, RT, GroundingSettings(shadow_rate=0.5, shadow_seed=7))
+    flags = [
+        g.ground(f"pick up bread{i}", [f"Pick up bread{i} from table2 using robot1"]).shadow
+        for i in range(24)
+    ]
+    assert "".join("x" if f else "." for f in flags) == "..xxx....xx..x...x.x.xxx"
+
+
+def test_only_an_order_aware_bound_rule_counts_the_bound_matches() -> None:
+    key, action_key = "stack patty# on patty#", "stack patty# on top of patty# using robot#"
+    valid = [
+        "Stack patty1 on top of patty2 using robot1",
+        "Stack patty2 on top of patty1 using robot1",
+    ]
+    bound = Rule(task_key=key, action_key=action_key, support=3, binding=(0, 1))
+    loose = Rule(task_key=key, action_key=action_key, support=3)
+
+    def trace(rule: Rule, **kw: Any) -> dict[str, Any]:
+        g = RuleGrounder(RuleLibrary([rule]), RT, GroundingSettings(**kw))
+        entry: dict[str, Any] = g.ground("stack patty1 on patty2", valid).details["rules"][0]
+        return entry
+
+    assert trace(bound, order_aware=True)["matches_bound"] == 1
+    for entry in (trace(bound), trace(loose), trace(loose, order_aware=True)):
+        assert entry["matches"] == 2
+        assert "matches_bound" not in entry
+    # by type word the binding is the match itself: no second count
+    settings = LibrarySettings(id_pattern=RT.pattern, typed_ids=False, type_words=True)
+    grab = Rule(task_key="grab the #", action_key="pick up # from # using #", support=5,
+                binding=(0,))  # fmt: skip
+    typed = RuleGrounder(
+        RuleLibrary([grab], settings=settings), RT, GroundingSettings(order_aware=True)
+    )
+    decision = typed.ground("grab the cheese", ["Pick up cheese1 from table3 using robot1"])
+    assert decision.fired
+    assert "matches_bound" not in decision.details["rules"][0]
 
 
 def test_shadow_sample_is_deterministic_and_near_its_rate() -> None:
@@ -255,6 +379,7 @@ def test_make_grounder_kinds(tmp_path: Path) -> None:
     )
     assert isinstance(rules, RuleGrounder)
     assert (rules.settings.min_support, rules.settings.margin) == (3, 0.5)
+    assert rules.ids == RT
     chain = make_grounder(GrounderConfig(kind="exact+rules", library=path), RT)
     assert isinstance(chain, ChainGrounder)
     assert chain.name == "exact_shortcut+rules"
