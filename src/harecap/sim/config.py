@@ -151,6 +151,7 @@ FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
     "qwen3.5-27b": {
         "robotouille/synchronous": scaled_rates(2.8284),
         "robotouille/asynchronous": scaled_rates(8.0),
+        "alfworld": scaled_rates(2.8284),
     },
     "qwen3.5-9b": {
         "robotouille/synchronous": scaled_rates(8.0),
