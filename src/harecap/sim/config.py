@@ -138,7 +138,11 @@ class RateOverrides(BaseModel):
 
 
 def scaled_rates(scale: float, **style: float) -> RateOverrides:
-    """The ``default`` error rates times ``scale``, and the style knobs ``style``."""
+    """The ``default`` error rates times ``scale`` (each at most 1), and the style knobs ``style``.
+
+    >>> scaled_rates(32.0).ground_inexact, scaled_rates(2.0).false_finish
+    (1.0, 0.01)
+    """
     base = PROFILES["default"]
     scaled = {name: min(1.0, getattr(base, name) * scale) for name in SCALED}
     return RateOverrides.model_validate({**scaled, **style})
@@ -156,17 +160,19 @@ FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
     "qwen3.5-9b": {
         "robotouille/synchronous": scaled_rates(8.0),
         "robotouille/asynchronous": scaled_rates(32.0),
+        "alfworld": scaled_rates(5.6569),
     },
     "gemma4-26b": {
         "robotouille/synchronous": scaled_rates(4.0),
         "robotouille/asynchronous": scaled_rates(16.0),
+        "alfworld": scaled_rates(6.7272),
     },
 }
 """The per-benchmark rates of the fitted profiles, as ``benchmarks/fit_sim.py`` found them: the
-scale of the ``default`` error rates and the style knobs that bring the simulated ReCAP to the
-paper's ReCAP rows for that model (docs/sim.md, "Fitted profiles"). The scope model alone does
-not reproduce how much harder one benchmark is than another for a given model, so a fitted
-profile sets its rates per benchmark."""
+scale of the ``default`` error rates at which the simulated ReCAP solves the share of episodes
+the paper's ReCAP rows give for that model (docs/sim.md, "Fitted profiles"). The scope model
+alone does not reproduce how much harder one benchmark is than another for a given model, so a
+fitted profile sets its rates per benchmark."""
 
 
 class SimConfig(BaseModel):
