@@ -10,7 +10,7 @@ for a leaf, the whole remaining task for a flat baseline's step). See ``docs/sim
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -22,15 +22,7 @@ ProfileName = Literal[
 """The named error profiles: four from no mistakes to many, and three fitted to the ReCAP rows
 the paper publishes for a model (``benchmarks/fit_sim.py``)."""
 
-PROFILE_NAMES: tuple[ProfileName, ...] = (
-    "perfect",
-    "careful",
-    "default",
-    "sloppy",
-    "qwen3.5-27b",
-    "qwen3.5-9b",
-    "gemma4-26b",
-)
+PROFILE_NAMES: tuple[ProfileName, ...] = get_args(ProfileName)
 
 Benchmark = Literal["robotouille/synchronous", "robotouille/asynchronous", "alfworld"]
 """What a fitted profile sets its rates for: the benchmark of the episode the sim answers."""
@@ -112,7 +104,6 @@ PROFILES: dict[ProfileName, SimRates] = {
         skill_spread=0.9,
     ),
 }
-PROFILES.update(dict.fromkeys(PROFILE_NAMES[4:], PROFILES["default"]))
 """The error rates of each profile. ``default`` is tuned so that ReCAP solves roughly 70-95 % of
 the episodes of each benchmark; ``perfect`` makes no mistakes (every episode the planner can
 solve is solved). The fitted profiles start from ``default`` and set their own rates per
@@ -173,6 +164,7 @@ scale of the ``default`` error rates at which the simulated ReCAP solves the sha
 the paper's ReCAP rows give for that model (docs/sim.md, "Fitted profiles"). The scope model
 alone does not reproduce how much harder one benchmark is than another for a given model, so a
 fitted profile sets its rates per benchmark."""
+PROFILES.update(dict.fromkeys(FITTED, PROFILES["default"]))  # where the fitted ones start
 
 
 class SimConfig(BaseModel):
