@@ -80,15 +80,20 @@ def targets(model: str) -> dict[str, dict[str, float]]:
     return {b: {m: mean(v) for m, v in ms.items()} for b, ms in found.items()}
 
 
-def _run(out: Path, benchmark: str, data: Path, args: Sequence[str]) -> Measured:
+def _harecap(command: str, target: str, out: Path, data: Path, args: Sequence[str]) -> None:
+    """``harecap COMMAND TARGET`` with the simulated LLM into ``out``, reading ``data``."""
     env = dict(os.environ)
     env["HARECAP_DATA_DIR"] = str(data / "robotouille")
     env["ALFWORLD_DATA"] = str(data / "alfworld")
-    command = [sys.executable, "-m", "harecap", "run", PRESETS[benchmark], "--model"]
-    command += ["sim", "-o", str(out), "-q", "-w", "2", *args]
-    done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, check=False)
+    argv = [sys.executable, "-m", "harecap", command, target, "--model", "sim", "-o", str(out)]
+    argv += ["-q", "-w", "2", *args]
+    done = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True, check=False)
     if done.returncode != 0:
-        raise SystemExit(f"harecap run failed ({done.returncode}):\n{done.stderr[-2000:]}")
+        raise SystemExit(f"harecap {command} failed ({done.returncode}):\n{done.stderr[-2000:]}")
+
+
+def _run(out: Path, benchmark: str, data: Path, args: Sequence[str]) -> Measured:
+    _harecap("run", PRESETS[benchmark], out, data, args)
     return measure(out)
 
 
@@ -177,17 +182,10 @@ PAPER_NAMES |= {"calls_all": "avg_calls", "tokens_all": "avg_tokens"}
 def check(ns: argparse.Namespace) -> Path:
     """The paper's protocol with the profile as written, on the whole benchmarks, with tokens."""
     folder: Path = ns.out / f"paper-{ns.model}"
-    command = [sys.executable, "-m", "harecap", "experiment", "configs/experiments/paper.yaml"]
-    command += ["--model", "sim", "-o", str(folder), "-q", "-w", "2"]
-    command += ["--set", f'baseline.model.profile="{ns.model}"']
-    command += ["--set", f"baseline.model.seed={ns.seed}"]
-    command += ["--set", f"grounder.supports={ns.supports}"]
-    env = dict(os.environ)
-    env["HARECAP_DATA_DIR"] = str(ns.data / "robotouille")
-    env["ALFWORLD_DATA"] = str(ns.data / "alfworld")
-    done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise SystemExit(f"harecap experiment failed ({done.returncode}):\n{done.stderr[-2000:]}")
+    args = ["--set", f'baseline.model.profile="{ns.model}"']
+    args += ["--set", f"baseline.model.seed={ns.seed}"]
+    args += ["--set", f"grounder.supports={ns.supports}"]
+    _harecap("experiment", "configs/experiments/paper.yaml", folder, ns.data, args)
     return folder
 
 
