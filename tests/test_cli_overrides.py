@@ -66,6 +66,9 @@ def test_keys_under_free_mappings_and_experiment_are_checked_the_same_way(
     done = harecap("experiment", PLAN, "--set", "grounder.suports=[2]", "-o", tmp_path / "exp")
     assert done.code == 2
     assert "invalid experiment plan: grounder.suports: Extra inputs" in done.err_line
+    assert "did you mean grounder.supports? (from --set 'grounder.suports=[2]')" in done.err_line
+    done = harecap("experiment", PLAN, "--set", "grounders.supports=[2]", "-o", tmp_path / "exp")
+    assert "grounders: Extra inputs are not permitted; did you mean grounder? (from" in done.err
     assert not (tmp_path / "exp").exists()
 
 

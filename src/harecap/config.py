@@ -43,6 +43,7 @@ from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig
 from harecap.merge import apply_overrides, recursive_merge
 from harecap.rules.factory import GrounderConfig, kind_uses_library
+from harecap.schema import covers
 from harecap.sim.config import SimConfig
 
 __all__ = [
@@ -377,15 +378,10 @@ def config_from_data(
         problems = []
         for err in e.errors():
             path = _key_path(data, err["loc"]) or "<top>"
-            given = [o for o in overrides if _covers(o.partition("=")[0].strip(), path)]
+            given = [o for o in overrides if covers(o.partition("=")[0].strip(), path)]
             source = f" (from --set {given[-1]!r})" if given else ""
             problems.append(f"{path}: {err['msg']}{source}")
         raise ConfigError(f"{where}: invalid config:\n  " + "\n  ".join(problems)) from None
-
-
-def _covers(key: str, path: str) -> bool:
-    """Whether an override of ``key`` gave the value at ``path`` (the key or a key under it)."""
-    return path == key or path.startswith(key + ".") or path.startswith(key + "[")
 
 
 def _key_path(data: Any, loc: Sequence[int | str]) -> str:

@@ -83,7 +83,10 @@ def test_a_dry_run_names_the_pooled_runs_a_library_learns_from(
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("baseline: x.yaml\nlibraries: [{source: seedz}]\n", "libraries.0.source: Input should be"),
+        ("baseline: x.yaml\nlibraries: [{source: seedz}]\n",
+         "libraries[0].source: Input should be"),
+        ("baseline: x.yaml\nlibraries: [{source: seeds, sise: 4}]\n",
+         "libraries[0].sise: Extra inputs are not permitted; did you mean libraries[0].size?"),
         ("baseline: x.yaml\ngrounder: {supports: [0]}\n", "support thresholds must be >= 1"),
         ("libraries: []\n", "give baseline (one run config) or baselines"),
         ("baseline: x.yaml\nlibraries: [{source: seeds}, {source: seeds}]\n", "listed twice"),

@@ -10,19 +10,15 @@ as its setting (``model.latency_s=0.5``), or refused when it has no such key.
 
 from __future__ import annotations
 
-import difflib
-import types
-import typing
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from harecap.agents.registry import AgentSettings, agent_configs
 from harecap.config import RunConfig
-from harecap.envs import EnvSettings, env_configs
 from harecap.errors import ConfigError, validation_summary
 from harecap.merge import apply_overrides
+from harecap.schema import fields_of, hint, unknown_key
 
 FLAG_KEYS: Mapping[str, str] = {
     "workers": "--workers",
@@ -70,13 +66,12 @@ def reconcile(
 
 def _apply_to_model(model: BaseModel, override: str, parts: tuple[str, ...]) -> BaseModel:
     """``model`` (the simulated LLM) with one ``--set model.<key>=value`` applied and checked."""
-    fields = _fields(type(model))
+    fields = fields_of(type(model))
     if parts[0] not in fields:
-        near = difflib.get_close_matches(parts[0], list(fields), n=1, cutoff=0.6)
-        hint = f"; did you mean model.{near[0]}?" if near else ""
         raise ConfigError(
             f"--set {override!r}: --model sim plays harecap's simulated LLM, which has no "
-            f"setting {parts[0]!r}{hint} (its settings: {', '.join(sorted(fields))})"
+            f"setting {parts[0]!r}{hint(('model', *parts), 1, fields)} (its settings: "
+            f"{', '.join(sorted(fields))})"
         )
     data = apply_overrides({"model": model.model_dump(mode="json")}, [override])["model"]
     try:
@@ -126,46 +121,11 @@ def _leaves(updates: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> list[tu
 
 
 def _check_key(override: str, parts: tuple[str, ...]) -> None:
-    fields: Mapping[str, Any] | None = _fields(RunConfig)
-    for depth, part in enumerate(parts):
-        if fields is None:
-            return  # a mapping of free keys (extra_body, settings): anything goes below
-        if part not in fields:
-            where = ".".join(parts[:depth]) or "the config"
-            near = difflib.get_close_matches(part, list(fields), n=1, cutoff=0.6)
-            hint = f"; did you mean {'.'.join((*parts[:depth], near[0]))}?" if near else ""
-            raise ConfigError(
-                f"--set {override!r}: {where} has no key {part!r}{hint} (its keys: "
-                f"{', '.join(sorted(fields))})"
-            )
-        fields = _sub_fields(fields[part])
-
-
-def _fields(model: type[BaseModel]) -> dict[str, Any]:
-    return {name: info.annotation for name, info in model.model_fields.items()}
-
-
-def _sub_fields(annotation: Any) -> dict[str, Any] | None:
-    """The keys below a field: a model's fields (every member's, for a union), or None."""
-    models = [t for t in _members(annotation) if isinstance(t, type) and issubclass(t, BaseModel)]
-    if not models:
-        return None
-    merged: dict[str, Any] = {}
-    for model in models:
-        for name, sub in _fields(model).items():
-            merged.setdefault(name, sub)
-    return merged
-
-
-def _members(annotation: Any) -> list[Any]:
-    """The types a (possibly Annotated, Optional or union) annotation admits."""
-    origin = typing.get_origin(annotation)
-    if origin is typing.Annotated:
-        return _members(typing.get_args(annotation)[0])
-    if origin is typing.Union or origin is types.UnionType:
-        return [m for arg in typing.get_args(annotation) for m in _members(arg)]
-    if annotation is EnvSettings:  # validated by the config model its kind registers
-        return env_configs()
-    if annotation is AgentSettings:  # likewise
-        return agent_configs()
-    return [annotation]
+    unknown = unknown_key(RunConfig, parts)
+    if unknown is not None:
+        depth, keys = unknown
+        where = ".".join(parts[:depth]) or "the config"
+        raise ConfigError(
+            f"--set {override!r}: {where} has no key {parts[depth]!r}{hint(parts, depth, keys)} "
+            f"(its keys: {', '.join(sorted(keys))})"
+        )

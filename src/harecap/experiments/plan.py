@@ -31,6 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from harecap.errors import ConfigError
 from harecap.merge import apply_overrides, recursive_merge
 from harecap.rules.certify import CertifyPool
+from harecap.schema import covers, dotted, hint, unknown_key
 
 SourceKind = Literal["in_sample", "heldout", "seeds", "train", "file"]
 """Where a library's rules come from: the baseline's own successes (the paper), the other fold
@@ -228,11 +229,24 @@ def plan_from_data(
     except ValidationError as e:
         problems = []
         for err in e.errors(include_input=False):
-            field = ".".join(str(p) for p in err["loc"] if not _union_tag(p)) or "<top>"
-            given = [o for o in overrides if field.startswith(o.partition("=")[0].strip())]
+            loc = [p for p in err["loc"] if not _union_tag(p)]
+            field = dotted(loc) or "<top>"
+            given = [o for o in overrides if _gave(o.partition("=")[0].strip(), field)]
             source = f" (from --set {given[-1]!r})" if given else ""
-            problems.append(f"{field}: {err['msg'].removeprefix('Value error, ')}{source}")
+            message = err["msg"].removeprefix("Value error, ")
+            problems.append(f"{field}: {message}{_nearest(err['type'], loc)}{source}")
         raise ConfigError(f"{where}: invalid experiment plan: " + "; ".join(problems)) from None
+
+
+def _gave(key: str, field: str) -> bool:
+    """Whether a ``--set`` of ``key`` gave ``field`` or a misspelt key under it."""
+    return covers(key, field) or covers(field, key)
+
+
+def _nearest(error: str, loc: Sequence[str | int]) -> str:
+    """The did-you-mean of an unknown key: the plan's nearest key at the same place."""
+    unknown = unknown_key(ExperimentPlan, loc) if error == "extra_forbidden" else None
+    return hint(loc, *unknown) if unknown else ""
 
 
 def _union_tag(part: str | int) -> bool:
