@@ -9,6 +9,7 @@ import pytest
 from harecap.errors import ConfigError
 from harecap.report.build import build_report
 from harecap.report.published import library_size, paper_model, published
+from harecap.report.tables import Shown
 from tests.report.test_report_build import HARECAP, RECAP, write_episode
 
 SYNC = "robotouille/synchronous"
@@ -49,7 +50,7 @@ def _runs(tmp_path: Path, model: str, *, simulated: bool = False) -> list[Path]:
 def test_a_reproduction_gets_its_scoreboard_without_a_flag(tmp_path: Path) -> None:
     report = build_report(_runs(tmp_path, "Qwen/Qwen3.5-27B"))
     table = report.table("paper")
-    rows = {(r[4], r[6]): r for r in table.rows}
+    rows = {(r[4], r[6]): [c.value if isinstance(c, Shown) else c for c in r] for r in table.rows}
     success = rows["recap", "success_rate"]
     assert success[7] == 0.75  # published
     assert success[8] == 0.75  # ours: 3 of 4
@@ -61,7 +62,19 @@ def test_a_reproduction_gets_its_scoreboard_without_a_flag(tmp_path: Path) -> No
     assert rows["recap", "avg_tokens"][8] == (440 + 1320) / 2
     assert rows["harecap s=2", "token_reduction"][8] == pytest.approx(1 - 1100 / 1760)
     assert all(r[3] == SYNC for r in table.rows)
-    assert "### The paper's figures beside ours" in report.to_markdown()
+    markdown = report.to_markdown()
+    assert "### The paper's figures beside ours" in markdown
+    # Each row in its metric's format: rates in percent, tokens whole, calls with decimals.
+    assert (
+        "| recap | n/a | success_rate | 75.00% | 75.00% | [30.06%, 95.44%] | 0.00% | yes |"
+        in markdown
+    )
+    assert "| recap | 2 | avg_tokens | 772,053 | 880 | [18, 1,742] | -771,173 | no |" in markdown
+    assert "| recap | 2 | avg_calls | 32.22 |" in markdown
+    assert "| token_reduction | 14.67% | 37.50% |" in markdown
+    csv = table.to_csv().splitlines()
+    assert "Ours 95% CI_low,Ours 95% CI_high" in csv[0]
+    assert any(",0.1467,0.375," in line for line in csv)  # raw fractions in the CSV
 
 
 def test_no_scoreboard_for_an_unknown_model_and_a_labelled_one_for_a_chosen_sim(

@@ -27,7 +27,7 @@ from harecap.report.metrics import (
     paired_reduction,
     standard_error,
 )
-from harecap.report.tables import Cell, Column, Table
+from harecap.report.tables import Cell, Column, Format, Shown, Table
 from harecap.stats import wilson_interval
 
 PAPER_MODELS = ("qwen3.5-27b", "qwen3.5-9b", "gemma4-26b")
@@ -89,6 +89,17 @@ def _squeeze(name: str) -> str:
     return re.sub(r"[^a-z0-9.]", "", name.lower())
 
 
+FORMATS: dict[str, Format] = {
+    "success_rate": "pct",
+    "token_reduction": "pct",
+    "call_reduction": "pct",
+    "grounding_share": "pct",
+    "avg_tokens": "int",
+    "both_success_n": "int",
+    "avg_calls": "num",
+}
+"""How the scoreboard shows each metric's values: rates and shares as percentages."""
+
 Ours = tuple[float | None, Interval | None]
 """Our value of a metric and its 95% interval (either may be missing)."""
 
@@ -117,7 +128,8 @@ def scoreboard_table(
     notes = [
         "The paper's published value beside ours on the same benchmark, method and support "
         "threshold m. Intervals: Wilson for success rates, mean ± 1.96 SE for averages, paired "
-        "bootstrap for reductions; 'Inside' says whether the published value lies in ours.",
+        "bootstrap for reductions; 'Inside' says whether the published value lies in ours. "
+        "The difference of two percentages is in percentage points.",
     ]
     if simulated:
         notes.append(
@@ -130,7 +142,7 @@ def scoreboard_table(
         columns=(
             Column("Paper table"),
             Column("Paper model"),
-            Column("Ours"),
+            Column("Our model"),
             Column("Suite"),
             Column("Method"),
             Column("m"),
@@ -151,6 +163,7 @@ def _row(figure: Published, group: Group, ours: Ours) -> tuple[Cell, ...]:
     inside = "n/a"
     if interval is not None:
         inside = "yes" if interval.low <= figure.value <= interval.high else "no"
+    fmt = FORMATS.get(figure.metric, "num")
     return (
         figure.table,
         figure.model,
@@ -159,10 +172,10 @@ def _row(figure: Published, group: Group, ours: Ours) -> tuple[Cell, ...]:
         group.label,
         figure.support,
         figure.metric,
-        figure.value,
-        value,
-        interval,
-        None if value is None else value - figure.value,
+        Shown(figure.value, fmt),
+        Shown(value, fmt),
+        Shown(interval, fmt),
+        Shown(None if value is None else value - figure.value, fmt),
         inside,
     )
 

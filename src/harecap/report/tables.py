@@ -47,10 +47,23 @@ class MarkdownCell(str):
     __slots__ = ()
 
 
-Cell = str | int | float | MeanSE | Interval | None
+@dataclass(frozen=True, slots=True)
+class Shown:
+    """A number or interval with its own format, for a column whose rows hold different
+    measures (a success rate in one row, an average of tokens in the next).
+
+    >>> _show(Shown(0.1467, "pct"), "num"), _show(Shown(Interval(1.0, 2.5), "num"), "pct")
+    ('14.67%', '[1.00, 2.50]')
+    """
+
+    value: float | Interval | None
+    fmt: Format
+
+
+Cell = str | int | float | MeanSE | Interval | Shown | None
 """A raw cell value; ``None`` shows as ``n/a``. Text is shown literally in every format (escaped
 for Markdown and LaTeX, neutralised for spreadsheets in CSV) unless it is a
-:class:`MarkdownCell`."""
+:class:`MarkdownCell`; a :class:`Shown` value keeps its own format (in CSV, its raw value)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -165,6 +178,8 @@ def _show(value: Cell, fmt: Format) -> str:
     >>> _show(0.000012, "p"), _show(None, "num"), _show(MeanSE(0.5, 0.01, 3), "pct")
     ('<0.0001', 'n/a', '50.0% ± 1.0 (n=3)')
     """
+    if isinstance(value, Shown):
+        return _show(value.value, value.fmt)
     if value is None:
         return "n/a"
     if isinstance(value, str):
@@ -199,11 +214,16 @@ _CsvKind = Literal["plain", "mean", "interval"]
 
 def _csv_kind(rows: Sequence[Sequence[Cell]], index: int) -> _CsvKind:
     for row in rows:
-        if isinstance(row[index], MeanSE):
+        cell = _raw(row[index])
+        if isinstance(cell, MeanSE):
             return "mean"
-        if isinstance(row[index], Interval):
+        if isinstance(cell, Interval):
             return "interval"
     return "plain"
+
+
+def _raw(cell: Cell) -> Cell:
+    return cell.value if isinstance(cell, Shown) else cell
 
 
 def _csv_names(name: str, kind: _CsvKind) -> list[str]:
@@ -214,7 +234,8 @@ def _csv_names(name: str, kind: _CsvKind) -> list[str]:
     return [name]
 
 
-def _csv_values(value: Cell, kind: _CsvKind) -> list[str]:
+def _csv_values(cell: Cell, kind: _CsvKind) -> list[str]:
+    value = _raw(cell)
     if kind == "mean":
         if isinstance(value, MeanSE):
             return [repr(value.mean), repr(value.se), str(value.n)]
