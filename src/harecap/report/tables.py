@@ -49,8 +49,10 @@ class MarkdownCell(str):
 
 @dataclass(frozen=True, slots=True)
 class Shown:
-    """A number or interval with its own format, for a column whose rows hold different
-    measures (a success rate in one row, an average of tokens in the next).
+    """A number or interval with its own format, overriding its column's.
+
+    For a column whose rows hold different measures (a success rate in one row, an average of
+    tokens in the next).
 
     >>> _show(Shown(0.1467, "pct"), "num"), _show(Shown(Interval(1.0, 2.5), "num"), "pct")
     ('14.67%', '[1.00, 2.50]')
