@@ -116,3 +116,37 @@ def test_an_oversized_request_body_is_refused_without_reading_it() -> None:
             status = conn.recv(200).split(b"\r\n")[0]
         assert status.startswith(b"HTTP/1.1 413")
         assert server.chat_count == 0
+
+
+@pytest.mark.slow
+@pytest.mark.shared_data
+def test_a_reproduction_on_a_server_named_like_the_papers_model_gets_its_scoreboard(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, robotouille_data: Path
+) -> None:
+    """A server that says nothing of simulation and serves ``Qwen/Qwen3.5-27B`` (as vLLM
+    would): the run and the report, with no flag about the paper, hold the run against the
+    paper's Qwen3.5-27B rows, unlabelled."""
+    monkeypatch.setenv("HARECAP_DATA_DIR", str(robotouille_data))
+    sim = make_sim(SimConfig(tokenizer="none"))
+    out = tmp_path / "run"
+    with OpenAICompatServer(responder=sim.responder, model="Qwen/Qwen3.5-27B") as server:
+        result = CliRunner().invoke(app, [
+            "run", str(REPO / "configs" / "recap-robotouille-sync.yaml"),
+            "--base-url", server.base_url, "--model", "Qwen/Qwen3.5-27B", "--limit", "1",
+            "-o", str(out), "-q",
+        ])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    (episode,) = read_episodes([out])
+    assert not episode.start.simulated_model
+    assert episode.end is not None
+    assert episode.end.success
+    report = CliRunner().invoke(app, ["report", str(out), "-o", str(tmp_path / "report")])
+    assert report.exit_code == 0, report.output
+    text = (tmp_path / "report" / "report.md").read_text(encoding="utf-8")
+    assert "### The paper's figures beside ours" in text
+    row = (
+        "| robo-success | qwen3.5-27b | Qwen/Qwen3.5-27B | robotouille/synchronous | recap "
+        "| n/a | success_rate | 75.00% | 100.00% | [20.65%, 100.00%] | 25.00% | yes |"
+    )
+    assert row in text
+    assert "SIMULATED" not in text
