@@ -1,11 +1,15 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
+import harecap
 from harecap.core import IdSyntax
 from harecap.errors import ConfigError
 from harecap.rules import (
@@ -14,6 +18,7 @@ from harecap.rules import (
     learn_from_leaf_events,
     learn_from_leaves,
     learn_library,
+    load_library,
 )
 from harecap.rules.settings import GroundingSettings, LearningSettings
 from harecap.trajectory import Action, read_episodes
@@ -335,3 +340,24 @@ def test_a_step_without_a_node_task_has_an_empty_key(
     library = learn_library([episode])
     assert len(library) == 0
     assert library.stats["rejected_empty_key"] == 1
+
+
+def test_a_leaf_events_file_is_read_as_utf8_under_an_ascii_locale(tmp_path: Path) -> None:
+    """``harecap rules learn --leaf-events`` on a machine whose locale is plain C (ASCII, with
+    Python's UTF-8 mode off): a non-ASCII subtask is read as written, not refused."""
+    path = tmp_path / "leaves.jsonl"
+    event = {"episode_id": "e1", "success": True, "task": "check the café cabinet 1",
+             "action": "go to cabinet 1", "env": "alfworld"}  # fmt: skip
+    path.write_text(json.dumps(event, ensure_ascii=False) + "\n", encoding="utf-8")
+    env = {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0"}
+    source = str(Path(harecap.__file__).resolve().parents[1])  # this harecap, not another
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, (source, os.environ.get("PYTHONPATH"))))
+    out = tmp_path / "lib.json"
+    done = subprocess.run(
+        [sys.executable, "-m", "harecap", "rules", "learn", "--leaf-events", str(path),
+         "-o", str(out)],
+        env=env, capture_output=True, text=True, encoding="utf-8", check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    (rule,) = load_library(out)
+    assert "café" in rule.task_key
