@@ -4,6 +4,7 @@ Each sub-command lives in its own module of this package and only parses options
 library function and prints.
 """
 
+import io
 import sys
 from collections.abc import Callable
 from functools import cache
@@ -74,8 +75,20 @@ def command() -> Callable[[], Any]:
     return typer.main.get_command(app)
 
 
+def printable_output() -> None:
+    r"""Let stdout write what its encoding lacks as ``\xb7`` escapes, as stderr already does.
+
+    Under a locale that is not UTF-8 (plain C with Python's UTF-8 mode off, Latin-1), the
+    summary's ``·`` or a task's non-ASCII name would otherwise fail the command after its work
+    is done.
+    """
+    if isinstance(sys.stdout, io.TextIOWrapper):
+        sys.stdout.reconfigure(errors="backslashreplace")
+
+
 def main() -> None:
     """Entry point of the ``harecap`` script."""
+    printable_output()
     show_warnings()
     try:
         command()()

@@ -1,0 +1,39 @@
+"""harecap on a machine whose locale is not UTF-8: the work is done and the command says so."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import harecap
+
+CONFIG = Path(__file__).resolve().parents[1] / "configs" / "recap-robotouille-sync.yaml"
+
+
+def _ascii_locale() -> dict[str, str]:
+    """Plain C with Python's UTF-8 mode and locale coercion off: stdout is ASCII."""
+    env = {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0"}
+    env.pop("PYTHONIOENCODING", None)
+    source = str(Path(harecap.__file__).resolve().parents[1])  # this harecap, not another
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, (source, os.environ.get("PYTHONPATH"))))
+    return env
+
+
+def test_a_run_under_an_ascii_locale_prints_its_summary_and_exits_0(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    env = _ascii_locale() | {"XDG_CACHE_HOME": str(tmp_path / "cache")}
+    env.pop("HARECAP_DATA_DIR", None)
+    done = subprocess.run(
+        [sys.executable, "-m", "harecap", "run", str(CONFIG), "--model", "sim",
+         "--set", "suite.name=robotouille/tiny", "--set", "model.tokenizer=none",
+         "--limit", "1", "-o", str(out)],
+        env=env, capture_output=True, check=False,
+    )  # fmt: skip
+    stdout, stderr = done.stdout.decode("ascii"), done.stderr.decode("ascii")
+    assert done.returncode == 0, stderr
+    assert "Traceback" not in stderr
+    assert "report: harecap report" in stdout  # the summary's last line came out
+    assert "\\xb7" in stdout  # the summary's middle dot, escaped rather than fatal
+    assert (out / "results.jsonl").read_text(encoding="utf-8").count('"status":"done"') == 1
