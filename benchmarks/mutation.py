@@ -79,6 +79,21 @@ TESTS: dict[str, tuple[str, ...]] = {
         "tests/rules/test_canonical.py",
         "tests/rules/test_type_words.py",
     ),
+    "src/harecap/rules/plan_scene.py": (
+        "tests/rules/test_plans.py",
+        "tests/agents/test_recap_plans.py",
+    ),
+    "src/harecap/agents/tree.py": (
+        "tests/agents/test_tree.py",
+        "tests/agents/test_recap.py",
+        "tests/agents/test_recap_plans.py",
+    ),
+    "src/harecap/agents/context.py": (
+        "tests/agents/test_context.py",
+        "tests/agents/test_calls.py",
+        "tests/agents/test_flat.py",
+        "tests/agents/test_recap.py",
+    ),
 }
 """With ``--narrow``: the tests that exercise a file (the stats run then takes about a minute)."""
 _G = "harecap.rules.ground."
@@ -188,8 +203,12 @@ def _drop_plain_copies(files: list[str]) -> None:
             copy.unlink()
 
 
+_OPEN = ("survived", "no tests")
+"""A mutant no selected test runs (``no tests``) is not killed either."""
+
+
 def _survivors(results: dict[str, str]) -> list[str]:
-    return sorted(n for n, s in results.items() if s == "survived" and n not in EQUIVALENT)
+    return sorted(n for n, s in results.items() if s in _OPEN and n not in EQUIVALENT)
 
 
 def main() -> int:
@@ -239,10 +258,11 @@ def main() -> int:
         score = counts["killed"] + counts["timeout"]
         real = judged - counts["equivalent"]
         print(f"{path}: {len(mine)} mutants, {counts['killed']} killed, {counts['timeout']} "
-              f"timed out, {counts['survived']} survived, {counts['equivalent']} equivalent: "
+              f"timed out, {counts['survived']} survived, {counts['no tests']} not tested, "
+              f"{counts['equivalent']} equivalent: "
               f"score {score}/{real}")  # fmt: skip
         for name, status in sorted(mine.items()):
-            if status == "survived" and name not in EQUIVALENT:
+            if status in _OPEN and name not in EQUIVALENT:
                 left += 1
                 print(f"--- {name}\n{_mutmut(narrow, 'show', name).stdout.strip()}")
     return 1 if left else 0
