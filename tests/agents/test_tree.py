@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from harecap.agents.prompts import Prompt
 from harecap.agents.replies import PlanReply
 from harecap.agents.tree import (
     ROOT_DONE,
@@ -27,7 +28,7 @@ def r(*subtasks: str, think: str = "t") -> PlanReply:
 
 def test_descend_execute_and_leaf_returns() -> None:
     tree = PlanTree("goal")
-    assert tree.initial_prompt(OBS).kind == "init"
+    assert tree.initial_prompt(OBS) == Prompt(kind="init", task="goal", observation=OBS)
     step = tree.apply(r("get a", "put a", think="root plan"), OBS)
     assert isinstance(step, Descend)
     assert (step.child.id, step.child.task, step.child.depth) == ("n1", "get a", 1)
@@ -84,6 +85,8 @@ def test_empty_reply_completes_node_nonleaf_prompts() -> None:
     step = tree.apply(r(), OBS)  # child "a" declares itself done
     assert isinstance(step, Ask)
     assert step.prompt.kind == "nonleaf_up"
+    assert step.prompt.task == "goal"
+    assert tree.down is False  # recorded as each call's ``down``
     assert step.prompt.observation is None
     assert step.prompt.subtasks == ("b", "c")
     assert step.prompt.done == "a"
@@ -100,8 +103,9 @@ def test_empty_reply_completes_node_nonleaf_prompts() -> None:
     assert stop.pop is not None
     assert stop.pop.reason == "root_done"
     assert tree.cursor is None
-    with pytest.raises(HarecapError, match="finished"):
+    with pytest.raises(HarecapError) as finished:
         tree.apply(r(), OBS)
+    assert str(finished.value) == "the plan is finished; reset the agent for a new episode"
 
 
 def test_fail_nested_goes_to_parent_with_full_list() -> None:
@@ -124,12 +128,13 @@ def test_fail_nested_goes_to_parent_with_full_list() -> None:
     assert prompt.observation == OBS
     assert tree.cursor is not None
     assert tree.cursor.id == "n1"
-    assert not tree.down
+    assert tree.down is False  # recorded as each call's ``down``
     assert tree.nodes[1].children[0].id == "n2"  # the failed node stays in the tree
 
 
 def test_fail_at_root_targets_root() -> None:
     tree = PlanTree("goal")
+    assert tree.root_fail == "target_root"  # the default
     step = tree.apply(r("not an action"), OBS)
     assert isinstance(step, Ask)
     assert step.root_fail
@@ -137,6 +142,8 @@ def test_fail_at_root_targets_root() -> None:
     assert step.prompt.kind == "fail"
     assert step.prompt.task == "goal"
     assert step.prompt.subtasks == ("not an action",)
+    assert step.prompt.failed == "not an action"
+    assert step.prompt.observation == OBS
     assert tree.cursor is tree.root
     assert not tree.down
     assert isinstance(tree.apply(r("Do nothing"), OBS), Descend)
@@ -150,6 +157,9 @@ def test_fail_at_root_finish() -> None:
     assert stop.root_fail
     assert stop.pop is not None
     assert stop.pop.reason == "failed_grounding"
+    assert tree.cursor is None
+    with pytest.raises(HarecapError, match="finished"):
+        tree.apply(r(), OBS)
 
 
 def test_root_single_valid_action_executes_then_stops() -> None:
@@ -157,13 +167,20 @@ def test_root_single_valid_action_executes_then_stops() -> None:
     step = tree.apply(r("Do nothing"), OBS)
     assert isinstance(step, Execute)
     assert step.node is tree.root
-    with pytest.raises(HarecapError, match="pending"):
+    with pytest.raises(HarecapError) as pending:
         tree.apply(r(), OBS)
+    assert str(pending.value) == "an action is pending; call executed() with the env's answer"
     stop = tree.executed(OBS)
     assert isinstance(stop, Stop)
     assert stop.reason == ROOT_EXECUTED
-    with pytest.raises(HarecapError, match="no action is pending"):
+    assert tree.cursor is None
+    with pytest.raises(HarecapError, match="finished"):
+        tree.apply(r(), OBS)
+    with pytest.raises(HarecapError) as none_pending:
         tree.executed(OBS)
+    assert str(none_pending.value) == (
+        "no action is pending; executed() follows an Execute outcome"
+    )
 
 
 def test_only_immediate_parent_is_reinjected() -> None:
