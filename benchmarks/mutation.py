@@ -80,6 +80,7 @@ TESTS: dict[str, tuple[str, ...]] = {
         "tests/rules/test_type_words.py",
     ),
     "src/harecap/rules/plan_scene.py": (
+        "tests/rules/test_plan_scene.py",
         "tests/rules/test_plans.py",
         "tests/agents/test_recap_plans.py",
     ),
@@ -101,6 +102,7 @@ _C = "harecap.rules.certify."
 _P = "harecap.rules.plans."
 _K = "harecap.rules.canonical."
 _L = "harecap.rules.learn."
+_S = "harecap.rules.plan_scene."
 _IDS_RECORDED = "given ids become the library's syntax, which with_plans reads first"
 _LAZY = "without a matcher the first event builds the same one from the given syntax"
 _POSITION = (("scan", 14), ("scan_type_words", 18))
@@ -112,6 +114,7 @@ _ZIP_CHECKED = "zip's strict: the lengths were compared just before"
 _DEFAULT_UNUSED = "error_bounds gives every rule of the library a bound: the default is unused"
 _CACHE_ONLY = "the cache of scanned actions only saves time: a miss scans again"
 _DRAW_EDGE = "the draw is k/2**64: it equals the rate, or 1, with probability about 2**-53"
+_ZIP_NEXT = "zip's strict: where all() reads every pair, the strict zip after it raises the same"
 EQUIVALENT: dict[str, str] = {
     **{f"{_G}x__bound__mutmut_{n}": _ZIP_CHECKED for n in (9, 12, 13)},
     **{f"{_G}xǁRuleGrounderǁ_bound_types__mutmut_{n}": _ZIP_CHECKED for n in (12, 15, 16)},
@@ -151,6 +154,8 @@ EQUIVALENT: dict[str, str] = {
     },
     f"{_L}xǁ_SyntaxChoiceǁ__init____mutmut_1": "typed's default: its one caller passes it",
     **{f"{_L}xǁ_SyntaxChoiceǁ__init____mutmut_{n}": _LAZY for n in (4, 5)},
+    **{f"{_S}xǁSceneǁresolve__mutmut_{n}": _ZIP_NEXT for n in (35, 38, 39)},
+    **{f"{_S}xǁSceneǁresolve__mutmut_{n}": _ZIP_CHECKED for n in (43, 46, 47)},
 }
 """Mutant name (as ``mutmut results`` prints it) -> why no behaviour can tell it apart."""
 
@@ -203,8 +208,8 @@ def _drop_plain_copies(files: list[str]) -> None:
             copy.unlink()
 
 
-_OPEN = ("survived", "no tests")
-"""A mutant no selected test runs (``no tests``) is not killed either."""
+_OPEN = ("survived", "no tests", "not checked")
+"""Not killed: a survivor, a mutant no selected test runs, and one not tested yet."""
 
 
 def _survivors(results: dict[str, str]) -> list[str]:
@@ -258,7 +263,8 @@ def main() -> int:
         score = counts["killed"] + counts["timeout"]
         real = judged - counts["equivalent"]
         print(f"{path}: {len(mine)} mutants, {counts['killed']} killed, {counts['timeout']} "
-              f"timed out, {counts['survived']} survived, {counts['no tests']} not tested, "
+              f"timed out, {counts['survived']} survived, {counts['no tests']} without tests, "
+              f"{counts['not checked']} not checked, "
               f"{counts['equivalent']} equivalent: "
               f"score {score}/{real}")  # fmt: skip
         for name, status in sorted(mine.items()):
