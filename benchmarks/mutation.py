@@ -11,12 +11,14 @@ and the score. ``--narrow`` runs only the tests that :data:`TESTS` lists for the
 files first), ``--tests`` the tests named. A survivor listed in :data:`EQUIVALENT` with its
 reason (a change no behaviour can show, such as a different but equal way of writing a bound)
 counts as equivalent, not as surviving; any other survivor is printed with its diff, and the
-exit code is 1 while one is left.
+exit code is 1 while one is left. A mutant that no selected test runs (mutmut's ``no tests``) or
+that is not tested yet (``not checked``) is left open the same way.
 
 mutmut writes its work under ``mutants/`` (ignored by git; delete it when done, it is large) and
 resumes from it: a plain run tests only the mutants without a result (and those of functions
-changed since), ``--rerun-survivors`` tests the open survivors again after tests were added. A
-run with another test selection (another ``--narrow`` file set) tests the files' mutants anew.
+changed since), ``--rerun-survivors`` tests the open mutants again after tests were added. A
+run with another test selection (another ``--narrow`` file set, or a file added to
+:data:`TESTS`) tests the files' mutants anew.
 To see that a new test kills a survivor, run it against the mutated copy with the mutant on:
 ``MUTANT_UNDER_TEST=<name> PYTHONPATH=mutants/src python -m pytest tests/... -k <test>`` (only
 the files of the last run are mutated there). It needs fork, so it runs on Linux or macOS. Not
@@ -31,11 +33,12 @@ rules/certify.py           170      3 min / 25 s
 rules/plans.py             628      8 min / 40 s
 rules/canonical.py         178      2 min / 20 s
 rules/learn.py             400      3 min
+rules/plan_scene.py        122      2 min / 25 s
+agents/tree.py             257      2 min / 20 s
+agents/context.py          144      1 min / 15 s
 =========================  =======  =================
 
 The whole default selection over all of :data:`CORE` takes hours (its stats run alone is long).
-``rules/plan_scene.py``, ``agents/tree.py`` and ``agents/context.py`` have no :data:`TESTS`
-entry yet (give ``--tests``).
 One survivor is left open: ``learn.x_read_leaf_events__mutmut_2`` (``read_text`` with the
 locale's encoding) differs only under a non-UTF-8 locale.
 """
@@ -233,8 +236,8 @@ def main() -> int:
     parser.add_argument(
         "--rerun-survivors",
         action="store_true",
-        help="test the survivors not in EQUIVALENT again (after adding tests; a plain run keeps "
-        "every earlier result)",
+        help="test the open mutants (survivors not in EQUIVALENT, and those without a result) "
+        "again (after adding tests; a plain run keeps every earlier result)",
     )
     args = parser.parse_args()
     tests = list(args.tests)
