@@ -11,12 +11,14 @@ and the score. ``--narrow`` runs only the tests that :data:`TESTS` lists for the
 files first), ``--tests`` the tests named. A survivor listed in :data:`EQUIVALENT` with its
 reason (a change no behaviour can show, such as a different but equal way of writing a bound)
 counts as equivalent, not as surviving; any other survivor is printed with its diff, and the
-exit code is 1 while one is left.
+exit code is 1 while one is left. A mutant that no selected test runs (mutmut's ``no tests``) or
+that is not tested yet (``not checked``) is left open the same way.
 
 mutmut writes its work under ``mutants/`` (ignored by git; delete it when done, it is large) and
 resumes from it: a plain run tests only the mutants without a result (and those of functions
-changed since), ``--rerun-survivors`` tests the open survivors again after tests were added. A
-run with another test selection (another ``--narrow`` file set) tests the files' mutants anew.
+changed since), ``--rerun-survivors`` tests the open mutants again after tests were added. A
+run with another test selection (another ``--narrow`` file set, or a file added to
+:data:`TESTS`) tests the files' mutants anew.
 To see that a new test kills a survivor, run it against the mutated copy with the mutant on:
 ``MUTANT_UNDER_TEST=<name> PYTHONPATH=mutants/src python -m pytest tests/... -k <test>`` (only
 the files of the last run are mutated there). It needs fork, so it runs on Linux or macOS. Not
@@ -31,11 +33,12 @@ rules/certify.py           170      3 min / 25 s
 rules/plans.py             628      8 min / 40 s
 rules/canonical.py         178      2 min / 20 s
 rules/learn.py             400      3 min
+rules/plan_scene.py        122      2 min / 25 s
+agents/tree.py             257      2 min / 20 s
+agents/context.py          144      1 min / 15 s
 =========================  =======  =================
 
 The whole default selection over all of :data:`CORE` takes hours (its stats run alone is long).
-``rules/plan_scene.py``, ``agents/tree.py`` and ``agents/context.py`` have no :data:`TESTS`
-entry yet (give ``--tests``).
 One survivor is left open: ``learn.x_read_leaf_events__mutmut_2`` (``read_text`` with the
 locale's encoding) differs only under a non-UTF-8 locale.
 """
@@ -79,6 +82,22 @@ TESTS: dict[str, tuple[str, ...]] = {
         "tests/rules/test_canonical.py",
         "tests/rules/test_type_words.py",
     ),
+    "src/harecap/rules/plan_scene.py": (
+        "tests/rules/test_plan_scene.py",
+        "tests/rules/test_plans.py",
+        "tests/agents/test_recap_plans.py",
+    ),
+    "src/harecap/agents/tree.py": (
+        "tests/agents/test_tree.py",
+        "tests/agents/test_recap.py",
+        "tests/agents/test_recap_plans.py",
+    ),
+    "src/harecap/agents/context.py": (
+        "tests/agents/test_context.py",
+        "tests/agents/test_calls.py",
+        "tests/agents/test_flat.py",
+        "tests/agents/test_recap.py",
+    ),
 }
 """With ``--narrow``: the tests that exercise a file (the stats run then takes about a minute)."""
 _G = "harecap.rules.ground."
@@ -86,6 +105,7 @@ _C = "harecap.rules.certify."
 _P = "harecap.rules.plans."
 _K = "harecap.rules.canonical."
 _L = "harecap.rules.learn."
+_S = "harecap.rules.plan_scene."
 _IDS_RECORDED = "given ids become the library's syntax, which with_plans reads first"
 _LAZY = "without a matcher the first event builds the same one from the given syntax"
 _POSITION = (("scan", 14), ("scan_type_words", 18))
@@ -97,6 +117,7 @@ _ZIP_CHECKED = "zip's strict: the lengths were compared just before"
 _DEFAULT_UNUSED = "error_bounds gives every rule of the library a bound: the default is unused"
 _CACHE_ONLY = "the cache of scanned actions only saves time: a miss scans again"
 _DRAW_EDGE = "the draw is k/2**64: it equals the rate, or 1, with probability about 2**-53"
+_ZIP_NEXT = "zip's strict: where all() reads every pair, the strict zip after it raises the same"
 EQUIVALENT: dict[str, str] = {
     **{f"{_G}x__bound__mutmut_{n}": _ZIP_CHECKED for n in (9, 12, 13)},
     **{f"{_G}xǁRuleGrounderǁ_bound_types__mutmut_{n}": _ZIP_CHECKED for n in (12, 15, 16)},
@@ -136,6 +157,8 @@ EQUIVALENT: dict[str, str] = {
     },
     f"{_L}xǁ_SyntaxChoiceǁ__init____mutmut_1": "typed's default: its one caller passes it",
     **{f"{_L}xǁ_SyntaxChoiceǁ__init____mutmut_{n}": _LAZY for n in (4, 5)},
+    **{f"{_S}xǁSceneǁresolve__mutmut_{n}": _ZIP_NEXT for n in (35, 38, 39)},
+    **{f"{_S}xǁSceneǁresolve__mutmut_{n}": _ZIP_CHECKED for n in (43, 46, 47)},
 }
 """Mutant name (as ``mutmut results`` prints it) -> why no behaviour can tell it apart."""
 
@@ -188,8 +211,12 @@ def _drop_plain_copies(files: list[str]) -> None:
             copy.unlink()
 
 
+_OPEN = ("survived", "no tests", "not checked")
+"""Not killed: a survivor, a mutant no selected test runs, and one not tested yet."""
+
+
 def _survivors(results: dict[str, str]) -> list[str]:
-    return sorted(n for n, s in results.items() if s == "survived" and n not in EQUIVALENT)
+    return sorted(n for n, s in results.items() if s in _OPEN and n not in EQUIVALENT)
 
 
 def main() -> int:
@@ -209,8 +236,8 @@ def main() -> int:
     parser.add_argument(
         "--rerun-survivors",
         action="store_true",
-        help="test the survivors not in EQUIVALENT again (after adding tests; a plain run keeps "
-        "every earlier result)",
+        help="test the open mutants (survivors not in EQUIVALENT, and those without a result) "
+        "again (after adding tests; a plain run keeps every earlier result)",
     )
     args = parser.parse_args()
     tests = list(args.tests)
@@ -239,10 +266,12 @@ def main() -> int:
         score = counts["killed"] + counts["timeout"]
         real = judged - counts["equivalent"]
         print(f"{path}: {len(mine)} mutants, {counts['killed']} killed, {counts['timeout']} "
-              f"timed out, {counts['survived']} survived, {counts['equivalent']} equivalent: "
+              f"timed out, {counts['survived']} survived, {counts['no tests']} without tests, "
+              f"{counts['not checked']} not checked, "
+              f"{counts['equivalent']} equivalent: "
               f"score {score}/{real}")  # fmt: skip
         for name, status in sorted(mine.items()):
-            if status == "survived" and name not in EQUIVALENT:
+            if status in _OPEN and name not in EQUIVALENT:
                 left += 1
                 print(f"--- {name}\n{_mutmut(narrow, 'show', name).stdout.strip()}")
     return 1 if left else 0
