@@ -285,6 +285,30 @@ def test_plans_round_trip_through_the_file(tmp_path: Path) -> None:
         from_data(data)
 
 
+@pytest.mark.parametrize(
+    ("binder", "message"),
+    [
+        ("fact:{F0} is at #", r"binder 'fact:\{F0\} is at #' has a '#': a fact binder names"),
+        ("near:{F0}", r"binder 'near:\{F0\}' is neither only:<type> nor fact:<template>"),
+        ("robot", "is neither only:<type> nor fact:<template>"),
+    ],
+)
+def test_a_hand_edited_binder_the_grounder_cannot_read_is_refused_on_load(
+    tmp_path: Path, binder: str, message: str
+) -> None:
+    """Libraries come from anywhere: a binder that would fail the grounder mid-run (a bare
+    ``#`` broke ``Scene.resolve``) is one line naming it when the library is read."""
+    library = _library_with_plan()
+    assert any(library.plans[0].binders)  # the plan has a free slot to edit
+    library.save(tmp_path / "lib.json")
+    data = json.loads((tmp_path / "lib.json").read_text())
+    slot = next(n for n, b in enumerate(data["plans"][0]["binders"]) if b)
+    data["plans"][0]["binders"][slot][0] = binder
+    (tmp_path / "lib.json").write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"invalid rule library: .*" + message):
+        load_library(tmp_path / "lib.json")
+
+
 def test_a_library_without_plans_keeps_its_old_file_text(tmp_path: Path) -> None:
     rule = Rule(task_key="cut onion#", action_key="cut onion# on board#", support=2)
     text = to_json(RuleLibrary([rule]))

@@ -18,7 +18,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
 from harecap.core import IdSyntax
 from harecap.errors import ConfigError, validation_summary
@@ -277,6 +277,21 @@ class _PlanExampleRecord(BaseModel):
     subtasks: tuple[str, ...]
 
 
+def _binder(binder: str) -> str:
+    """A plan's binder as the grounder reads it: ``only:<type>`` or ``fact:<template>``.
+
+    A fact template names every id by its slot (a learned one has no ``#`` left).
+    """
+    kind, sep, body = binder.partition(":")
+    if not sep or kind not in ("only", "fact"):
+        raise ValueError(f"binder {binder!r} is neither only:<type> nor fact:<template>")
+    if kind == "fact" and "#" in body:
+        raise ValueError(
+            f"binder {binder!r} has a '#': a fact binder names each id by its slot ({{F0}}, {{P1}})"
+        )
+    return binder
+
+
 class _PlanRecord(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -285,7 +300,7 @@ class _PlanRecord(BaseModel):
     parents: int = Field(ge=0, le=MAX_COUNT)
     subtasks: tuple[str, ...] = Field(min_length=1)
     keys: tuple[str, ...] = Field(min_length=1)
-    binders: tuple[tuple[str, ...], ...] = ()
+    binders: tuple[tuple[Annotated[str, AfterValidator(_binder)], ...], ...] = ()
     conditions: tuple[str, ...] = ()
     support: int = Field(ge=0, le=MAX_COUNT)
     episodes: tuple[str, ...] = ()
