@@ -32,15 +32,16 @@ rules/ground.py            393      29 min / 40 s
 rules/certify.py           170      3 min / 25 s
 rules/plans.py             628      8 min / 40 s
 rules/canonical.py         178      2 min / 20 s
-rules/learn.py             400      3 min
+rules/learn.py             400      4 min
 rules/plan_scene.py        122      2 min / 25 s
 agents/tree.py             257      2 min / 20 s
 agents/context.py          144      1 min / 15 s
 =========================  =======  =================
 
 The whole default selection over all of :data:`CORE` takes hours (its stats run alone is long).
-One survivor is left open: ``learn.x_read_leaf_events__mutmut_2`` (``read_text`` with the
-locale's encoding) differs only under a non-UTF-8 locale.
+No survivor is left open on any of them: ``learn.x_read_leaf_events__mutmut_2`` (``read_text``
+with the locale's encoding) is killed by a test that reads a leaf-events file in a subprocess
+under an ASCII locale.
 """
 
 from __future__ import annotations

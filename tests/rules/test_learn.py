@@ -19,6 +19,7 @@ from harecap.rules import (
     learn_from_leaves,
     learn_library,
     load_library,
+    read_leaf_events,
 )
 from harecap.rules.settings import GroundingSettings, LearningSettings
 from harecap.trajectory import Action, read_episodes
@@ -349,6 +350,8 @@ def test_a_leaf_events_file_is_read_as_utf8_under_an_ascii_locale(tmp_path: Path
     event = {"episode_id": "e1", "success": True, "task": "check the café cabinet 1",
              "action": "go to cabinet 1", "env": "alfworld"}  # fmt: skip
     path.write_text(json.dumps(event, ensure_ascii=False) + "\n", encoding="utf-8")
+    (read,) = read_leaf_events(path)  # here, whatever this process's locale
+    assert read.task == event["task"]
     env = {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0"}
     source = str(Path(harecap.__file__).resolve().parents[1])  # this harecap, not another
     env["PYTHONPATH"] = os.pathsep.join(filter(None, (source, os.environ.get("PYTHONPATH"))))
