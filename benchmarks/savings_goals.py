@@ -16,9 +16,11 @@ it runs in seconds; the experiment commands are in
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from harecap.errors import HarecapError
 from harecap.report.billing import billable_tokens
 from harecap.report.build import run_dirs
 from harecap.report.episodes import Comparison, EpisodeRow, calls, compare, group_episodes, tokens
@@ -86,7 +88,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--min-reduction", type=float, default=23.0, help="token goal in percent (default 23)"
     )
     args = parser.parse_args(argv)
-    groups = group_episodes(read_episodes(run_dirs(args.folders)))
+    try:
+        groups = group_episodes(read_episodes(run_dirs(args.folders)))
+    except HarecapError as e:  # a folder that is not a run, an episode given twice: one line
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     rows = [goal_row(c, min_reduction=args.min_reduction) for c in compare(groups)]
     if not rows:
         parser.error("no method with a baseline found under the folders given")
