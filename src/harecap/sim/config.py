@@ -150,12 +150,12 @@ FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
     },
     "qwen3.5-9b": {
         "robotouille/synchronous": scaled_rates(8.0),
-        "robotouille/asynchronous": scaled_rates(32.0),
+        "robotouille/asynchronous": scaled_rates(22.6274),
         "alfworld": scaled_rates(5.6569),
     },
     "gemma4-26b": {
-        "robotouille/synchronous": scaled_rates(4.0),
-        "robotouille/asynchronous": scaled_rates(16.0),
+        "robotouille/synchronous": scaled_rates(6.7272),
+        "robotouille/asynchronous": scaled_rates(13.4543),
         "alfworld": scaled_rates(6.7272),
     },
 }
