@@ -248,6 +248,34 @@ def test_cli_prints_the_base_url_first_and_serves_until_interrupted(tmp_path: Pa
     assert "stopped after 1 chat request(s)" in stderr
 
 
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT])
+def test_cli_stops_cleanly_on_kill_also_started_with_ctrl_c_ignored(
+    tmp_path: Path, stop: signal.Signals
+) -> None:
+    """A server started in the background by a shell without job control inherits SIGINT
+    ignored; ``kill`` (SIGTERM) and ``kill -INT`` both still stop it with its last line."""
+    script = tmp_path / "replies.yaml"
+    script.write_text("model: demo\nsteps:\n  - content: served\n", encoding="utf-8")
+    command = [sys.executable, "-c", "from harecap.cli import main; main()", "serve", "--script",
+               str(script), "--port", "0"]  # fmt: skip
+
+    def background() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    with subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=background
+    ) as p:
+        assert p.stdout is not None
+        assert p.stdout.readline().startswith("http://127.0.0.1:")
+        p.send_signal(stop)
+        try:
+            _, stderr = p.communicate(timeout=30)
+        finally:
+            p.kill()
+    assert p.returncode == 0
+    assert "stopped after 0 chat request(s)" in stderr
+
+
 def test_cli_reports_a_bad_script_in_one_line(tmp_path: Path) -> None:
     command = [
         sys.executable,

@@ -9,9 +9,13 @@ and shutdown behaviour stays the same.
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from types import FrameType
 from typing import Annotated, NamedTuple
 
 import typer
@@ -209,16 +213,39 @@ def _bind(make: Callable[[], OpenAICompatServer], *, host: str, port: int) -> Op
 
 
 def run_server(server: OpenAICompatServer, *, what: str) -> None:
-    """Print ``server``'s base URL as the first stdout line, then serve until Ctrl-C."""
-    sys.stdout.write(server.base_url + "\n")
-    sys.stdout.flush()
-    err_console.print(
-        f"serving {what} on {server.base_url} (model {server.model!r}); Ctrl-C stops",
-        markup=False,
-    )
+    """Print ``server``'s base URL as the first stdout line, then serve until Ctrl-C or kill."""
     try:
-        server.serve_forever()
+        with _stopped_by_signals():  # before the URL: a client may signal as soon as it reads it
+            sys.stdout.write(server.base_url + "\n")
+            sys.stdout.flush()
+            err_console.print(
+                f"serving {what} on {server.base_url} (model {server.model!r}); Ctrl-C stops",
+                markup=False,
+            )
+            server.serve_forever()
     except KeyboardInterrupt:
         err_console.print(f"stopped after {server.chat_count} chat request(s)")
     finally:
         server.close()
+
+
+@contextlib.contextmanager
+def _stopped_by_signals() -> Iterator[None]:
+    """Ctrl-C (SIGINT) and ``kill`` (SIGTERM) both stop the server cleanly.
+
+    Also where SIGINT came in ignored: a server started in the background by a shell without job
+    control.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers belong to the main thread: leave them to its owner
+        return
+
+    def interrupt(signum: int, frame: FrameType | None) -> None:
+        raise KeyboardInterrupt
+
+    before = {n: signal.signal(n, interrupt) for n in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for number, handler in before.items():
+            signal.signal(number, handler)
