@@ -26,6 +26,20 @@ HOW_TO_GET = {
 """How to make each folder exist, for the skip message (``{path}``: the folder)."""
 
 
+def ascii_locale_env() -> dict[str, str]:
+    """The environment of a process under a plain C locale, importing this harecap.
+
+    Python's UTF-8 mode and locale coercion are off, so its locale encoding and stdout are ASCII.
+    """
+    import harecap  # imported when used, as the other helpers here import harecap
+
+    env = {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0"}
+    env.pop("PYTHONIOENCODING", None)
+    source = str(Path(harecap.__file__).resolve().parents[1])  # this harecap, not another
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, (source, os.environ.get("PYTHONPATH"))))
+    return env
+
+
 def shared_path(relative: str) -> Path:
     """A folder under the shared directory, or skip (fail in CI) saying how to get it.
 

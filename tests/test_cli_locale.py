@@ -2,28 +2,18 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
 
-import harecap
+from tests.conftest import ascii_locale_env
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "recap-robotouille-sync.yaml"
 
 
-def _ascii_locale() -> dict[str, str]:
-    """Plain C with Python's UTF-8 mode and locale coercion off: stdout is ASCII."""
-    env = {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0"}
-    env.pop("PYTHONIOENCODING", None)
-    source = str(Path(harecap.__file__).resolve().parents[1])  # this harecap, not another
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, (source, os.environ.get("PYTHONPATH"))))
-    return env
-
-
 def test_a_run_under_an_ascii_locale_prints_its_summary_and_exits_0(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    env = _ascii_locale() | {"XDG_CACHE_HOME": str(tmp_path / "cache")}
+    env = ascii_locale_env() | {"XDG_CACHE_HOME": str(tmp_path / "cache")}
     env.pop("HARECAP_DATA_DIR", None)
     done = subprocess.run(
         [sys.executable, "-m", "harecap", "run", str(CONFIG), "--model", "sim",

@@ -1,7 +1,6 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from collections.abc import Callable
@@ -9,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-import harecap
 from harecap.core import IdSyntax
 from harecap.errors import ConfigError
 from harecap.rules import (
@@ -23,6 +21,7 @@ from harecap.rules import (
 )
 from harecap.rules.settings import GroundingSettings, LearningSettings
 from harecap.trajectory import Action, read_episodes
+from tests.conftest import ascii_locale_env
 
 RT = IdSyntax(pattern=r"\b([a-z]+)(\d+)\b")
 AW = IdSyntax(pattern=r"\b([a-z]+) (\d+)\b")
@@ -352,9 +351,7 @@ def test_a_leaf_events_file_is_read_as_utf8_under_an_ascii_locale(tmp_path: Path
     path.write_text(json.dumps(event, ensure_ascii=False) + "\n", encoding="utf-8")
     (read,) = read_leaf_events(path)  # here, whatever this process's locale
     assert read.task == event["task"]
-    env = {**os.environ, "LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONCOERCECLOCALE": "0"}
-    source = str(Path(harecap.__file__).resolve().parents[1])  # this harecap, not another
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, (source, os.environ.get("PYTHONPATH"))))
+    env = ascii_locale_env()
     out = tmp_path / "lib.json"
     done = subprocess.run(
         [sys.executable, "-m", "harecap", "rules", "learn", "--leaf-events", str(path),
