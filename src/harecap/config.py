@@ -43,7 +43,7 @@ from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig
 from harecap.merge import apply_overrides, recursive_merge
 from harecap.rules.factory import GrounderConfig, kind_uses_library
-from harecap.schema import covers
+from harecap.schema import covers, dotted
 from harecap.sim.config import SimConfig
 
 __all__ = [
@@ -389,7 +389,7 @@ def _key_path(data: Any, loc: Sequence[int | str]) -> str:
 
     ``agent.recap.x`` becomes ``agent.x`` when ``agent.kind`` is ``recap``.
     """
-    parts: list[str] = []
+    parts: list[str | int] = []
     current: Any = data
     for index, item in enumerate(loc):
         following = loc[index + 1] if index + 1 < len(loc) else None
@@ -398,7 +398,7 @@ def _key_path(data: Any, loc: Sequence[int | str]) -> str:
         if isinstance(current, Mapping) and item in current:
             current = current[item]
         elif isinstance(current, list) and isinstance(item, int) and item < len(current):
-            parts.append(f"[{item}]")
+            parts.append(item)  # a list index: ``[i]``
             current = current[item]
             continue
         elif isinstance(current, Mapping) and item == current.get("kind"):
@@ -406,7 +406,7 @@ def _key_path(data: Any, loc: Sequence[int | str]) -> str:
         else:
             current = None
         parts.append(str(item))
-    return ".".join(parts).replace(".[", "[")
+    return dotted(parts)
 
 
 # -- identity ----------------------------------------------------------------------------------
