@@ -11,7 +11,7 @@ from typing import Literal
 
 from harecap.report.episodes import Comparison, EpisodeRow, Group, billable_tokens
 from harecap.report.metrics import mean, paired_reduction, proportion, ratio
-from harecap.report.tables import Cell, Column, Table
+from harecap.report.tables import Cell, Column, Table, texts
 
 GroupValue = Callable[[Group], Cell]
 """Computes one cell of a group's row."""
@@ -20,7 +20,7 @@ Count = Literal["n_calls", "n_grounding_calls", "n_rule_fires", "n_shortcuts", "
                 "prompt_tokens", "calls_reporting_cache"]  # fmt: skip
 """An integer field of :class:`EpisodeRow` that the tables add up."""
 
-GROUP_COLUMNS = (Column("Model"), Column("Suite"), Column("Method"))
+GROUP_COLUMNS = texts("Model", "Suite", "Method")
 """The columns that name the group; every per-group table starts with them."""
 
 
@@ -64,8 +64,7 @@ def success_table(groups: Sequence[Group]) -> Table:
         key="success",
         title="Success rate (all tasks)",
         columns=(
-            Column("Model"),
-            Column("Method"),
+            *texts("Model", "Method"),
             *(Column(s, "pct") for s in suites),
             Column("Errored (not scored)", "int"),
         ),
@@ -204,18 +203,19 @@ ERRORED_NOTE = (
 
 def endings_table(groups: Sequence[Group]) -> Table:
     """How episodes ended, per group, and how many never finished."""
+    counts: tuple[tuple[str, GroupValue], ...] = (
+        ("Scored", lambda g: len(g.rows)),
+        *((t, _ending_count(t)) for t in ENDINGS),
+        ("error", lambda g: g.errored),
+        ("other", _other_endings),
+        ("failed calls", lambda g: g.failed_calls),
+        ("unfinished", lambda g: g.unfinished),
+    )
     return per_group_table(
         key="endings",
         title="How episodes ended",
         groups=groups,
-        columns=(
-            (Column("Scored", "int"), lambda g: len(g.rows)),
-            *((Column(t, "int"), _ending_count(t)) for t in ENDINGS),
-            (Column("error", "int"), lambda g: g.errored),
-            (Column("other", "int"), _other_endings),
-            (Column("failed calls", "int"), lambda g: g.failed_calls),
-            (Column("unfinished", "int"), lambda g: g.unfinished),
-        ),
+        columns=[(Column(name, "int"), count) for name, count in counts],
     )
 
 

@@ -12,7 +12,7 @@ import dataclasses
 from collections.abc import Sequence
 
 from harecap.report.document import SIMULATED_BANNER, Report
-from harecap.report.tables import Cell, Column, Table
+from harecap.report.tables import Cell, Table, ints, texts
 
 LibraryRow = tuple[str, str, int | None, int, Sequence[int]]
 """One library: name, env, source trajectories (``None``: unknown), rules, and the rules left
@@ -30,11 +30,8 @@ def library_table(rows: Sequence[LibraryRow], supports: Sequence[int]) -> Table:
         key="libraries",
         title="Rule libraries",
         columns=(
-            Column("Library"),
-            Column("Env"),
-            Column("Source trajectories", "int"),
-            Column("Rules", "int"),
-            *(Column(f"Rules at m={m}", "int") for m in supports),
+            *texts("Library", "Env"),
+            *ints("Source trajectories", "Rules", *(f"Rules at m={m}" for m in supports)),
         ),
         rows=tuple(cells),
         notes=(

@@ -11,7 +11,7 @@ from urllib.parse import quote
 
 from harecap.escape import markdown_text
 from harecap.report.episodes import Comparison, EpisodeRow
-from harecap.report.tables import Column, MarkdownCell, Table
+from harecap.report.tables import Column, MarkdownCell, Table, texts
 
 PER_SIDE = 3
 """How many of the biggest savings and the biggest extra costs each comparison lists."""
@@ -56,15 +56,9 @@ def episodes_table(comparisons: Sequence[Comparison], index: str) -> Table:
         key="episode_links",
         title="Episodes to look at (links open them in harecap view)",
         columns=(
-            Column("Suite"),
-            Column("Comparison"),
-            Column("Task"),
+            *texts("Suite", "Comparison", "Task"),
             Column("Sample", "int"),
-            Column("Why"),
-            Column("Baseline"),
-            Column("Method"),
-            Column("Baseline episode"),
-            Column("Method episode"),
+            *texts("Why", "Baseline", "Method", "Baseline episode", "Method episode"),
         ),
         rows=tuple(rows),
         notes=(

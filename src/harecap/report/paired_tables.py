@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 
 from harecap.report.episodes import Comparison, EpisodeRow, Metric, calls, tokens
 from harecap.report.metrics import mcnemar_exact, mean_se, paired_reduction, proportion
-from harecap.report.tables import Cell, Column, Table
+from harecap.report.tables import Cell, Column, Table, ints, texts
 
 Pairs = Sequence[tuple[EpisodeRow, EpisodeRow]]
 """(baseline, method) episodes of the same task and sample index."""
@@ -122,14 +122,8 @@ def paired_tests_table(comparisons: Sequence[Comparison]) -> Table:
         key="paired_tests",
         title="Success on the same tasks: McNemar's exact test",
         columns=(
-            Column("Model"),
-            Column("Suite"),
-            Column("Comparison"),
-            Column("Pairs", "int"),
-            Column("Both solve", "int"),
-            Column("Only baseline", "int"),
-            Column("Only method", "int"),
-            Column("Neither", "int"),
+            *texts("Model", "Suite", "Comparison"),
+            *ints("Pairs", "Both solve", "Only baseline", "Only method", "Neither"),
             Column("Success difference", "pct"),
             Column("McNemar p", "p"),
         ),

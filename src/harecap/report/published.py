@@ -27,7 +27,7 @@ from harecap.report.metrics import (
     paired_reduction,
     standard_error,
 )
-from harecap.report.tables import Cell, Column, Format, Shown, Table
+from harecap.report.tables import Cell, Column, Format, Shown, Table, texts
 from harecap.stats import wilson_interval
 
 PAPER_MODELS = ("qwen3.5-27b", "qwen3.5-9b", "gemma4-26b")
@@ -140,13 +140,7 @@ def scoreboard_table(
         key="paper",
         title="The paper's figures beside ours",
         columns=(
-            Column("Paper table"),
-            Column("Paper model"),
-            Column("Our model"),
-            Column("Suite"),
-            Column("Method"),
-            Column("m"),
-            Column("Metric"),
+            *texts("Paper table", "Paper model", "Our model", "Suite", "Method", "m", "Metric"),
             Column("Published", "num"),
             Column("Ours", "num"),
             Column("Ours 95% CI", "num"),

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from harecap.report.document import SIMULATED_BANNER, Report
 from harecap.report.metrics import Interval
 from harecap.report.risk_curve import RiskCurveView
-from harecap.report.tables import Cell, Column, Table
+from harecap.report.tables import Cell, Column, Table, ints, texts
 
 
 def risk_table(curves: Sequence[RiskCurveView]) -> Table:
@@ -50,13 +50,8 @@ def risk_table(curves: Sequence[RiskCurveView]) -> Table:
         key="risk_coverage",
         title="Certified reflexes: risk-coverage over max_error",
         columns=(
-            Column("Run"),
-            Column("Suite"),
-            Column("Pool"),
-            Column("max_error"),
-            Column("Certified rules", "int"),
-            Column("Leaf calls", "int"),
-            Column("Fired", "int"),
+            *texts("Run", "Suite", "Pool", "max_error"),
+            *ints("Certified rules", "Leaf calls", "Fired"),
             Column("Coverage", "pct"),
             Column("Measured disagreement", "pct"),
             Column("Disagreement 95% CI", "pct"),

@@ -76,6 +76,24 @@ class Column:
     fmt: Format = "text"
 
 
+def texts(*names: str) -> tuple[Column, ...]:
+    """Text columns, one per name.
+
+    >>> texts("Model", "Suite")
+    (Column(name='Model', fmt='text'), Column(name='Suite', fmt='text'))
+    """
+    return tuple(Column(name) for name in names)
+
+
+def ints(*names: str) -> tuple[Column, ...]:
+    """Columns of whole numbers, one per name.
+
+    >>> ints("Pairs")
+    (Column(name='Pairs', fmt='int'),)
+    """
+    return tuple(Column(name, "int") for name in names)
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Table:
     """A titled table with notes (shown under it)."""
