@@ -1,11 +1,25 @@
-"""Intervals of binomial proportions, shared by the rule audit and the report (pure math)."""
+"""Ratios and binomial intervals, shared by the rules and the report (pure math).
+
+Also the counts of a certified library's replay (:class:`RiskPoint`, :class:`ShadowTally`): the
+rules compute them (:mod:`harecap.rules.calibrate`), the report shows them.
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 Z95 = 1.959963984540054
 """The two-sided 95 % quantile of the standard normal."""
+
+
+def ratio(part: float, whole: float) -> float | None:
+    """``part / whole``, or ``None`` when ``whole`` is 0.
+
+    >>> ratio(1, 4), ratio(1, 0)
+    (0.25, None)
+    """
+    return part / whole if whole else None
 
 
 def wilson_interval(successes: int, trials: int, *, z: float = Z95) -> tuple[float, float] | None:
@@ -25,3 +39,43 @@ def wilson_interval(successes: int, trials: int, *, z: float = Z95) -> tuple[flo
     low = 0.0 if successes <= 0 else max(0.0, center - half)
     high = 1.0 if successes >= trials else min(1.0, center + half)
     return low, high
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RiskPoint:
+    """One point of the risk-coverage curve."""
+
+    max_error: float
+    leaf_calls: int
+    fired: int
+    agree: int
+    certified_rules: int
+    """Rules whose bound is within ``max_error`` (whether or not they fired here)."""
+
+    @property
+    def coverage(self) -> float | None:
+        return ratio(self.fired, self.leaf_calls)
+
+    @property
+    def disagreement(self) -> float | None:
+        return ratio(self.fired - self.agree, self.fired)
+
+    @property
+    def disagreement_ci(self) -> tuple[float, float] | None:
+        """95% Wilson interval of the measured disagreement (``None`` when nothing fired)."""
+        return wilson_interval(self.fired - self.agree, self.fired)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ShadowTally:
+    """The live shadow checks of runs: verdicts and agreements of the rules that fired."""
+
+    checks: int
+    verdicts: int
+    """Checks whose model reply was a valid action of the step."""
+    agree: int
+    """Verdicts where the rule chose the model's action."""
+
+    @property
+    def disagreement(self) -> float | None:
+        return ratio(self.verdicts - self.agree, self.verdicts)

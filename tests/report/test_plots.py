@@ -124,9 +124,9 @@ def test_every_plot_is_readable(tmp_path: Path, size: tuple[list[str], list[str]
 
 
 def test_the_risk_coverage_plot_is_readable_and_shows_every_curve(tmp_path: Path) -> None:
-    from harecap.experiments.risk import RiskCurve
+    from harecap.report.risk_curve import RiskCurve
     from harecap.report.risk_table import with_risk
-    from harecap.rules.calibrate import RiskPoint, ShadowTally
+    from harecap.stats import RiskPoint, ShadowTally
 
     def curve(label: str, pool: str, fired: list[int], run_at: float | None = None) -> RiskCurve:
         sweep = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)

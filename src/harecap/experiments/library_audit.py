@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from harecap import rules
 from harecap.escape import markdown_text
 from harecap.experiments.experiment import Experiment
-from harecap.stats import wilson_interval
+from harecap.stats import ratio, wilson_interval
 from harecap.trajectory import read_episodes
 
 
@@ -35,11 +35,11 @@ class LibraryAudit:
 
     @property
     def coverage(self) -> float | None:
-        return self.fired / self.leaf_calls if self.leaf_calls else None
+        return ratio(self.fired, self.leaf_calls)
 
     @property
     def precision(self) -> float | None:
-        return self.agree / self.fired if self.fired else None
+        return ratio(self.agree, self.fired)
 
 
 def audit_experiment(done: Experiment) -> list[LibraryAudit]:

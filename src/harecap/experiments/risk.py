@@ -10,44 +10,19 @@ of the same suite, model and tasks. The run's own shadow checks are counted besi
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from harecap.errors import HarecapError
+from harecap.report.risk_curve import RiskCurve
 from harecap.rules import load_library
-from harecap.rules.calibrate import (
-    DEFAULT_SWEEP,
-    RiskPoint,
-    ShadowTally,
-    risk_coverage,
-    shadow_tally,
-)
+from harecap.rules.calibrate import DEFAULT_SWEEP, risk_coverage, shadow_tally
 from harecap.rules.certify import CERTIFY_POOLS, CertifyPool
 from harecap.rules.settings import Certification, GroundingSettings
 from harecap.trajectory import Episode
 
 REPORT_SWEEP: tuple[float, ...] = DEFAULT_SWEEP
 """The ``max_error`` values of the report's sweep."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class RiskCurve:
-    """The sweep of one HaReCAP run (label and suite) replayed on its baseline's calls."""
-
-    label: str
-    suite: str
-    library: str
-    confidence: float
-    pool: str
-    """Whose counts bound a rule: ``rule``, ``action_key`` or ``library``."""
-    episodes: int
-    """Baseline episodes replayed."""
-    points: tuple[RiskPoint, ...]
-    live: ShadowTally | None = None
-    """The run's own shadow checks (``None`` when it made none)."""
-    max_error: float | None = None
-    """The run's own ``certify.max_error`` (``None``: played without certify)."""
 
 
 def risk_curves(

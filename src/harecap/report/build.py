@@ -31,12 +31,12 @@ from harecap.report.links import episodes_table
 from harecap.report.metrics import bootstrap_reduction
 from harecap.report.paired_tables import Pairs, cost_table, paired_tests_table
 from harecap.report.published import PAPER_MODELS, scoreboard_table
-from harecap.report.risk_curve import RiskCurveView
+from harecap.report.risk_curve import RiskCurve
 from harecap.report.risk_table import with_risk
 from harecap.report.tables import Cell, Table
 from harecap.trajectory import Episode, UsageSources, read_episodes
 
-RiskHook = Callable[[Sequence[Episode]], tuple[Sequence[RiskCurveView], Sequence[str]]]
+RiskHook = Callable[[Sequence[Episode]], tuple[Sequence[RiskCurve], Sequence[str]]]
 """Risk-coverage curves (and notes on runs left out) from a report's episodes."""
 
 

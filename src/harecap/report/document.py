@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from harecap.escape import markdown_text
 from harecap.report.episodes import Comparison, Group
-from harecap.report.risk_curve import RiskCurveView
+from harecap.report.risk_curve import RiskCurve
 from harecap.report.tables import Table
 
 SIMULATED_BANNER = (
@@ -30,7 +30,7 @@ class Report:
     notes: tuple[str, ...] = ()
     seed: int = 0
     resamples: int = 2000
-    risk: tuple[RiskCurveView, ...] = ()
+    risk: tuple[RiskCurve, ...] = ()
     """Risk-coverage curves of certified reflexes (:mod:`harecap.report.risk_table`)."""
 
     def table(self, key: str) -> Table:

@@ -10,8 +10,9 @@ from collections.abc import Callable, Sequence
 from typing import Literal
 
 from harecap.report.episodes import Comparison, EpisodeRow, Group, billable_tokens
-from harecap.report.metrics import mean, paired_reduction, proportion, ratio
+from harecap.report.metrics import mean, paired_reduction, proportion
 from harecap.report.tables import Cell, Column, Table, texts
+from harecap.stats import ratio
 
 GroupValue = Callable[[Group], Cell]
 """Computes one cell of a group's row."""

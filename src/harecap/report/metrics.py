@@ -93,15 +93,6 @@ def reduction(baseline: float, method: float) -> float | None:
     return 1 - method / baseline
 
 
-def ratio(part: float, whole: float) -> float | None:
-    """``part / whole``, or ``None`` when ``whole`` is 0.
-
-    >>> ratio(1, 4), ratio(1, 0)
-    (0.25, None)
-    """
-    return part / whole if whole else None
-
-
 def paired_reduction(baseline: Sequence[float], method: Sequence[float]) -> float | None:
     """Reduction of the mean over pairs ``(baseline[i], method[i])`` of the same task.
 

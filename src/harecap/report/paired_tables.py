@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 from harecap.report.episodes import Comparison, EpisodeRow, Metric, calls, tokens
 from harecap.report.metrics import mcnemar_exact, mean_se, paired_reduction, proportion
 from harecap.report.tables import Cell, Column, Table, ints, texts
+from harecap.stats import ratio
 
 Pairs = Sequence[tuple[EpisodeRow, EpisodeRow]]
 """(baseline, method) episodes of the same task and sample index."""
@@ -112,7 +113,7 @@ def paired_tests_table(comparisons: Sequence[Comparison]) -> Table:
         counts = Counter((b.success, m.success) for b, m in c.pairs)
         only_base, only_method = counts[(True, False)], counts[(False, True)]
         n = len(c.pairs)
-        delta = (counts[(False, True)] - counts[(True, False)]) / n if n else None
+        delta = ratio(only_method - only_base, n)
         rows.append(
             (c.method.model_label, c.method.key.suite, f"{c.method.label} vs {c.baseline.label}",
              n, counts[(True, True)], only_base, only_method, counts[(False, False)], delta,

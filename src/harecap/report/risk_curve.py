@@ -1,62 +1,30 @@
-"""What the report reads of a risk-coverage curve (:func:`harecap.experiments.risk.risk_curves`).
+"""A risk-coverage curve as the report reads it (:func:`harecap.experiments.risk.risk_curves`).
 
-Structural types only: the report reads trajectories, never a library, so the curves are
-computed outside it and handed in (:func:`harecap.report.risk_table.with_risk`).
+The report reads trajectories, never a library, so the curves are computed outside it and handed
+in (:func:`harecap.report.risk_table.with_risk`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Protocol
+from dataclasses import dataclass
+
+from harecap.stats import RiskPoint, ShadowTally
 
 
-class RiskPointView(Protocol):
-    """One point: the library replayed with ``certify`` at ``max_error``."""
-
-    @property
-    def max_error(self) -> float: ...
-    @property
-    def certified_rules(self) -> int: ...
-    @property
-    def leaf_calls(self) -> int: ...
-    @property
-    def fired(self) -> int: ...
-    @property
-    def agree(self) -> int: ...
-    @property
-    def coverage(self) -> float | None: ...
-    @property
-    def disagreement(self) -> float | None: ...
-    @property
-    def disagreement_ci(self) -> tuple[float, float] | None: ...
-
-
-class ShadowView(Protocol):
-    """A run's own shadow checks: all, those with a verdict (a valid model reply), agreements."""
-
-    @property
-    def checks(self) -> int: ...
-    @property
-    def verdicts(self) -> int: ...
-    @property
-    def agree(self) -> int: ...
-
-
-class RiskCurveView(Protocol):
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RiskCurve:
     """The sweep of one HaReCAP run (label and suite) replayed on its baseline's calls."""
 
-    @property
-    def label(self) -> str: ...
-    @property
-    def suite(self) -> str: ...
-    @property
-    def pool(self) -> str: ...
-    @property
-    def confidence(self) -> float: ...
-    @property
-    def points(self) -> Sequence[RiskPointView]: ...
-    @property
-    def live(self) -> ShadowView | None: ...
-    @property
-    def max_error(self) -> float | None:
-        """The run's own ``certify.max_error`` (``None``: played without certify)."""
+    label: str
+    suite: str
+    library: str
+    confidence: float
+    pool: str
+    """Whose counts bound a rule: ``rule``, ``action_key`` or ``library``."""
+    episodes: int
+    """Baseline episodes replayed."""
+    points: tuple[RiskPoint, ...]
+    live: ShadowTally | None = None
+    """The run's own shadow checks (``None`` when it made none)."""
+    max_error: float | None = None
+    """The run's own ``certify.max_error`` (``None``: played without certify)."""

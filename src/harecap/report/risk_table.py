@@ -17,11 +17,11 @@ from collections.abc import Sequence
 
 from harecap.report.document import SIMULATED_BANNER, Report
 from harecap.report.metrics import Interval
-from harecap.report.risk_curve import RiskCurveView
+from harecap.report.risk_curve import RiskCurve
 from harecap.report.tables import Cell, Column, Table, ints, texts
 
 
-def risk_table(curves: Sequence[RiskCurveView]) -> Table:
+def risk_table(curves: Sequence[RiskCurve]) -> Table:
     """One row per (curve, ``max_error``)."""
     rows: list[tuple[Cell, ...]] = []
     notes = [
@@ -40,7 +40,7 @@ def risk_table(curves: Sequence[RiskCurveView]) -> Table:
             )  # fmt: skip
         if c.live is not None:
             live = c.live
-            rate = f"{(live.verdicts - live.agree) / live.verdicts:.2%}" if live.verdicts else "n/a"
+            rate = "n/a" if live.disagreement is None else f"{live.disagreement:.2%}"
             notes.append(
                 f"'{c.label}' on {c.suite}, live shadow checks: {live.checks}, with a verdict "
                 f"(the model's reply a valid action) {live.verdicts}, agreed {live.agree}: "
@@ -61,7 +61,7 @@ def risk_table(curves: Sequence[RiskCurveView]) -> Table:
     )
 
 
-def with_risk(report: Report, curves: Sequence[RiskCurveView], notes: Sequence[str] = ()) -> Report:
+def with_risk(report: Report, curves: Sequence[RiskCurve], notes: Sequence[str] = ()) -> Report:
     """``report`` with the risk-coverage table, its curves and ``notes`` (on runs left out)."""
     report = dataclasses.replace(report, notes=(*report.notes, *notes))
     if not curves:

@@ -20,7 +20,7 @@ from harecap.errors import ConfigError
 from harecap.rules.ground import RuleGrounder
 from harecap.rules.library import RuleLibrary
 from harecap.rules.settings import DEFAULT_SETTINGS, GroundingSettings
-from harecap.stats import wilson_interval
+from harecap.stats import ratio, wilson_interval
 from harecap.trajectory import Action, Episode, GroundFire, LLMCall, NodePush, ShadowCheck
 
 _COPY_SUFFIX = re.compile(r"@\d+$")
@@ -86,12 +86,12 @@ class AuditReport:
     @property
     def firing_rate(self) -> float | None:
         """Fired / leaf grounding calls (the coverage)."""
-        return self.n_fired / self.n_leaf_calls if self.n_leaf_calls else None
+        return ratio(self.n_fired, self.n_leaf_calls)
 
     @property
     def precision(self) -> float | None:
         """Agreeing firings / firings."""
-        return self.n_agree / self.n_fired if self.n_fired else None
+        return ratio(self.n_agree, self.n_fired)
 
     @property
     def precision_ci(self) -> tuple[float, float] | None:

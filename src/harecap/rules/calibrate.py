@@ -22,13 +22,14 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 from harecap.rules.audit import audit_library
 from harecap.rules.certify import error_bounds
 from harecap.rules.library import RuleLibrary
 from harecap.rules.settings import DEFAULT_SETTINGS, Certification, GroundingSettings
-from harecap.stats import wilson_interval
+from harecap.stats import RiskPoint as RiskPoint
+from harecap.stats import ShadowTally as ShadowTally
 from harecap.trajectory import Action, Episode, ShadowCheck
 
 DEFAULT_SWEEP: tuple[float, ...] = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
@@ -79,21 +80,6 @@ def shadow_verdicts(episode: Episode) -> list[tuple[ShadowCheck, bool]]:
     return found
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class ShadowTally:
-    """The live shadow checks of runs: verdicts and agreements of the rules that fired."""
-
-    checks: int
-    verdicts: int
-    """Checks whose model reply was a valid action of the step."""
-    agree: int
-    """Verdicts where the rule chose the model's action."""
-
-    @property
-    def disagreement(self) -> float | None:
-        return (self.verdicts - self.agree) / self.verdicts if self.verdicts else None
-
-
 def shadow_tally(episodes: Iterable[Episode]) -> ShadowTally:
     """Count the shadow checks of ``episodes`` (:func:`shadow_verdicts`)."""
     checks = verdicts = agree = 0
@@ -103,31 +89,6 @@ def shadow_tally(episodes: Iterable[Episode]) -> ShadowTally:
             verdicts += valid
             agree += valid and check.agree
     return ShadowTally(checks=checks, verdicts=verdicts, agree=agree)
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class RiskPoint:
-    """One point of the risk-coverage curve."""
-
-    max_error: float
-    leaf_calls: int
-    fired: int
-    agree: int
-    certified_rules: int
-    """Rules whose bound is within ``max_error`` (whether or not they fired here)."""
-
-    @property
-    def coverage(self) -> float | None:
-        return self.fired / self.leaf_calls if self.leaf_calls else None
-
-    @property
-    def disagreement(self) -> float | None:
-        return (self.fired - self.agree) / self.fired if self.fired else None
-
-    @property
-    def disagreement_ci(self) -> tuple[float, float] | None:
-        """95% Wilson interval of the measured disagreement (``None`` when nothing fired)."""
-        return wilson_interval(self.fired - self.agree, self.fired)
 
 
 def risk_coverage(

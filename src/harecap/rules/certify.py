@@ -27,7 +27,9 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Iterable
-from typing import Literal, Protocol
+from typing import Literal
+
+from harecap.rules.library import Rule
 
 CertifyPool = Literal["rule", "action_key", "library"]
 """Whose calibration counts bound a rule: its own (default), its action template's, or all."""
@@ -112,20 +114,7 @@ def certified(agree: int, checks: int, *, max_error: float, confidence: float) -
     return clopper_pearson_upper(checks - agree, checks, confidence) <= max_error
 
 
-class Calibrated(Protocol):
-    """What a bound reads of a rule (:class:`~harecap.rules.library.Rule` has it)."""
-
-    @property
-    def id(self) -> str: ...
-    @property
-    def action_key(self) -> str: ...
-    @property
-    def checks(self) -> int: ...
-    @property
-    def agree(self) -> int: ...
-
-
-def pool_key(rule: Calibrated, pool: CertifyPool) -> str:
+def pool_key(rule: Rule, pool: CertifyPool) -> str:
     """The pool a rule's counts go to.
 
     Raises:
@@ -141,13 +130,12 @@ def pool_key(rule: Calibrated, pool: CertifyPool) -> str:
 
 
 def error_bounds(
-    rules: Iterable[Calibrated], *, confidence: float, pool: CertifyPool = "rule"
+    rules: Iterable[Rule], *, confidence: float, pool: CertifyPool = "rule"
 ) -> dict[str, float]:
     """Rule id -> the upper bound on its disagreement rate that ``certify`` compares.
 
     A rule without checks of its own gets 1 (never fires), whatever its pool.
 
-    >>> from harecap.rules.library import Rule
     >>> def rule(task: str, n: int) -> Rule:
     ...     return Rule(task_key=task, action_key="move # to #", support=2, checks=n, agree=n)
     >>> rules = [rule("go to #", 200), rule("head to #", 200), rule("walk to #", 0)]

@@ -20,7 +20,7 @@ from harecap.errors import ConfigError
 from harecap.rules.canonical import IdMatcher
 from harecap.rules.library import RuleLibrary
 from harecap.rules.plans import DownExample, PlanGrounder, down_examples
-from harecap.stats import wilson_interval
+from harecap.stats import ratio, wilson_interval
 from harecap.trajectory import Episode, PlanReflex
 
 _COPY_SUFFIX = re.compile(r"@\d+$")
@@ -80,22 +80,22 @@ class PlanAuditReport:
     @property
     def coverage(self) -> float | None:
         """Fired / DOWN calls."""
-        return self.n_fired / self.n_down_calls if self.n_down_calls else None
+        return ratio(self.n_fired, self.n_down_calls)
 
     @property
     def coverage_multi(self) -> float | None:
         """Fired / DOWN calls with two or more subtasks."""
-        return self.n_fired_multi / self.n_multi_calls if self.n_multi_calls else None
+        return ratio(self.n_fired_multi, self.n_multi_calls)
 
     @property
     def agreement(self) -> float | None:
         """Exact agreements / firings."""
-        return self.n_exact / self.n_fired if self.n_fired else None
+        return ratio(self.n_exact, self.n_fired)
 
     @property
     def canonical_agreement(self) -> float | None:
         """Canonical agreements / firings."""
-        return self.n_canonical / self.n_fired if self.n_fired else None
+        return ratio(self.n_canonical, self.n_fired)
 
     def to_dict(self) -> dict[str, Any]:
         """All fields and derived figures, JSON-ready."""
