@@ -1,7 +1,7 @@
 """Ratios and binomial intervals, shared by the rules and the report (pure math).
 
-Also the counts of a certified library's replay (:class:`RiskPoint`, :class:`ShadowTally`): the
-rules compute them (:mod:`harecap.rules.calibrate`), the report shows them.
+Also the counts of a library's replay (:class:`Firings`, :class:`RiskPoint`, :class:`ShadowTally`):
+the rules and experiments compute them (:mod:`harecap.rules.calibrate`), the report shows them.
 """
 
 from __future__ import annotations
@@ -42,23 +42,35 @@ def wilson_interval(successes: int, trials: int, *, z: float = Z95) -> tuple[flo
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class RiskPoint:
-    """One point of the risk-coverage curve."""
+class Firings:
+    """A library replayed on strict leaf grounding calls: how often its rules fired, and agreed."""
 
-    max_error: float
     leaf_calls: int
     fired: int
+    """Leaf calls a rule fired on."""
     agree: int
-    certified_rules: int
-    """Rules whose bound is within ``max_error`` (whether or not they fired here)."""
+    """Firings that chose the model's action."""
 
     @property
     def coverage(self) -> float | None:
         return ratio(self.fired, self.leaf_calls)
 
     @property
+    def precision(self) -> float | None:
+        return ratio(self.agree, self.fired)
+
+    @property
     def disagreement(self) -> float | None:
         return ratio(self.fired - self.agree, self.fired)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RiskPoint(Firings):
+    """One point of the risk-coverage curve."""
+
+    max_error: float
+    certified_rules: int
+    """Rules whose bound is within ``max_error`` (whether or not they fired here)."""
 
     @property
     def disagreement_ci(self) -> tuple[float, float] | None:

@@ -16,12 +16,12 @@ from dataclasses import dataclass
 from harecap import rules
 from harecap.escape import markdown_text
 from harecap.experiments.experiment import Experiment
-from harecap.stats import ratio, wilson_interval
+from harecap.stats import Firings, wilson_interval
 from harecap.trajectory import read_episodes
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class LibraryAudit:
+class LibraryAudit(Firings):
     """One stage label's pooled counts."""
 
     label: str
@@ -29,17 +29,6 @@ class LibraryAudit:
     rules: int
     """Rules in the (largest) library of the label."""
     episodes: int
-    leaf_calls: int
-    fired: int
-    agree: int
-
-    @property
-    def coverage(self) -> float | None:
-        return ratio(self.fired, self.leaf_calls)
-
-    @property
-    def precision(self) -> float | None:
-        return ratio(self.agree, self.fired)
 
 
 def audit_experiment(done: Experiment) -> list[LibraryAudit]:
