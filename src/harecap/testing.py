@@ -20,7 +20,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from dataclasses import KW_ONLY, dataclass, field, replace
 from fnmatch import fnmatch
 
 from harecap.config import RunConfig
@@ -124,6 +124,7 @@ class WalkEnv:
         )
 
 
+@dataclass(eq=False)
 class StepAgent:
     """A flat agent: one model call per step, whose reply must be one valid action.
 
@@ -134,24 +135,17 @@ class StepAgent:
     task, so rules can be learned from the episodes.
     """
 
-    def __init__(
-        self,
-        model: ChatModel,
-        recorder: Recorder,
-        *,
-        episode_id: str = "",
-        sample_index: int = 0,
-        max_retries: int = 2,
-        node_task: str | None = None,
-    ) -> None:
-        self.model = model
-        self.node_task = node_task
-        self.recorder = recorder
-        self.episode_id = episode_id
-        self.sample_index = sample_index
-        self.max_retries = max_retries
-        self.calls = 0
-        self.goal = ""
+    model: ChatModel
+    recorder: Recorder
+    _: KW_ONLY
+    max_retries: int = 2
+    node_task: str | None = None
+    episode_id: str = ""
+    sample_index: int = 0
+    """Passed, with ``episode_id``, to the model in every call context."""
+    calls: int = field(default=0, init=False)
+    """Calls made in this episode; the last call's id."""
+    goal: str = field(default="", init=False)
 
     def reset(self, task: Task, observation: Observation) -> None:
         del observation

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 from harecap.agents.context import drop_oldest
 from harecap.core import CallContext, ChatModel, Completion, Message
@@ -20,6 +21,7 @@ from harecap.errors import BudgetExceeded, ContextLengthExceeded, LLMError
 from harecap.trajectory import Deviation, FailedCall, Recorder, WindowTrim
 
 
+@dataclass(eq=False)
 class ModelCalls:
     """Sends an agent's requests to its model and records them.
 
@@ -31,21 +33,13 @@ class ModelCalls:
         sample_index: passed to the model in every call context.
     """
 
-    def __init__(
-        self,
-        model: ChatModel,
-        recorder: Recorder,
-        max_calls: int | None,
-        episode_id: str = "",
-        sample_index: int = 0,
-    ) -> None:
-        self.model = model
-        self.recorder = recorder
-        self.max_calls = max_calls
-        self.episode_id = episode_id
-        self.sample_index = sample_index
-        self.count = 0
-        """Calls sent in this episode; the next call's id."""
+    model: ChatModel
+    recorder: Recorder
+    max_calls: int | None
+    episode_id: str = ""
+    sample_index: int = 0
+    count: int = field(default=0, init=False)
+    """Calls sent in this episode; the next call's id."""
 
     def reset(self) -> None:
         """Start a new episode: ids start again at 0."""

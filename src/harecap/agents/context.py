@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
 
 from harecap.core import Message
@@ -108,6 +109,7 @@ def approx_tokens(messages: Sequence[Message]) -> int:
     return sum(math.ceil(len(m.content) / 3) + 4 for m in messages)
 
 
+@dataclass(eq=False, kw_only=True)
 class ChatContext:
     """A chat history held to the message window and the token budget.
 
@@ -121,24 +123,15 @@ class ChatContext:
         recorder: takes the ``window_trim`` events and the ``token_budget_trim`` deviation.
     """
 
-    def __init__(
-        self,
-        *,
-        ctx_len: int,
-        max_context_tokens: int | None,
-        reserve: int,
-        count: TokenCounter,
-        recorder: Recorder,
-    ) -> None:
-        self.ctx_len = ctx_len
-        self.max_context_tokens = max_context_tokens
-        self.reserve = reserve
-        self.count = count
-        self.recorder = recorder
-        self.history: list[Message] = []
-        """The shared chat history (the original's ``history``)."""
-        self.pinned = 1
-        """Messages at the start of the history that are never dropped."""
+    ctx_len: int
+    max_context_tokens: int | None
+    reserve: int
+    count: TokenCounter
+    recorder: Recorder
+    history: list[Message] = field(default_factory=list, init=False)
+    """The shared chat history (the original's ``history``)."""
+    pinned: int = field(default=1, init=False)
+    """Messages at the start of the history that are never dropped."""
 
     def reset(self, demo: Message | None) -> None:
         """Start an episode: the demo (if any), then room for the pinned initial prompt."""

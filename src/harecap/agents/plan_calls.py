@@ -9,7 +9,7 @@ shadow call sends the same request on a copy and leaves the history alone. Both 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass, field
 
 from harecap.agents.calls import ModelCalls
 from harecap.agents.config import RecapConfig
@@ -30,6 +30,7 @@ class ShadowReply:
     call_id: int
 
 
+@dataclass(eq=False)
 class PlanCalls:
     """Sends ReCAP's plan prompts and records each reply as an ``llm_call`` event.
 
@@ -41,25 +42,17 @@ class PlanCalls:
         recorder: takes the ``llm_call`` and ``deviation`` events.
     """
 
-    def __init__(
-        self,
-        calls: ModelCalls,
-        context: ChatContext,
-        *,
-        pack: PromptPack,
-        config: RecapConfig,
-        recorder: Recorder,
-    ) -> None:
-        self.calls = calls
-        self.context = context
-        self.pack = pack
-        self.config = config
-        self.recorder = recorder
-        self.failures = 0
-        """Unusable replies to the pending prompt so far (the agent clears it per prompt)."""
-        self.last_call: int | None = None
-        """The call whose reply was last accepted."""
-        self._json_dropped = False
+    calls: ModelCalls
+    context: ChatContext
+    _: KW_ONLY
+    pack: PromptPack
+    config: RecapConfig
+    recorder: Recorder
+    failures: int = field(default=0, init=False)
+    """Unusable replies to the pending prompt so far (the agent clears it per prompt)."""
+    last_call: int | None = field(default=None, init=False)
+    """The call whose reply was last accepted."""
+    _json_dropped: bool = field(default=False, init=False)
 
     def reset(self) -> None:
         """Start an episode: call ids from 0, JSON mode not yet refused."""

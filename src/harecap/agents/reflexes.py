@@ -10,7 +10,7 @@ the grounder marked for a shadow check, the model's verdict (``shadow_check``). 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 
 from harecap.agents.prompts import PromptPack
 from harecap.agents.replies import PlanReply
@@ -48,6 +48,7 @@ class Reflex:
         return self.reply.subtasks[0]
 
 
+@dataclass(eq=False)
 class Reflexes:
     """Leaf grounding, plan reflexes and shadow checks, with their events.
 
@@ -60,20 +61,12 @@ class Reflexes:
         max_depth: the tree's depth limit (a node there is a leaf, never planned).
     """
 
-    def __init__(
-        self,
-        grounder: Grounder,
-        planner: Planner | None,
-        *,
-        pack: PromptPack,
-        recorder: Recorder,
-        max_depth: int | None,
-    ) -> None:
-        self.grounder = grounder
-        self.planner = planner
-        self.pack = pack
-        self.recorder = recorder
-        self.max_depth = max_depth
+    grounder: Grounder
+    planner: Planner | None
+    _: KW_ONLY
+    pack: PromptPack
+    recorder: Recorder
+    max_depth: int | None
 
     def answer(self, child: PlanNode, observation: Observation) -> Reflex | None:
         """A reflex for a new node before its DOWN call (spec section 3), or ``None``."""
