@@ -2,7 +2,7 @@
 
 Every agent (ReCAP, ReAct, CoT) sends its requests through one :class:`ModelCalls`, so the call
 numbering, the per-episode call cap and its ``call_cap`` deviation are the same for all of them;
-each reply becomes an ``llm_call`` event through :meth:`harecap.trajectory.LLMCall.of`, and each
+each reply becomes an ``llm_call`` event through :meth:`ModelCalls.record_reply`, and each
 call that gets no reply (an :class:`~harecap.errors.LLMError`) an ``llm_error`` event. A server's
 context-length refusal is answered the same way for all of them too
 (:meth:`ModelCalls.complete_within`): the oldest unpinned messages are dropped and the request
@@ -14,11 +14,21 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any, TypedDict, Unpack
 
 from harecap.agents.context import drop_oldest
 from harecap.core import CallContext, ChatModel, Completion, Message
 from harecap.errors import BudgetExceeded, ContextLengthExceeded, LLMError
-from harecap.trajectory import Deviation, FailedCall, Recorder, WindowTrim
+from harecap.trajectory import Deviation, FailedCall, LLMCall, Recorder, WindowTrim
+
+
+class CallPlace(TypedDict, total=False):
+    """Where in a plan an ``llm_call`` was made (ReCAP's calls; the flat agents give none)."""
+
+    grounding: bool
+    node_id: str | None
+    depth: int | None
+    down: bool | None
 
 
 @dataclass(eq=False)
@@ -96,6 +106,29 @@ class ModelCalls:
                 )
             )
             raise
+
+    def record_reply(
+        self,
+        completion: Completion,
+        call_id: int,
+        kind: str,
+        request: Sequence[Message],
+        parsed: dict[str, Any] | None,
+        parse_error: str | None,
+        **place: Unpack[CallPlace],
+    ) -> None:
+        """Record the reply to call ``call_id`` as an ``llm_call`` event (new messages first)."""
+        self.recorder.record(
+            LLMCall.of(
+                completion,
+                call_id=call_id,
+                prompt_kind=kind,
+                messages=self.recorder.message_refs(request),
+                parsed=parsed,
+                parse_error=parse_error,
+                **place,
+            )
+        )
 
     def complete_within(
         self,

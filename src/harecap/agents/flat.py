@@ -25,7 +25,7 @@ from harecap.agents.registry import EpisodeParts
 from harecap.agents.replies import StepReply, parse_step_reply
 from harecap.core import Act, Completion, Finish, Message, Observation, Task
 from harecap.errors import InvalidActionError
-from harecap.trajectory import LLMCall, WindowTrim
+from harecap.trajectory import WindowTrim
 
 MODEL_FINISHED = "agent_finished"
 """Finish reason: the model answered ``Action: Finish``."""
@@ -155,13 +155,5 @@ class FlatAgent:
         parse_error = None
         if reply.action is None and not reply.thought_only:
             parse_error = 'no line starts with "Action:"'
-        self.recorder.record(
-            LLMCall.of(
-                completion,
-                call_id=call_id,
-                prompt_kind=kind,
-                messages=self.recorder.message_refs(request),
-                parsed={"reasoning": reply.reasoning, "action": reply.action},
-                parse_error=parse_error,
-            )
-        )
+        parsed = {"reasoning": reply.reasoning, "action": reply.action}
+        self.calls.record_reply(completion, call_id, kind, request, parsed, parse_error)

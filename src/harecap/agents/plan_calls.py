@@ -19,7 +19,7 @@ from harecap.agents.replies import PlanParseError, PlanReply, parse_plan_reply
 from harecap.agents.tree import PlanNode
 from harecap.core import Completion, Message
 from harecap.errors import ReplyParseError
-from harecap.trajectory import Deviation, LLMCall, Recorder
+from harecap.trajectory import Deviation, Recorder
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -170,19 +170,17 @@ class PlanCalls:
         parsed = None
         if reply is not None:
             parsed = {"think": reply.think, "subtasks": list(reply.subtasks)}
-        self.recorder.record(
-            LLMCall.of(
-                completion,
-                call_id=call_id,
-                prompt_kind=kind,
-                messages=self.recorder.message_refs(request),
-                parsed=parsed,
-                parse_error=None if error is None else str(error),
-                grounding=grounding,
-                node_id=node.id,
-                depth=node.depth,
-                down=down,
-            )
+        self.calls.record_reply(
+            completion,
+            call_id,
+            kind,
+            request,
+            parsed,
+            None if error is None else str(error),
+            grounding=grounding,
+            node_id=node.id,
+            depth=node.depth,
+            down=down,
         )
 
     def _deviation(self, name: str, detail: str) -> None:
