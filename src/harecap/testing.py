@@ -225,13 +225,10 @@ class WalkModel:
     ) -> None:
         self.reply = reply
         self.latency_s = latency_s
-        self._name = name
+        self.name = name
         self._lock = threading.Lock()
         self.calls = 0
-
-    @property
-    def name(self) -> str:
-        return self._name
+        """Calls answered so far."""
 
     def complete(
         self, messages: Sequence[Message], *, context: CallContext | None = None
@@ -248,7 +245,7 @@ class WalkModel:
             completion_tokens=len(text.split()),
             cached_tokens=sum(words[:-1]),
         )
-        return Completion(text=text, usage=usage, model=self._name, latency_s=self.latency_s)
+        return Completion(text=text, usage=usage, model=self.name, latency_s=self.latency_s)
 
 
 EXPLODING_TASK = "walk/3"
