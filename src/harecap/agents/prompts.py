@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 import jinja2
@@ -212,18 +212,9 @@ class PromptPack:
         )
 
     def render(self, prompt: Prompt) -> str:
-        """The text of a plan prompt."""
+        """The text of a plan prompt: its kind's template over its fields, the observation shown."""
         observation = None if prompt.observation is None else self.observation(prompt.observation)
-        return self._render(
-            prompt.kind,
-            task=prompt.task,
-            observation=observation,
-            done=prompt.done,
-            think=prompt.think,
-            subtasks=prompt.subtasks,
-            failed=prompt.failed,
-            max_depth=prompt.max_depth,
-        )
+        return self._render(prompt.kind, **{**asdict(prompt), "observation": observation})
 
     def rules(self) -> str:
         """The environment's rules as the initial prompt states them."""
