@@ -11,6 +11,7 @@ and :class:`~harecap.agents.reflexes.Reflexes` (leaf grounding, plan reflexes, s
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import assert_never
 
 from harecap.agents.calls import ModelCalls
@@ -222,24 +223,12 @@ class RecapAgent:
                     f"executing {action!r}; the original driver would execute {first!r}, "
                     "the first valid action contained in it",
                 )
+        act = Act(action=action, node_id=node.id, node_task=node.task, depth=node.depth)
         if reflex is None:
-            return Act(
-                action=action,
-                node_id=node.id,
-                node_task=node.task,
-                depth=node.depth,
-                call_id=self.calls.last_call,
-            )
+            return replace(act, call_id=self.calls.last_call)
         if reflex.source is None:  # a decomposition descends (branch C), never executes
             raise HarecapError(f"a plan reflex's reply for {node.task!r} reached an action")
-        return Act(
-            action=action,
-            source=reflex.source,
-            node_id=node.id,
-            node_task=node.task,
-            depth=node.depth,
-            rule_id=reflex.rule_id,
-        )
+        return replace(act, source=reflex.source, rule_id=reflex.rule_id)
 
     # -- reflexes ---------------------------------------------------------------------------
 
