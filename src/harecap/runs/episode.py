@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import harecap
@@ -166,13 +166,7 @@ def action_event(t: int, act: Act, valid_actions: Sequence[str], result: StepRes
     """
     return Action(
         t=t,
-        action=act.action,
-        source=act.source,
-        node_id=act.node_id,
-        node_task=act.node_task,
-        depth=act.depth,
-        call_id=act.call_id,
-        rule_id=act.rule_id,
+        **asdict(act),
         valid_actions=list(valid_actions),
         observation=result.observation.text,
         reward=result.reward,
