@@ -20,7 +20,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from dataclasses import KW_ONLY, dataclass, field, replace
 from fnmatch import fnmatch
 
 from harecap.config import RunConfig
@@ -124,6 +124,7 @@ class WalkEnv:
         )
 
 
+@dataclass(eq=False)
 class StepAgent:
     """A flat agent: one model call per step, whose reply must be one valid action.
 
@@ -134,24 +135,17 @@ class StepAgent:
     task, so rules can be learned from the episodes.
     """
 
-    def __init__(
-        self,
-        model: ChatModel,
-        recorder: Recorder,
-        *,
-        episode_id: str = "",
-        sample_index: int = 0,
-        max_retries: int = 2,
-        node_task: str | None = None,
-    ) -> None:
-        self.model = model
-        self.node_task = node_task
-        self.recorder = recorder
-        self.episode_id = episode_id
-        self.sample_index = sample_index
-        self.max_retries = max_retries
-        self.calls = 0
-        self.goal = ""
+    model: ChatModel
+    recorder: Recorder
+    _: KW_ONLY
+    max_retries: int = 2
+    node_task: str | None = None
+    episode_id: str = ""
+    sample_index: int = 0
+    """Passed, with ``episode_id``, to the model in every call context."""
+    calls: int = field(default=0, init=False)
+    """Calls made in this episode; the last call's id."""
+    goal: str = field(default="", init=False)
 
     def reset(self, task: Task, observation: Observation) -> None:
         del observation
@@ -231,13 +225,10 @@ class WalkModel:
     ) -> None:
         self.reply = reply
         self.latency_s = latency_s
-        self._name = name
+        self.name = name
         self._lock = threading.Lock()
         self.calls = 0
-
-    @property
-    def name(self) -> str:
-        return self._name
+        """Calls answered so far."""
 
     def complete(
         self, messages: Sequence[Message], *, context: CallContext | None = None
@@ -254,7 +245,7 @@ class WalkModel:
             completion_tokens=len(text.split()),
             cached_tokens=sum(words[:-1]),
         )
-        return Completion(text=text, usage=usage, model=self._name, latency_s=self.latency_s)
+        return Completion(text=text, usage=usage, model=self.name, latency_s=self.latency_s)
 
 
 EXPLODING_TASK = "walk/3"
