@@ -3,7 +3,7 @@
 import errno
 import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
@@ -29,6 +29,22 @@ Markdown = Annotated[
         rich_help_panel="Output",
     ),
 ]
+Only = Annotated[
+    list[str] | None,
+    typer.Option("--only", help="robotouille or alfworld (repeatable; default: both)."),
+]
+
+
+def listed(heading: str, items: Iterable[str]) -> list[str]:
+    """``heading`` followed by ``items``, each indented two spaces; nothing when there are none.
+
+    >>> listed("rules:", ["a", "b"])
+    ['rules:', '  a', '  b']
+    >>> listed("rules:", [])
+    []
+    """
+    indented = [f"  {item}" for item in items]
+    return [heading, *indented] if indented else []
 
 
 def say_error(message: str, *, label: str = "error") -> None:

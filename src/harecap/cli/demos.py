@@ -11,6 +11,7 @@ from typing import Annotated
 import typer
 
 from harecap.agents.prompts import PromptPack
+from harecap.cli.common import Only
 from harecap.core import Message
 from harecap.demos import DEMO_NAMES, data_dir, read_record
 from harecap.errors import ConfigError
@@ -45,10 +46,7 @@ def build(
     alfworld_dir: Annotated[
         Path | None, typer.Option("--alfworld-dir", help="The ALFWorld data folder.")
     ] = None,
-    only: Annotated[
-        list[str] | None,
-        typer.Option("--only", help="robotouille or alfworld (repeatable; default: both)."),
-    ] = None,
+    only: Only = None,
     out: Annotated[
         Path | None,
         typer.Option("-o", "--out", help="Folder to write to (default: the package's demos)."),

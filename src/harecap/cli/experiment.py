@@ -8,7 +8,7 @@ from typing import Annotated, Any
 import typer
 from rich.markup import escape
 
-from harecap.cli.common import err_console, print_report
+from harecap.cli.common import Only, err_console, print_report
 from harecap.cli.overrides import reconcile
 from harecap.cli.run import (
     DEFAULT_ROOT,
@@ -170,10 +170,7 @@ def demo(
         Path | None,
         typer.Option("--robotouille-data", help="Robotouille data folder (default: found)."),
     ] = None,
-    only: Annotated[
-        list[str] | None,
-        typer.Option("--only", help="robotouille or alfworld (repeatable; default both)."),
-    ] = None,
+    only: Only = None,
     fetch: Annotated[
         bool,
         typer.Option(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+from harecap.cli.common import listed
 from harecap.rules.library import RuleLibrary
 from harecap.rules.plan_audit import PlanAuditReport
 
@@ -69,17 +70,19 @@ def audit_lines(report: PlanAuditReport, n_disagreements: int = 20) -> Sequence[
         )
     if report.n_observed_reflexes:
         lines.append(f"in the trajectories: {report.n_observed_reflexes} plan reflexes")
-    if report.per_plan:
-        lines.append("per plan (fired / exact / canonical):")
-        lines.extend(
-            f"  {p.fired:>5} / {p.exact:<5} / {p.canonical:<5} {p.rule_id}  {p.task_key}"
+    lines += listed(
+        "per plan (fired / exact / canonical):",
+        (
+            f"{p.fired:>5} / {p.exact:<5} / {p.canonical:<5} {p.rule_id}  {p.task_key}"
             for p in report.per_plan
-        )
-    if report.disagreements and n_disagreements > 0:
-        lines.append(f"plan disagreements ({len(report.disagreements)}):")
-        lines.extend(
-            f"  {d.episode_id} call {d.call_id}: {d.task!r}: model {list(d.model_subtasks)}, "
+        ),
+    )
+    lines += listed(
+        f"plan disagreements ({len(report.disagreements)}):",
+        (
+            f"{d.episode_id} call {d.call_id}: {d.task!r}: model {list(d.model_subtasks)}, "
             f"plan {list(d.plan_subtasks)} ({d.rule_id}{', same keys' if d.canonical else ''})"
-            for d in report.disagreements[:n_disagreements]
-        )
+            for d in report.disagreements[: max(n_disagreements, 0)]
+        ),
+    )
     return lines

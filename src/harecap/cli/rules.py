@@ -14,7 +14,7 @@ from typing import Annotated
 import typer
 
 from harecap.cli import plans as plan_text
-from harecap.cli.common import echo_text
+from harecap.cli.common import echo_text, listed
 from harecap.core import IdSyntax
 from harecap.envs import ENVS, id_syntax
 from harecap.errors import ConfigError
@@ -383,19 +383,21 @@ def format_report(report: AuditReport, n_disagreements: int = 20) -> Sequence[st
             f"in the trajectories: {report.n_observed_rule_fires} rule firings, "
             f"{report.n_shadow_checks} shadow checks ({report.n_shadow_agree} agreed)"
         )
-    if report.per_rule:
-        lines.append("per rule (fired / agreed):")
-        lines.extend(
-            f"  {r.fired:>5} / {r.agreed:<5} {r.rule_id}  {r.task_key}  ->  {r.action_key}"
+    lines += listed(
+        "per rule (fired / agreed):",
+        (
+            f"{r.fired:>5} / {r.agreed:<5} {r.rule_id}  {r.task_key}  ->  {r.action_key}"
             for r in report.per_rule
-        )
-    if report.disagreements and n_disagreements > 0:
-        lines.append(f"disagreements ({len(report.disagreements)}):")
-        lines.extend(
-            f"  {d.episode_id} call {d.call_id}: {d.task!r}: model {d.model_action!r}, "
+        ),
+    )
+    lines += listed(
+        f"disagreements ({len(report.disagreements)}):",
+        (
+            f"{d.episode_id} call {d.call_id}: {d.task!r}: model {d.model_action!r}, "
             f"rule {d.rule_action!r} ({d.rule_id})"
-            for d in report.disagreements[:n_disagreements]
-        )
+            for d in report.disagreements[: max(n_disagreements, 0)]
+        ),
+    )
     return lines
 
 
