@@ -175,8 +175,15 @@ FOLDERS = {
     "alfworld": "alfworld",
 }
 """Each benchmark's folder in an experiment of ``configs/experiments/paper.yaml``."""
-PAPER_NAMES = {"calls_won": "avg_calls_won", "tokens_won": "avg_tokens_won"}
-PAPER_NAMES |= {"calls_all": "avg_calls", "tokens_all": "avg_tokens"}
+TARGET_NAMES = {
+    "success": "success_rate",
+    "calls_won": "avg_calls_won",
+    "tokens_won": "avg_tokens_won",
+    "calls_all": "avg_calls",
+    "tokens_all": "avg_tokens",
+    "grounding_share": "grounding_share",
+}
+"""Each :class:`Measured` figure's name in :func:`targets`."""
 
 
 def check(ns: argparse.Namespace) -> Path:
@@ -202,9 +209,9 @@ def print_check(folder: Path, goals: dict[str, dict[str, float]], model: str) ->
             continue
         got, goal = measure(folder / name / "recap"), goals[benchmark]
         print(f"  {benchmark}: ReCAP, {got.episodes} episodes      paper    simulated   error")
-        for metric in ("success_rate", *PAPER_NAMES, "grounding_share"):
-            if PAPER_NAMES.get(metric, metric) in goal:
-                print(_line(metric, goal[PAPER_NAMES.get(metric, metric)], getattr(got, metric)))
+        for field, metric in TARGET_NAMES.items():
+            if metric in goal:
+                print(_line(metric, goal[metric], getattr(got, field)))
     library = folder / "robotouille-sync" / "rules" / "all.json"
     if model == "qwen3.5-27b" and library.is_file():
         stats = json.loads(library.read_text("utf-8"))["stats"]
