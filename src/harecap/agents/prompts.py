@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from typing import Any, Literal
 
 import jinja2
@@ -214,7 +214,8 @@ class PromptPack:
     def render(self, prompt: Prompt) -> str:
         """The text of a plan prompt: its kind's template over its fields, the observation shown."""
         observation = None if prompt.observation is None else self.observation(prompt.observation)
-        return self._render(prompt.kind, **{**asdict(prompt), "observation": observation})
+        facts = {f.name: getattr(prompt, f.name) for f in fields(prompt)}  # shallow: no copies
+        return self._render(prompt.kind, **{**facts, "observation": observation})
 
     def rules(self) -> str:
         """The environment's rules as the initial prompt states them."""
