@@ -16,9 +16,10 @@ from harecap.cli.common import echo_text
 from harecap.cli.rules import Margin, MinSupport, OrderAware, app
 from harecap.files import write_atomic
 from harecap.rules import load_library
-from harecap.rules.calibrate import DEFAULT_SWEEP, RiskPoint, calibrate, risk_coverage
+from harecap.rules.calibrate import DEFAULT_SWEEP, calibrate, risk_coverage
 from harecap.rules.certify import CERTIFY_POOLS
 from harecap.rules.settings import Certification, GroundingSettings
+from harecap.stats import RiskPoint
 from harecap.trajectory import read_episodes
 
 Runs = Annotated[

@@ -28,8 +28,7 @@ from harecap.rules.audit import audit_library
 from harecap.rules.certify import error_bounds
 from harecap.rules.library import RuleLibrary
 from harecap.rules.settings import DEFAULT_SETTINGS, Certification, GroundingSettings
-from harecap.stats import RiskPoint as RiskPoint
-from harecap.stats import ShadowTally as ShadowTally
+from harecap.stats import RiskPoint, ShadowTally
 from harecap.trajectory import Action, Episode, ShadowCheck
 
 DEFAULT_SWEEP: tuple[float, ...] = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
