@@ -145,7 +145,7 @@ SCALED = ("json_error", "ground_inexact", "ground_wrong", "detour", "early_done"
 FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
     "qwen3.5-27b": {
         "robotouille/synchronous": scaled_rates(2.8284),
-        "robotouille/asynchronous": scaled_rates(8.0),
+        "robotouille/asynchronous": scaled_rates(7.23),  # fitted on the whole split
         "alfworld": scaled_rates(2.8284),
     },
     "qwen3.5-9b": {
