@@ -447,6 +447,8 @@ def identity(cfg: RunConfig) -> dict[str, Any]:
         target = data if not section else data.get(section, {})
         for key in keys:
             target.pop(key, None)
+    if isinstance(cfg.model, SimConfig) and cfg.model.fitted_rates:
+        data["model"]["fitted_rates"] = cfg.model.fitted_rates
     for section, defaults in _ADDED_LATER.items():
         target = data.get(section, {})
         for key, value in defaults.items():
@@ -460,6 +462,8 @@ def config_hash(cfg: RunConfig) -> str:
 
     Task selection (filters, limit, shard), workers, executor, run-level caps and transport
     settings (server URL, cache, timeouts, concurrency) are left out, so a resume may change them.
+    A fitted simulator profile's rates are in (``SimConfig.fitted_rates``): a refit makes its
+    runs another config.
     """
     text = json.dumps(identity(cfg), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]

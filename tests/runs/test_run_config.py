@@ -16,6 +16,7 @@ from harecap.config import (
     load_config,
 )
 from harecap.errors import ConfigError
+from harecap.sim import config as sim_config
 
 YAML = """\
 method: recap
@@ -160,3 +161,24 @@ def test_model_kind_sim_is_the_simulated_llm(tmp_path: Path) -> None:
     assert isinstance(load_config(write(tmp_path), ["model.kind=scripted"]).model, ModelConfig)
     with pytest.raises(ConfigError, match=r"model\.base_url: Extra inputs"):
         load_config(write(tmp_path), ["model.kind=sim"])  # base_url is not a sim setting
+
+
+def test_config_hash_of_a_fitted_profile_follows_its_fitted_rates(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    text = YAML.replace(
+        'model: {kind: openai, base_url: "http://127.0.0.1:8000/v1", model: Qwen/Qwen3.5-27B}',
+        "model: {kind: sim, profile: PROFILE}",
+    )
+    fitted = load_config(write(tmp_path, text.replace("PROFILE", "qwen3.5-27b")))
+    default = load_config(write(tmp_path, text.replace("PROFILE", "default")))
+    before = (config_hash(fitted), config_hash(default))
+    assert identity(fitted)["model"]["fitted_rates"]["alfworld"]["false_finish"] == 0.014142
+    assert "fitted_rates" not in identity(default)["model"]
+    refit = dict(sim_config.FITTED["qwen3.5-27b"])
+    refit["robotouille/asynchronous"] = sim_config.scaled_rates(99.0)
+    monkeypatch.setitem(sim_config.FITTED, "qwen3.5-27b", refit)
+    # A refit of one benchmark makes every run of the profile another config; other profiles
+    # keep their hash.
+    assert config_hash(fitted) != before[0]
+    assert config_hash(default) == before[1]

@@ -208,6 +208,20 @@ class SimConfig(BaseModel):
         """The model name every completion reports."""
         return f"sim:{self.profile}"
 
+    @property
+    def fitted_rates(self) -> dict[str, dict[str, float | int]]:
+        """A fitted profile's rates per benchmark as :data:`FITTED` sets them (``{}`` otherwise).
+
+        They are part of a run's identity, so a run directory played before a refit is not
+        resumed with the new rates.
+
+        >>> SimConfig().fitted_rates
+        {}
+        >>> SimConfig(profile="qwen3.5-27b").fitted_rates["alfworld"]["false_finish"]
+        0.014142
+        """
+        return {name: _given(rates) for name, rates in FITTED.get(self.profile, {}).items()}
+
     def effective_rates(self, benchmark: Benchmark | None = None) -> SimRates:
         """The profile's rates (its fitted ones for ``benchmark``) with the overrides applied.
 
