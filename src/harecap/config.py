@@ -43,7 +43,7 @@ from harecap.errors import ConfigError
 from harecap.llm.config import ModelConfig
 from harecap.merge import apply_overrides, recursive_merge
 from harecap.rules.factory import GrounderConfig, kind_uses_library
-from harecap.schema import covers, dotted
+from harecap.schema import covers, dotted, error_path
 from harecap.sim.config import SimConfig
 
 __all__ = [
@@ -377,36 +377,11 @@ def config_from_data(
     except ValidationError as e:
         problems = []
         for err in e.errors():
-            path = _key_path(data, err["loc"]) or "<top>"
+            path = dotted(error_path(data, err["loc"])) or "<top>"
             given = [o for o in overrides if covers(o.partition("=")[0].strip(), path)]
             source = f" (from --set {given[-1]!r})" if given else ""
             problems.append(f"{path}: {err['msg']}{source}")
         raise ConfigError(f"{where}: invalid config:\n  " + "\n  ".join(problems)) from None
-
-
-def _key_path(data: Any, loc: Sequence[int | str]) -> str:
-    """The dotted path of a pydantic error location, without union tags.
-
-    ``agent.recap.x`` becomes ``agent.x`` when ``agent.kind`` is ``recap``.
-    """
-    parts: list[str | int] = []
-    current: Any = data
-    for index, item in enumerate(loc):
-        following = loc[index + 1] if index + 1 < len(loc) else None
-        if isinstance(current, Mapping) and item not in current and following in current:
-            continue  # a union member's tag (``model.server.max_tokens``): not a key
-        if isinstance(current, Mapping) and item in current:
-            current = current[item]
-        elif isinstance(current, list) and isinstance(item, int) and item < len(current):
-            parts.append(item)  # a list index: ``[i]``
-            current = current[item]
-            continue
-        elif isinstance(current, Mapping) and item == current.get("kind"):
-            continue
-        else:
-            current = None
-        parts.append(str(item))
-    return dotted(parts)
 
 
 # -- identity ----------------------------------------------------------------------------------

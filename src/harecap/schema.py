@@ -60,6 +60,43 @@ def covers(key: str, path: str) -> bool:
     return path == key or path.startswith(key + ".") or path.startswith(key + "[")
 
 
+def error_path(data: Any, loc: Sequence[int | str]) -> list[str | int]:
+    """The keys of ``data`` a pydantic error location names, without its union tags.
+
+    A tag is a union member's name (``dict[str,any]``, ``function-after[...]``) or the value of
+    a ``kind`` discriminator: ``agent.recap.x`` is ``agent.x`` when ``agent.kind`` is ``recap``.
+
+    >>> error_path({"agent": {"kind": "recap", "x": 1}}, ("agent", "recap", "x"))
+    ['agent', 'x']
+    >>> error_path({"baseline": [1]}, ("baseline", "dict[str,any]"))
+    ['baseline']
+    >>> error_path({"libraries": [{"size": -1}]}, ("libraries", 0, "size"))
+    ['libraries', 0, 'size']
+    """
+    parts: list[str | int] = []
+    current: Any = data
+    for index, item in enumerate(loc):
+        following = loc[index + 1] if index + 1 < len(loc) else None
+        if isinstance(item, str) and "[" in item:
+            continue  # a union member's name
+        if isinstance(current, Mapping) and item not in current and following in current:
+            continue  # a union member's tag (``model.server.max_tokens``): not a key
+        if isinstance(current, Mapping) and item == current.get("kind") and item not in current:
+            continue  # the discriminator's value
+        current = _child(current, item)
+        parts.append(item)
+    return parts
+
+
+def _child(value: Any, key: int | str) -> Any:
+    """``value[key]`` when ``value`` has it, else ``None`` (the path goes on blind)."""
+    if isinstance(value, Mapping):
+        return value.get(key)
+    if isinstance(value, list) and isinstance(key, int) and key < len(value):
+        return value[key]
+    return None
+
+
 def dotted(path: Sequence[str | int]) -> str:
     """``("libraries", 0, "source")`` -> ``libraries[0].source``."""
     text = ""

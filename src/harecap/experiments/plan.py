@@ -31,7 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from harecap.errors import ConfigError
 from harecap.merge import apply_overrides, recursive_merge
 from harecap.rules.certify import CertifyPool
-from harecap.schema import covers, dotted, hint, unknown_key
+from harecap.schema import covers, dotted, error_path, hint, unknown_key
 
 SourceKind = Literal["in_sample", "heldout", "seeds", "train", "file"]
 """Where a library's rules come from: the baseline's own successes (the paper), the other fold
@@ -229,7 +229,7 @@ def plan_from_data(
     except ValidationError as e:
         problems = []
         for err in e.errors(include_input=False):
-            loc = [p for p in err["loc"] if not _union_tag(p)]
+            loc = error_path(data, err["loc"])
             field = dotted(loc) or "<top>"
             given = [o for o in overrides if _gave(o.partition("=")[0].strip(), field)]
             source = f" (from --set {given[-1]!r})" if given else ""
@@ -247,11 +247,6 @@ def _nearest(error: str, loc: Sequence[str | int]) -> str:
     """The did-you-mean of an unknown key: the plan's nearest key at the same place."""
     unknown = unknown_key(ExperimentPlan, loc) if error == "extra_forbidden" else None
     return hint(loc, *unknown) if unknown else ""
-
-
-def _union_tag(part: str | int) -> bool:
-    """Pydantic's names of union members in an error location (``dict[str,any]``), not fields."""
-    return isinstance(part, str) and "[" in part
 
 
 def _for_runs(override: str) -> bool:
