@@ -1,0 +1,65 @@
+"""``benchmarks/success_divergence.py``: the sim's false-finish odds with the rates it played."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+from harecap.sim.config import FITTED, PROFILES
+from harecap.trajectory import read_episodes
+from tests.conftest import HarecapCommand
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _script() -> ModuleType:
+    path = REPO / "benchmarks" / "success_divergence.py"
+    spec = importlib.util.spec_from_file_location("success_divergence", path)
+    assert spec is not None
+    assert spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("success_divergence", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _as_profile(run: Path, profile: str, out: Path) -> Path:
+    """A copy of ``run``'s episodes whose ``episode_start`` names another sim profile."""
+    (out / "episodes").mkdir(parents=True)
+    for episode in (run / "episodes").glob("*.jsonl"):
+        lines = episode.read_text("utf-8").splitlines()
+        start = json.loads(lines[0])
+        start["settings"]["model"]["profile"] = profile
+        text = "\n".join([json.dumps(start), *lines[1:]]) + "\n"
+        (out / "episodes" / episode.name).write_text(text, "utf-8")
+    return out
+
+
+def test_a_fitted_profile_is_read_with_its_rates_for_the_benchmark(
+    tmp_path: Path, harecap: HarecapCommand, alfworld_data: Path
+) -> None:
+    script = _script()
+    assert script.benchmark_of("robotouille/synchronous") == "robotouille/synchronous"
+    assert script.benchmark_of("alfworld/eval_out_of_distribution") == "alfworld"
+    assert script.benchmark_of("robotouille/tiny") is None
+    run = tmp_path / "fitted"
+    done = harecap("run", REPO / "configs" / "recap-alfworld.yaml", "--model", "sim",
+                   "--sim-profile", "qwen3.5-27b", "--set", "model.tokenizer=none",
+                   "--set", f"env.data_dir={alfworld_data}", "--limit", "2",
+                   "-o", run, "-q")  # fmt: skip
+    assert done.code in (0, 1), done.err
+    fitted, _, decisions = script.false_finish_odds(list(read_episodes([run])))
+    plain = _as_profile(run, "default", tmp_path / "plain")
+    unscaled, _, same = script.false_finish_odds(list(read_episodes([plain])))
+    assert decisions == same > 0
+    # The fitted ALFWorld rate is the default's times the fitted scale (far from the cap of 1).
+    fitted_rate = FITTED["qwen3.5-27b"]["alfworld"].false_finish
+    assert fitted_rate is not None
+    scale = fitted_rate / PROFILES["default"].false_finish
+    assert scale > 2
+    assert fitted == pytest.approx(scale * unscaled)
