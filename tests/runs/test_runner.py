@@ -18,6 +18,7 @@ from harecap.runs.episode import EpisodeModel, RunHeader, episode_id, run_episod
 from harecap.runs.layout import RunDir
 from harecap.runs.progress import RunTotals
 from harecap.runs.runner import run_suite
+from harecap.sim import config as sim_config
 from harecap.testing import WALK_IDS, StepAgent, WalkEnv, WalkModel, walk_tasks
 from harecap.trajectory import (
     Action,
@@ -225,6 +226,23 @@ def test_run_suite_refuses_a_run_dir_of_another_config(tmp_path: Path) -> None:
         run_dir,
         components=components(walk_tasks(1)),
     )  # fmt: skip
+
+
+def test_a_refit_profile_is_another_config_and_the_error_says_so(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run_dir = RunDir(tmp_path / "run")
+    cfg = make_cfg(model={"kind": "sim", "profile": "qwen3.5-27b"})
+    run_suite(cfg, run_dir, components=components(walk_tasks(1)))
+    with pytest.raises(ConfigError, match="another config") as other:
+        run_suite(make_cfg(model={"kind": "sim", "profile": "gemma4-26b"}), run_dir,
+                  components=components(walk_tasks(1)))  # fmt: skip
+    assert "read the same" not in str(other.value)
+    refit = {**sim_config.FITTED["qwen3.5-27b"], "alfworld": sim_config.scaled_rates(9.0)}
+    monkeypatch.setitem(sim_config.FITTED, "qwen3.5-27b", refit)
+    with pytest.raises(ConfigError, match="another config") as same:
+        run_suite(cfg, run_dir, components=components(walk_tasks(1)))
+    assert "The two configs read the same, so what changed is harecap itself" in str(same.value)
 
 
 def test_run_suite_refuses_a_run_dir_played_with_another_library(tmp_path: Path) -> None:

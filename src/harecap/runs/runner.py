@@ -15,6 +15,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from importlib import metadata
+from typing import Any
 
 import harecap
 from harecap.config import RunConfig, config_hash
@@ -209,7 +210,8 @@ def _prepare(
     if old is not None and old.config_hash != digest and not force:
         raise ConfigError(
             f"{run_dir.root} holds a run of another config (hash {old.config_hash}, this one "
-            f"{digest}); choose another output directory with -o, or pass --force to add to it"
+            f"{digest}){_same_text(old.config, cfg)}; choose another output directory with -o, "
+            "or pass --force to add to it"
         )
     if old is not None and old.library_hash != components.library_hash and not force:
         raise ConfigError(
@@ -391,6 +393,16 @@ def _capped(cfg: RunConfig, meter: RunMeter) -> bool:
     limits, totals = cfg.limits, meter.totals
     return (limits.run_max_calls is not None and totals.calls >= limits.run_max_calls) or (
         limits.run_max_tokens is not None and totals.tokens >= limits.run_max_tokens
+    )
+
+
+def _same_text(recorded: Mapping[str, Any], cfg: RunConfig) -> str:
+    """Why two configs that read the same hash differently: harecap's own settings moved."""
+    if dict(recorded) != cfg.model_dump(mode="json"):
+        return ""
+    return (
+        ". The two configs read the same, so what changed is harecap itself (a simulator "
+        "profile refit since, say; the manifest's versions name the harecap that played it)"
     )
 
 
