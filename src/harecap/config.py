@@ -375,13 +375,32 @@ def config_from_data(
     try:
         return RunConfig.model_validate(data)
     except ValidationError as e:
+        found = [
+            (dotted(error_path(data, err["loc"])) or "<top>", err["msg"]) for err in e.errors()
+        ]
         problems = []
-        for err in e.errors():
-            path = dotted(error_path(data, err["loc"])) or "<top>"
+        for path, message in found:
+            copied_from = _FOLLOWS.get(path)
+            if copied_from and (copied_from, message) in found and not _gives(data, path):
+                continue  # the bad value was copied there from the key already named
             given = [o for o in overrides if covers(o.partition("=")[0].strip(), path)]
             source = f" (from --set {given[-1]!r})" if given else ""
-            problems.append(f"{path}: {err['msg']}{source}")
+            problems.append(f"{path}: {message}{source}")
         raise ConfigError(f"{where}: invalid config:\n  " + "\n  ".join(problems)) from None
+
+
+_FOLLOWS: Mapping[str, str] = {
+    "agent.max_generation_tokens": "model.max_tokens",
+    "model.max_tokens": "agent.max_generation_tokens",
+}
+"""Keys :func:`reply_length_agreed` fills from another when only that one is given."""
+
+
+def _gives(data: Mapping[str, Any], path: str) -> bool:
+    """Whether ``data`` itself holds the dotted ``path`` (not a value copied there)."""
+    section, _, key = path.partition(".")
+    holder = data.get(section)
+    return isinstance(holder, Mapping) and key in holder
 
 
 # -- identity ----------------------------------------------------------------------------------

@@ -182,3 +182,16 @@ def test_config_hash_of_a_fitted_profile_follows_its_fitted_rates(
     # keep their hash.
     assert config_hash(fitted) != before[0]
     assert config_hash(default) == before[1]
+
+
+def test_a_bad_reply_length_is_named_once_where_it_was_given(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError) as bad:
+        load_config(write(tmp_path), ["model.max_tokens=many"])
+    lines = str(bad.value).splitlines()[1:]
+    assert [line.split(":")[0].strip() for line in lines] == ["model.max_tokens"], lines
+    assert "(from --set 'model.max_tokens=many')" in lines[0]
+    # Both given and both bad: each is named.
+    with pytest.raises(ConfigError) as both:
+        load_config(write(tmp_path), ["model.max_tokens=x", "agent.max_generation_tokens=x"])
+    named = [line.split(":")[0].strip() for line in str(both.value).splitlines()[1:]]
+    assert named == ["model.max_tokens", "agent.max_generation_tokens"]
