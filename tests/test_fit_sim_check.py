@@ -2,33 +2,20 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
-from tests.conftest import HarecapCommand
+from tests.conftest import HarecapCommand, benchmark_script
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def _fit_sim() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("fit_sim", REPO / "benchmarks" / "fit_sim.py")
-    assert spec is not None
-    assert spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("fit_sim", module)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_the_check_prints_each_target_of_a_played_run(
     tmp_path: Path, harecap: HarecapCommand, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    fit_sim = _fit_sim()
+    fit_sim = benchmark_script("fit_sim")
     run = tmp_path / "robotouille-sync" / "recap"
     done = harecap("run", REPO / "configs" / "recap-robotouille-sync.yaml", "--model", "sim",
                    "--set", "suite.name=robotouille/tiny", "--set", "model.tokenizer=none",

@@ -2,28 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
 from harecap.report.episodes import EpisodeRow
+from tests.conftest import benchmark_script
 from tests.test_cli_report import runs
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def _script() -> ModuleType:
-    path = REPO / "benchmarks" / "saving_split.py"
-    spec = importlib.util.spec_from_file_location("saving_split", path)
-    assert spec is not None
-    assert spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("saving_split", module)
-    spec.loader.exec_module(module)
-    return module
 
 
 def row(task: str, calls: int, grounding: int) -> EpisodeRow:
@@ -36,7 +21,7 @@ def row(task: str, calls: int, grounding: int) -> EpisodeRow:
 
 
 def test_the_parts_add_up_to_the_saving_and_name_the_grounding_calls_replaced() -> None:
-    script = _script()
+    script = benchmark_script("saving_split")
     pairs = [(row("a", 30, 10), row("a", 20, 2)), (row("b", 10, 4), row("b", 8, 4))]
     found = script.split(pairs)
     assert (found.episodes, found.calls, found.grounding) == (2, 20, 7)
@@ -53,7 +38,7 @@ def test_the_parts_add_up_to_the_saving_and_name_the_grounding_calls_replaced() 
 def test_it_reads_run_folders_and_pairs_the_tasks_both_solve(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    script = _script()
+    script = benchmark_script("saving_split")
     base, method = runs(tmp_path)  # both solve a (10 -> 5 calls) and b (20 -> 15)
     assert script.main([str(base), str(method)]) == 0
     table = capsys.readouterr().out.splitlines()
@@ -65,6 +50,6 @@ def test_folders_without_a_pair_are_one_line_and_code_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     base, _ = runs(tmp_path)
-    assert _script().main([str(base)]) == 2
+    assert benchmark_script("saving_split").main([str(base)]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("error: ")

@@ -2,30 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
 from harecap.sim.config import FITTED, PROFILES
 from harecap.trajectory import read_episodes
-from tests.conftest import HarecapCommand
+from tests.conftest import HarecapCommand, benchmark_script
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def _script() -> ModuleType:
-    path = REPO / "benchmarks" / "success_divergence.py"
-    spec = importlib.util.spec_from_file_location("success_divergence", path)
-    assert spec is not None
-    assert spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("success_divergence", module)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _as_profile(run: Path, profile: str, out: Path) -> Path:
@@ -43,7 +29,7 @@ def _as_profile(run: Path, profile: str, out: Path) -> Path:
 def test_a_fitted_profile_is_read_with_its_rates_for_the_benchmark(
     tmp_path: Path, harecap: HarecapCommand, alfworld_data: Path
 ) -> None:
-    script = _script()
+    script = benchmark_script("success_divergence")
     assert script.benchmark_of("robotouille/synchronous") == "robotouille/synchronous"
     assert script.benchmark_of("alfworld/eval_out_of_distribution") == "alfworld"
     assert script.benchmark_of("robotouille/tiny") is None
