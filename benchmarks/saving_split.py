@@ -22,9 +22,9 @@ from pathlib import Path
 from statistics import mean
 
 from harecap.errors import HarecapError
-from harecap.report.build import run_dirs
-from harecap.report.episodes import EpisodeRow, compare, group_episodes
-from harecap.trajectory import read_episodes
+from harecap.report.build import comparisons_in
+from harecap.report.episodes import EpisodeRow
+from harecap.report.tables import pipe_table
 
 HEADER = (
     "suite",
@@ -97,8 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("folders", nargs="+", type=Path, help="experiment or run folders")
     args = parser.parse_args(argv)
     try:
-        groups = group_episodes(read_episodes(run_dirs(args.folders)))
-        comparisons = compare(groups)
+        groups, comparisons = comparisons_in(args.folders)
     except HarecapError as e:  # a folder that is not a run, an episode given twice: one line
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -110,12 +109,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not rows:
         print("error: no method shares a solved task with its baseline there", file=sys.stderr)
         return 2
-    print("| " + " | ".join(HEADER) + " |")
-    print("|" + "---|" * len(HEADER))
-    for row in rows:
-        print("| " + " | ".join(row) + " |")
-    if any(g.key.simulated for g in groups):
-        print("\nSIMULATED: rows come from harecap's simulated LLM, not from a language model.")
+    print(pipe_table(HEADER, rows, simulated=any(g.key.simulated for g in groups)))
     return 0
 
 

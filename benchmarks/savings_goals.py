@@ -22,10 +22,10 @@ from pathlib import Path
 
 from harecap.errors import HarecapError
 from harecap.report.billing import billable_tokens
-from harecap.report.build import run_dirs
-from harecap.report.episodes import Comparison, EpisodeRow, calls, compare, group_episodes, tokens
+from harecap.report.build import comparisons_in
+from harecap.report.episodes import Comparison, EpisodeRow, calls, tokens
 from harecap.report.metrics import mcnemar_exact, paired_reduction
-from harecap.trajectory import read_episodes
+from harecap.report.tables import pipe_table
 
 HEADER = (
     "suite",
@@ -89,19 +89,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     try:
-        groups = group_episodes(read_episodes(run_dirs(args.folders)))
+        groups, comparisons = comparisons_in(args.folders)
     except HarecapError as e:  # a folder that is not a run, an episode given twice: one line
         print(f"error: {e}", file=sys.stderr)
         return 2
-    rows = [goal_row(c, min_reduction=args.min_reduction) for c in compare(groups)]
+    rows = [goal_row(c, min_reduction=args.min_reduction) for c in comparisons]
     if not rows:
         parser.error("no method with a baseline found under the folders given")
-    print("| " + " | ".join(HEADER) + " |")
-    print("|" + "---|" * len(HEADER))
-    for row in rows:
-        print("| " + " | ".join(row) + " |")
-    if any(g.key.simulated for g in groups):
-        print("\nSIMULATED: rows come from harecap's simulated LLM, not from a language model.")
+    print(pipe_table(HEADER, rows, simulated=any(g.key.simulated for g in groups)))
     return 0
 
 

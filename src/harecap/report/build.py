@@ -156,6 +156,17 @@ def run_dirs(paths: Sequence[Path]) -> list[Path]:
     return expanded
 
 
+def comparisons_in(paths: Sequence[Path]) -> tuple[list[Group], list[Comparison]]:
+    """The groups of the runs under ``paths``, and every method paired with its baseline.
+
+    Raises:
+        HarecapError: A folder is not a run, an episode appears twice, or two baselines share
+            a suite and model (each message says what to fix).
+    """
+    groups = group_episodes(read_episodes(run_dirs(paths)))
+    return groups, compare(groups)
+
+
 def _usage_notes(group: Group) -> list[str]:
     """Notes on a group's calls whose tokens are not the server's own count."""
     used = UsageSources.of(group.rows)

@@ -182,6 +182,31 @@ class Table:
         return "\n".join(lines) + "\n"
 
 
+def pipe_table(
+    header: Sequence[str], rows: Sequence[Sequence[str]], *, simulated: bool = False
+) -> str:
+    """A bare Markdown pipe table of cells as given, as a script prints it to paste elsewhere.
+
+    No title, escaping or alignment (a :class:`Table` has those); with ``simulated`` a last line
+    says the rows come from the simulated LLM.
+
+    >>> print(pipe_table(("a", "b"), [("1", "2")], simulated=True))
+    | a | b |
+    |---|---|
+    | 1 | 2 |
+    <BLANKLINE>
+    SIMULATED: rows come from harecap's simulated LLM, not from a language model.
+    """
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    if simulated:
+        lines += [
+            "",
+            "SIMULATED: rows come from harecap's simulated LLM, not from a language model.",
+        ]
+    return "\n".join(lines)
+
+
 def _markdown_cell(value: Cell, fmt: Format) -> str:
     if isinstance(value, MarkdownCell):
         return str(value)
