@@ -6,9 +6,10 @@
 ``fit`` finds, per benchmark, the scale of the ``default`` profile's error rates at which the
 simulated ReCAP solves the share of episodes the paper reports for that model
 (``benchmarks/sim_fit_targets.json``: ReCAP rows only, never a HaReCAP number). Success falls as
-the scale grows, so it brackets the target by doubling or halving the scale, then bisects the
-bracket in log scale, ``--steps`` runs in all or until success is within half an episode of
-the goal, and keeps the scale whose success was nearest.
+the scale grows, so it brackets the target by doubling or halving the scale (``--step``: another
+log2 step, e.g. 0.25 from a ``--start`` known to be near), then bisects the bracket in log scale,
+``--steps`` runs in all or until success is within half an episode of the goal, and keeps the
+scale whose success was nearest.
 Each run is ``harecap run`` of the ReCAP preset with the simulated LLM at ``--seed`` on a fixed
 sample (``--sample``: the first seeds of every Robotouille task, one ALFWorld game in four; 10:
 the whole benchmark), without token counting unless ``--tokens`` (calls and success do not need
@@ -151,7 +152,7 @@ def fit(benchmark: str, goal: float, ns: argparse.Namespace) -> tuple[float, Mea
         return got.success > goal
 
     side = above(ns.start)
-    step = 1.0 if side else -1.0
+    step = ns.step if side else -ns.step
     near, far = ns.start, None  # near: on the first run's side of the goal; far: past it
     while side is not None and far is None and len(tried) < ns.steps:
         here = above(near + step)
@@ -231,10 +232,13 @@ def main() -> int:
     parser.add_argument("--sample", type=int, default=3, help="Robotouille seeds per task")
     parser.add_argument("--steps", type=int, default=6, help="runs per benchmark (fit)")
     parser.add_argument("--start", type=float, default=0.0, help="first log2 scale (fit)")
+    parser.add_argument("--step", type=float, default=1.0, help="log2 bracket step (fit)")
     parser.add_argument("--tokens", action="store_true", help="count tokens in the fit's runs")
     parser.add_argument("--benchmark", action="append", choices=sorted(PRESETS))
     parser.add_argument("--supports", default="[2]", help="HaReCAP's m in the check (JSON)")
     ns = parser.parse_args()
+    if ns.step <= 0:
+        parser.error(f"--step must be a positive log2 step, not {ns.step}")
     goals = targets(ns.model)
     chosen = ns.benchmark or [b for b in PRESETS if "success_rate" in goals.get(b, {})]
     if ns.mode == "fit":
