@@ -375,14 +375,18 @@ def config_from_data(
     try:
         return RunConfig.model_validate(data)
     except ValidationError as e:
+        validated = _as_validated(data)
         found = [
-            (dotted(error_path(data, err["loc"])) or "<top>", err["msg"]) for err in e.errors()
+            (dotted(error_path(validated, err["loc"])) or "<top>", err["msg"]) for err in e.errors()
         ]
+        named = {path for path, _ in found}
         problems = []
         for path, message in found:
             copied_from = _FOLLOWS.get(path)
-            if copied_from and (copied_from, message) in found and not _gives(data, path):
-                continue  # the bad value was copied there from the key already named
+            if copied_from and not _gives(data, path):
+                if copied_from in named:
+                    continue  # the bad value was copied there from the key already named
+                path, message = copied_from, f"{message} (as {path}, which follows it)"
             given = [o for o in overrides if covers(o.partition("=")[0].strip(), path)]
             source = f" (from --set {given[-1]!r})" if given else ""
             problems.append(f"{path}: {message}{source}")
@@ -394,6 +398,14 @@ _FOLLOWS: Mapping[str, str] = {
     "model.max_tokens": "agent.max_generation_tokens",
 }
 """Keys :func:`reply_length_agreed` fills from another when only that one is given."""
+
+
+def _as_validated(data: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``data`` with the copies :func:`reply_length_agreed` makes, as the errors' paths see it."""
+    try:
+        return reply_length_agreed(data)
+    except (ValueError, TypeError):
+        return data
 
 
 def _gives(data: Mapping[str, Any], path: str) -> bool:

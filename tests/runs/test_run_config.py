@@ -195,3 +195,17 @@ def test_a_bad_reply_length_is_named_once_where_it_was_given(tmp_path: Path) -> 
         load_config(write(tmp_path), ["model.max_tokens=x", "agent.max_generation_tokens=x"])
     named = [line.split(":")[0].strip() for line in str(both.value).splitlines()[1:]]
     assert named == ["model.max_tokens", "agent.max_generation_tokens"]
+
+
+@pytest.mark.parametrize("value", ["-5", "0"])
+def test_a_bad_reserved_length_is_named_at_the_key_given_not_at_its_copy(
+    tmp_path: Path, value: str
+) -> None:
+    # agent.max_generation_tokens alone is copied into model.max_tokens; the error names the
+    # key the user wrote, once, even where only the copy's own bound (> 0) refuses the value.
+    with pytest.raises(ConfigError) as bad:
+        load_config(write(tmp_path), [f"agent.max_generation_tokens={value}"])
+    lines = str(bad.value).splitlines()[1:]
+    assert [line.split(":")[0].strip() for line in lines] == ["agent.max_generation_tokens"]
+    assert f"(from --set 'agent.max_generation_tokens={value}')" in lines[0]
+    assert ("model.max_tokens, which follows it" in lines[0]) == (value == "0")
