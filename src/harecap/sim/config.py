@@ -144,17 +144,17 @@ SCALED = ("json_error", "ground_inexact", "ground_wrong", "detour", "early_done"
 
 FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
     "qwen3.5-27b": {
-        "robotouille/synchronous": scaled_rates(2.8284),
-        "robotouille/asynchronous": scaled_rates(7.23),  # fitted on the whole split
+        "robotouille/synchronous": scaled_rates(2.8284),  # whole split, token counts
+        "robotouille/asynchronous": scaled_rates(7.23),  # whole split, token counts
         "alfworld": scaled_rates(2.8284),
     },
     "qwen3.5-9b": {
         "robotouille/synchronous": scaled_rates(8.0),
         "robotouille/asynchronous": scaled_rates(22.6274),
-        "alfworld": scaled_rates(5.6569),
+        "alfworld": scaled_rates(6.7272),  # whole split, token counts
     },
     "gemma4-26b": {
-        "robotouille/synchronous": scaled_rates(6.7272),
+        "robotouille/synchronous": scaled_rates(7.6608),  # whole split, token counts
         "robotouille/asynchronous": scaled_rates(13.4543),
         "alfworld": scaled_rates(6.7272),
     },
