@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -38,3 +39,28 @@ def test_the_check_prints_each_target_of_a_played_run(
     assert float(shown["avg_calls_won"][2]) == pytest.approx(calls, rel=1e-3)
     assert shown["avg_calls_won"][-1] == "%"
     assert "HaReCAP rows (not fitted)" in lines[-1]
+
+
+@pytest.mark.parametrize(("start", "step", "tried"), [
+    (0.0, 1.0, [1.0, 2.0, 4.0, 8.0, 5.6569, 4.7568]),  # doubling, then bisection
+    (2.0, 0.25, [4.0, 4.7568, 5.6569, 5.1874, 4.9674]),  # finer, from near; stops when close
+])  # fmt: skip
+def test_the_fit_brackets_by_its_step_then_bisects_and_keeps_the_nearest(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, start: float, step: float, tried: list[float]
+) -> None:
+    fit_sim = benchmark_script("fit_sim")
+    played: list[float] = []
+
+    def run(folder: Path, benchmark: str, data: Path, extra: list[str]) -> object:
+        scale = float(folder.name.split("-")[1])  # scale-<scale>[-n<sample>-tokens]
+        played.append(scale)
+        success = max(0.0, 1.0 - scale / 10.0)  # falls as the scale grows; 0.5 at scale 5
+        return fit_sim.Measured(100, success, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+    monkeypatch.setattr(fit_sim, "_run", run)
+    ns = argparse.Namespace(out=tmp_path, model="m", sample=10, tokens=True, seed=0, data=tmp_path,
+                            start=start, step=step, steps=6)  # fmt: skip
+    best, got = fit_sim.fit("robotouille/synchronous", 0.5, ns)
+    assert played == tried
+    assert best == min(tried, key=lambda s: abs(5.0 - s))
+    assert got.success == pytest.approx(1.0 - best / 10.0)
