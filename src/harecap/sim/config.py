@@ -149,13 +149,13 @@ FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
         "alfworld": scaled_rates(2.8284),
     },
     "qwen3.5-9b": {
-        "robotouille/synchronous": scaled_rates(8.0),
+        "robotouille/synchronous": scaled_rates(11.3137),  # whole split, token counts
         "robotouille/asynchronous": scaled_rates(22.6274),
         "alfworld": scaled_rates(6.7272),  # whole split, token counts
     },
     "gemma4-26b": {
         "robotouille/synchronous": scaled_rates(7.6608),  # whole split, token counts
-        "robotouille/asynchronous": scaled_rates(13.4543),
+        "robotouille/asynchronous": scaled_rates(9.5137),  # whole split, token counts
         "alfworld": scaled_rates(6.7272),
     },
 }
