@@ -156,7 +156,7 @@ FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
     "gemma4-26b": {
         "robotouille/synchronous": scaled_rates(7.6608),  # whole split, token counts
         "robotouille/asynchronous": scaled_rates(9.5137),  # whole split, token counts
-        "alfworld": scaled_rates(6.7272),
+        "alfworld": scaled_rates(7.1602),  # whole split, token counts
     },
 }
 """The per-benchmark rates of the fitted profiles, as ``benchmarks/fit_sim.py`` found them: the
