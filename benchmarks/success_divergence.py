@@ -18,25 +18,13 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 from pathlib import Path
-from typing import cast, get_args
 
 from harecap.report.divergence import lost_tasks
-from harecap.sim.config import Benchmark, SimConfig
+from harecap.sim.config import SimConfig, benchmark_for
 from harecap.sim.errors import make_dice
 from harecap.sim.memo import digest
 from harecap.sim.reading import read
 from harecap.trajectory import Episode, LLMCall, read_episodes
-
-
-def benchmark_of(suite: str) -> Benchmark | None:
-    """The benchmark a fitted profile sets its rates for, from the episode's suite.
-
-    >>> benchmark_of("robotouille/asynchronous"), benchmark_of("alfworld/tiny")
-    ('robotouille/asynchronous', 'alfworld')
-    """
-    if suite in get_args(Benchmark):
-        return cast(Benchmark, suite)
-    return "alfworld" if suite.startswith("alfworld/") else None
 
 
 def false_finish_odds(episodes: list[Episode]) -> tuple[float, int, int]:
@@ -47,7 +35,8 @@ def false_finish_odds(episodes: list[Episode]) -> tuple[float, int, int]:
         if model.get("kind") != "sim":
             continue
         config = SimConfig.model_validate({k: v for k, v in model.items() if k != "json_mode"})
-        rates = config.effective_rates(benchmark_of(episode.start.suite))
+        env, _, split = episode.start.suite.partition("/")
+        rates = config.effective_rates(benchmark_for(env, split))
         for call in episode.of_kind(LLMCall):
             if call.depth != 0 or call.prompt_kind == "init":
                 continue

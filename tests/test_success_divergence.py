@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from harecap.sim.config import FITTED, PROFILES
+from harecap.sim.config import FITTED, PROFILES, benchmark_for
 from harecap.trajectory import read_episodes
 from tests.conftest import HarecapCommand, benchmark_script
 
@@ -30,9 +30,15 @@ def test_a_fitted_profile_is_read_with_its_rates_for_the_benchmark(
     tmp_path: Path, harecap: HarecapCommand, alfworld_data: Path
 ) -> None:
     script = benchmark_script("success_divergence")
-    assert script.benchmark_of("robotouille/synchronous") == "robotouille/synchronous"
-    assert script.benchmark_of("alfworld/eval_out_of_distribution") == "alfworld"
-    assert script.benchmark_of("robotouille/tiny") is None
+
+    # The script reads the benchmark from the episode's suite, as the sim does from its split.
+    def of(suite: str) -> str | None:
+        env, _, split = suite.partition("/")
+        return benchmark_for(env, split)
+
+    assert of("robotouille/synchronous") == "robotouille/synchronous"
+    assert of("alfworld/eval_out_of_distribution") == "alfworld"
+    assert of("robotouille/tiny") is None
     run = tmp_path / "fitted"
     done = harecap("run", REPO / "configs" / "recap-alfworld.yaml", "--model", "sim",
                    "--sim-profile", "qwen3.5-27b", "--set", "model.tokenizer=none",

@@ -10,7 +10,7 @@ for a leaf, the whole remaining task for a flat baseline's step). See ``docs/sim
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal, get_args
+from typing import Literal, cast, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -26,6 +26,20 @@ PROFILE_NAMES: tuple[ProfileName, ...] = get_args(ProfileName)
 
 Benchmark = Literal["robotouille/synchronous", "robotouille/asynchronous", "alfworld"]
 """What a fitted profile sets its rates for: the benchmark of the episode the sim answers."""
+
+
+def benchmark_for(env: str, split: str = "") -> Benchmark | None:
+    """The benchmark a fitted profile sets its rates for: ALFWorld whole, or a Robotouille split.
+
+    >>> benchmark_for("robotouille", "asynchronous"), benchmark_for("alfworld", "tiny")
+    ('robotouille/asynchronous', 'alfworld')
+    >>> benchmark_for("robotouille", "tiny") is None
+    True
+    """
+    if env == "alfworld":
+        return "alfworld"
+    name = f"{env}/{split}"
+    return cast(Benchmark, name) if name in get_args(Benchmark) else None
 
 
 class SimRates(BaseModel):

@@ -27,7 +27,7 @@ from harecap.core import CallContext, Completion, Message, Usage
 from harecap.llm.chat_template import Family, render_prompt
 from harecap.llm.tokens import QwenCounter, get_counter
 from harecap.sim.alfworld import Household
-from harecap.sim.config import FITTED, Benchmark, SimConfig, SimRates
+from harecap.sim.config import FITTED, Benchmark, SimConfig, SimRates, benchmark_for
 from harecap.sim.errors import Dice, make_dice
 from harecap.sim.memo import Memo, digest
 from harecap.sim.prefix import PrefixCache, RecentPrefixes
@@ -47,10 +47,6 @@ NOT_AN_AGENT = (
     "This is harecap's simulated LLM (a stand-in for tests and demos, not a model). It answers "
     "the prompts of harecap's ReCAP, ReAct and CoT agents only."
 )
-_ROBOTOUILLE_BENCHMARKS: dict[str, Benchmark] = {
-    "synchronous": "robotouille/synchronous",
-    "asynchronous": "robotouille/asynchronous",
-}
 _SPECIAL = ("<think>", "</think>", "<tool_response>", "<|im_start|>", "<|im_end|>")
 
 
@@ -177,11 +173,11 @@ class SimModel:
         """The rates for the request's benchmark: a fitted profile's own, else the profile's."""
         if not FITTED.get(self.config.profile):
             return self.rates
-        benchmark: Benchmark | None = "alfworld"
+        split = ""
         if reading.env == "robotouille":
             problem = self.kitchen.problem_for(reading.goal)
-            split = None if problem is None else problem.name.partition("/")[0]
-            benchmark = _ROBOTOUILLE_BENCHMARKS.get(split or "")
+            split = "" if problem is None else problem.name.partition("/")[0]
+        benchmark = benchmark_for(reading.env or "alfworld", split)
         if benchmark not in self._by_benchmark:
             self._by_benchmark[benchmark] = self.config.effective_rates(benchmark)
         return self._by_benchmark[benchmark]
