@@ -164,7 +164,7 @@ FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
     },
     "qwen3.5-9b": {
         "robotouille/synchronous": scaled_rates(11.3137),  # whole split, token counts
-        "robotouille/asynchronous": scaled_rates(22.6274),
+        "robotouille/asynchronous": scaled_rates(22.6274),  # whole split, token counts
         "alfworld": scaled_rates(6.7272),  # whole split, token counts
     },
     "gemma4-26b": {
