@@ -1,7 +1,8 @@
 """Why HaReCAP stages lose tasks ReCAP solved: first divergence, and the sim's false-finish odds.
 
 Run: ``.venv/bin/python benchmarks/success_divergence.py EXPERIMENT_DIR`` (a folder written by
-``harecap experiment``: ``recap/`` and ``harecap-s*/`` run directories).
+``harecap experiment``: ``recap/`` and ``harecap-s*/`` run directories, or one folder of them per
+baseline, as a plan with several baselines writes).
 
 For each HaReCAP stage it pairs episodes with the baseline's by task and sample and prints, per
 task the baseline solved and the stage did not, where the two first part
@@ -16,9 +17,12 @@ are keyed on the request text, which a rule firing changes.
 from __future__ import annotations
 
 import argparse
+import sys
 from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
 
+from harecap.errors import HarecapError
 from harecap.report.divergence import lost_tasks
 from harecap.sim.config import SimConfig, benchmark_for
 from harecap.sim.errors import make_dice
@@ -53,17 +57,36 @@ def false_finish_odds(episodes: list[Episode]) -> tuple[float, int, int]:
     return expected, drawn, decisions
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("experiment", type=Path)
-    args = parser.parse_args()
-    root: Path = args.experiment
+def _is_dir(path: Path) -> bool:
+    return path.is_dir() and not path.is_symlink()
+
+
+def baselines_in(root: Path) -> list[Path]:
+    """The folders under ``root`` that hold a ``recap/`` run and its ``harecap-s*/`` stages.
+
+    Raises:
+        HarecapError: ``root`` is neither such a folder nor a folder of them.
+    """
+    if _is_dir(root / "recap"):
+        return [root]
+    found = sorted(p for p in root.iterdir() if _is_dir(p) and _is_dir(p / "recap")) if (
+        _is_dir(root)
+    ) else []  # fmt: skip
+    if not found:
+        raise HarecapError(
+            f"{root}: not an experiment folder; give the folder `harecap experiment -o` wrote "
+            "(it holds recap/ and harecap-s*/, or one folder of them per baseline)"
+        )
+    return found
+
+
+def report(root: Path, kinds: Counter[str]) -> None:
+    """Print the baseline's and every stage's odds under ``root``, and each lost task."""
     baseline = list(read_episodes([root / "recap"]))
     solved = sum(e.success for e in baseline)
     expected, drawn, decisions = false_finish_odds(baseline)
     print(f"recap: {solved}/{len(baseline)} solved; root decisions {decisions}, "
           f"false finishes expected {expected:.2f}, drawn {drawn}")  # fmt: skip
-    kinds: Counter[str] = Counter()
     for stage in sorted(p for p in root.iterdir() if p.name.startswith("harecap-s")):
         episodes = list(read_episodes([stage]))
         keys = {(e.start.task_id, e.start.sample_index) for e in episodes}
@@ -83,8 +106,25 @@ def main() -> None:
                 f"baseline {where.baseline_action!r}"
             )  # fmt: skip
             print(f"  {task}: {where.kind} after {where.step} actions, {where.termination}{detail}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("experiment", type=Path)
+    args = parser.parse_args(argv)
+    kinds: Counter[str] = Counter()
+    try:
+        roots = baselines_in(args.experiment)
+        for i, root in enumerate(roots):
+            if len(roots) > 1:
+                print(f"{'' if i == 0 else chr(10)}== {root.name}")
+            report(root, kinds)
+    except HarecapError as e:  # not an experiment, an unreadable run: one line
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     print(f"\nlost tasks by first divergence: {dict(kinds)}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

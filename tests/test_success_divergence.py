@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -55,3 +56,45 @@ def test_a_fitted_profile_is_read_with_its_rates_for_the_benchmark(
     scale = fitted_rate / PROFILES["default"].false_finish
     assert scale > 2
     assert fitted == pytest.approx(scale * unscaled)
+
+
+def test_an_experiment_of_several_baselines_is_read_baseline_by_baseline(
+    tmp_path: Path,
+    harecap: HarecapCommand,
+    robotouille_data: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    script = benchmark_script("success_divergence")
+    run = tmp_path / "run"
+    done = harecap("run", REPO / "configs" / "recap-robotouille-sync.yaml", "--model", "sim",
+                   "--set", "model.tokenizer=none", "--set", f"env.data_dir={robotouille_data}",
+                   "--tasks", "synchronous/0_*", "--limit", "2", "-o", run, "-q")  # fmt: skip
+    assert done.code == 0, done.err
+    # A plan with two baselines writes one folder of runs per baseline.
+    experiment = tmp_path / "experiment"
+    for baseline in ("robotouille-async", "robotouille-sync"):
+        for stage in ("recap", "harecap-s2"):
+            shutil.copytree(run, experiment / baseline / stage)
+    capsys.readouterr()
+    assert script.main([str(experiment)]) == 0
+    out = capsys.readouterr().out
+    assert out.index("== robotouille-async") < out.index("== robotouille-sync")
+    assert out.count("recap: 2/2 solved") == 2
+    assert out.count("harecap-s2: 2/2 solved (baseline 2); lost 0, gained 0") == 2
+    # One baseline's folder is read as before, with no header.
+    assert script.main([str(experiment / "robotouille-sync")]) == 0
+    assert "==" not in capsys.readouterr().out
+
+
+def test_a_folder_that_is_no_experiment_is_one_line_and_code_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    script = benchmark_script("success_divergence")
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "elsewhere" / "recap").mkdir(parents=True)
+    (tmp_path / "linked").mkdir()  # its one baseline is a link out of it: not followed
+    (tmp_path / "linked" / "sync").symlink_to(tmp_path / "elsewhere", target_is_directory=True)
+    for given in ("notes", "missing", "linked"):
+        assert script.main([str(tmp_path / given)]) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert line.startswith(f"error: {tmp_path / given}: not an experiment folder")
