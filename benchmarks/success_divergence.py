@@ -11,7 +11,10 @@ decisions of every episode through the sim's own reader and dice: the ``false_fi
 each root decision (``base x skill x (1 + executed / horizon)``) summed over the stage is the
 number of false finishes the stage should expect, beside the number that were drawn. Equal
 expectations with different draws mean the lost tasks are the sim's sampling noise: its draws
-are keyed on the request text, which a rule firing changes.
+are keyed on the request text, which a rule firing changes. ``expected success`` is the solved
+count with the drawn false finishes replaced by their expectation (``solved + drawn -
+expected``): the same mean as the solved count, without the noise of the last draws, so two
+methods are best compared by it.
 """
 
 from __future__ import annotations
@@ -57,6 +60,24 @@ def false_finish_odds(episodes: list[Episode]) -> tuple[float, int, int]:
     return expected, drawn, decisions
 
 
+def expected_success(solved: int, drawn: int, expected: float) -> float:
+    """Episodes solved had every false finish come out at its odds: ``solved + drawn - expected``.
+
+    >>> expected_success(40, 55, 50.5)
+    44.5
+    """
+    return solved + drawn - expected
+
+
+def _odds(episodes: list[Episode]) -> str:
+    expected, drawn, decisions = false_finish_odds(episodes)
+    solved = expected_success(sum(e.success for e in episodes), drawn, expected)
+    return (
+        f"root decisions {decisions}, false finishes expected {expected:.2f}, drawn {drawn}; "
+        f"expected success {solved:.1f}/{len(episodes)}"
+    )
+
+
 def _is_dir(path: Path) -> bool:
     return path.is_dir() and not path.is_symlink()
 
@@ -83,21 +104,17 @@ def baselines_in(root: Path) -> list[Path]:
 def report(root: Path, kinds: Counter[str]) -> None:
     """Print the baseline's and every stage's odds under ``root``, and each lost task."""
     baseline = list(read_episodes([root / "recap"]))
-    solved = sum(e.success for e in baseline)
-    expected, drawn, decisions = false_finish_odds(baseline)
-    print(f"recap: {solved}/{len(baseline)} solved; root decisions {decisions}, "
-          f"false finishes expected {expected:.2f}, drawn {drawn}")  # fmt: skip
+    print(f"recap: {sum(e.success for e in baseline)}/{len(baseline)} solved; {_odds(baseline)}")
     for stage in sorted(p for p in root.iterdir() if p.name.startswith("harecap-s")):
         episodes = list(read_episodes([stage]))
         keys = {(e.start.task_id, e.start.sample_index) for e in episodes}
         paired = [e for e in baseline if (e.start.task_id, e.start.sample_index) in keys]
         lost = lost_tasks(paired, episodes)
         gained = len(lost_tasks(episodes, paired))
-        expected, drawn, decisions = false_finish_odds(episodes)
         print(
             f"\n{stage.name}: {sum(e.success for e in episodes)}/{len(episodes)} solved "
             f"(baseline {sum(e.success for e in paired)}); lost {len(lost)}, gained {gained}; "
-            f"root decisions {decisions}, false finishes expected {expected:.2f}, drawn {drawn}"
+            f"{_odds(episodes)}"
         )
         for task, where in lost:
             kinds[where.kind] += 1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -81,6 +82,12 @@ def test_an_experiment_of_several_baselines_is_read_baseline_by_baseline(
     assert out.index("== robotouille-async") < out.index("== robotouille-sync")
     assert out.count("recap: 2/2 solved") == 2
     assert out.count("harecap-s2: 2/2 solved (baseline 2); lost 0, gained 0") == 2
+    # No false finish was drawn, so the expected success is the solved count less the odds.
+    found = re.search(r"recap: 2/2 solved; .*expected ([0-9.]+), drawn 0; expected success "
+                      r"([0-9.]+)/2", out)  # fmt: skip
+    assert found is not None, out
+    assert float(found[1]) > 0
+    assert float(found[2]) == pytest.approx(2 - float(found[1]), abs=0.06)
     # One baseline's folder is read as before, with no header.
     assert script.main([str(experiment / "robotouille-sync")]) == 0
     assert "==" not in capsys.readouterr().out
@@ -98,3 +105,10 @@ def test_a_folder_that_is_no_experiment_is_one_line_and_code_2(
         assert script.main([str(tmp_path / given)]) == 2
         (line,) = capsys.readouterr().err.strip().splitlines()
         assert line.startswith(f"error: {tmp_path / given}: not an experiment folder")
+
+
+def test_the_expected_success_puts_the_odds_in_place_of_the_false_finishes_drawn() -> None:
+    script = benchmark_script("success_divergence")
+    assert script.expected_success(40, 55, 50.5) == pytest.approx(44.5)
+    assert script.expected_success(40, 45, 50.5) == pytest.approx(34.5)
+    assert script.expected_success(3, 0, 0.0) == 3
