@@ -13,8 +13,8 @@ number of false finishes the stage should expect, beside the number that were dr
 expectations with different draws mean the lost tasks are the sim's sampling noise: its draws
 are keyed on the request text, which a rule firing changes. ``expected success`` is the solved
 count with the drawn false finishes replaced by their expectation (``solved + drawn -
-expected``): the same mean as the solved count, without the noise of the last draws, so two
-methods are best compared by it.
+expected``): it has the solved count's mean, and leaves out the noise of the false-finish draws
+(not that of the rest of the trajectories).
 """
 
 from __future__ import annotations
