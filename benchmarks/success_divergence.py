@@ -90,9 +90,9 @@ def baselines_in(root: Path) -> list[Path]:
     """
     if _is_dir(root / "recap"):
         return [root]
-    found = sorted(p for p in root.iterdir() if _is_dir(p) and _is_dir(p / "recap")) if (
-        _is_dir(root)
-    ) else []  # fmt: skip
+    found: list[Path] = []
+    if _is_dir(root):
+        found = sorted(p for p in root.iterdir() if _is_dir(p) and _is_dir(p / "recap"))
     if not found:
         raise HarecapError(
             f"{root}: not an experiment folder; give the folder `harecap experiment -o` wrote "
@@ -134,7 +134,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         roots = baselines_in(args.experiment)
         for i, root in enumerate(roots):
             if len(roots) > 1:
-                print(f"{'' if i == 0 else chr(10)}== {root.name}")
+                print(("\n" if i else "") + f"== {root.name}")
             report(root, kinds)
     except HarecapError as e:  # not an experiment, an unreadable run: one line
         print(f"error: {e}", file=sys.stderr)
