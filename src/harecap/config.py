@@ -440,10 +440,13 @@ _NOT_IDENTITY: Mapping[str, tuple[str, ...]] = {
 keeps a run directory resumable."""
 
 
-_ADDED_LATER: Mapping[str, Mapping[str, Any]] = {"grounder": {"plan_reflexes": False}}
+_ADDED_LATER: Mapping[str, Mapping[str, Any]] = {
+    "grounder": {"plan_reflexes": False},
+    "model": {"rates.inline_steps": None},
+}
 """Settings added after run directories existed, with the value that does what the older code
 did: at that value they are left out of the identity, so older run directories keep their hash
-(they resume); any other value changes it."""
+(they resume); any other value changes it. A dotted key names a setting nested in its section."""
 
 
 def identity(cfg: RunConfig) -> dict[str, Any]:
@@ -456,9 +459,12 @@ def identity(cfg: RunConfig) -> dict[str, Any]:
     if isinstance(cfg.model, SimConfig) and cfg.model.fitted_rates:
         data["model"]["fitted_rates"] = cfg.model.fitted_rates
     for section, defaults in _ADDED_LATER.items():
-        target = data.get(section, {})
-        for key, value in defaults.items():
-            if key in target and target[key] == value:
+        for name, value in defaults.items():
+            *path, key = name.split(".")
+            target = data.get(section)
+            for part in path:
+                target = target.get(part) if isinstance(target, dict) else None
+            if isinstance(target, dict) and key in target and target[key] == value:
                 del target[key]
     return data
 

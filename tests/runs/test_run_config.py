@@ -209,3 +209,17 @@ def test_a_bad_reserved_length_is_named_at_the_key_given_not_at_its_copy(
     assert [line.split(":")[0].strip() for line in lines] == ["agent.max_generation_tokens"]
     assert f"(from --set 'agent.max_generation_tokens={value}')" in lines[0]
     assert ("model.max_tokens, which follows it" in lines[0]) == (value == "0")
+
+
+def test_a_sim_config_without_inline_steps_keeps_its_hash(tmp_path: Path) -> None:
+    # Computed before the setting existed: sim run directories made then still resume.
+    text = YAML.replace(
+        'model: {kind: openai, base_url: "http://127.0.0.1:8000/v1", model: Qwen/Qwen3.5-27B}',
+        "model: {kind: sim, profile: qwen3.5-27b, rates: {detour: 0.1}}",
+    )
+    cfg = load_config(write(tmp_path, text))
+    assert config_hash(cfg) == "7202dcf903bad68f"
+    assert "inline_steps" not in identity(cfg)["model"]["rates"]
+    inlined = load_config(write(tmp_path, text), ["model.rates.inline_steps=99"])
+    assert identity(inlined)["model"]["rates"]["inline_steps"] == 99
+    assert config_hash(inlined) != config_hash(cfg)

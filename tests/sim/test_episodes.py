@@ -69,6 +69,30 @@ def test_perfect_profile_makes_no_mistakes(
         assert not any(c.prompt_kind == "fail" for c in outcome.calls)
 
 
+def test_inline_steps_lists_short_segments_as_actions(
+    play: Play, sim_factory: Callable[..., SimModel], robotouille_data: Path
+) -> None:
+    """A model that plans in finer steps: the same episode, fewer nodes and fewer calls."""
+    tasks = load_suite("robotouille/synchronous", robotouille_data)
+
+    def episode(i: int, inline: int) -> Any:
+        model = sim_factory(profile="perfect", rates={"inline_steps": inline})
+        return play(model, RobotouilleEnv(robotouille_data), tasks[i])
+
+    nested, flat = episode(10, 0), episode(10, 99)  # 14 steps, segments of 5 and more
+    assert nested.end.success
+    assert flat.end.success
+    assert [a.action for a in flat.actions] == [a.action for a in nested.actions]
+    assert flat.depth == 1 < nested.depth  # every subtask of the root is an action
+    assert len(flat.calls) < len(nested.calls)
+    assert flat.grounding == nested.grounding  # the same leaves, worded the same
+    assert len(episode(10, 4).calls) == len(nested.calls)  # no segment is that short
+    short = episode(40, 4)  # 12 steps in segments of at most 4
+    assert short.end.success
+    assert short.depth == 1
+    assert len(short.calls) < len(episode(40, 0).calls)
+
+
 def test_one_search_serves_an_episode_in_a_trimmed_window(
     play: Play, sim_factory: Callable[..., SimModel], robotouille_data: Path
 ) -> None:

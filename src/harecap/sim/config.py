@@ -83,6 +83,12 @@ class SimRates(BaseModel):
     idfree_leaf: float = Field(default=0.1, ge=0.0, le=1.0)
     """Style: share of the other leaves written without object ids ("move to the stove"), which
     a rule library cannot ground."""
+    inline_steps: int = Field(default=0, ge=0)
+    """Style, Robotouille: a segment of the plan (the steps about one item) of at most this
+    many steps is listed as its actions in the parent's subtasks, not as one subtask of its
+    own (0: never). A model that plans in finer steps opens fewer nodes: each inlined segment
+    spares its DOWN call and its return, and its actions return to the parent, so the parent
+    judges more often."""
 
 
 PROFILES: dict[ProfileName, SimRates] = {
@@ -140,6 +146,7 @@ class RateOverrides(BaseModel):
     horizon: int | None = Field(default=None, ge=1)
     exact_leaf: float | None = Field(default=None, ge=0.0, le=1.0)
     idfree_leaf: float | None = Field(default=None, ge=0.0, le=1.0)
+    inline_steps: int | None = Field(default=None, ge=0)
 
 
 def scaled_rates(scale: float, **style: float) -> RateOverrides:

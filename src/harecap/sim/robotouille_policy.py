@@ -199,22 +199,50 @@ class Kitchen:
         segments = segments_of(units_of(steps))
         options: list[list[str]] = []
         if len(segments) > MAX_TOP_LEVEL:
-            groups = [segments[i : i + 2] for i in range(0, len(segments), 2)]
-            options.append([", then ".join(self._segment_text(s) for s in g) for g in groups])
+            pairs = [segments[i : i + 2] for i in range(0, len(segments), 2)]
+            options.append(self._listed(pairs, exact_first=exact_first))
         if len(segments) >= 2:
-            options.append([self._segment_text(s) for s in segments])
+            singles = [[seg] for seg in segments]
+            options.append(self._listed(singles, exact_first=exact_first))
         units = [u for seg in segments for u in seg.units]
         if len(units) >= 2 and len(steps) > UNIT_LEVEL_AFTER:
             options.append([self._unit_text(u) for u in units])
         for items in options:
             if finer_than is None or len(self._scope(items[0])) < finer_than:
                 return items
-        counts: dict[str, int] = {}
+        return self._leaves(steps, {}, exact_first=exact_first)
+
+    def _leaves(
+        self, steps: Sequence[Step], counts: dict[str, int], *, exact_first: bool = False
+    ) -> list[str]:
+        """One leaf subtask per step, each occurrence of an action worded on its own.
+
+        ``counts`` (updated) numbers the occurrences already in the list.
+        """
         out = []
         for i, step in enumerate(steps):
             n = counts.get(step.text, 0)
             counts[step.text] = n + 1
             out.append(self._leaf_text(step, n, exact=exact_first and i == 0))
+        return out
+
+    def _listed(self, groups: Sequence[Sequence[Segment]], *, exact_first: bool) -> list[str]:
+        """One subtask per group of segments, or its actions for a short group.
+
+        A group of at most ``inline_steps`` steps is listed as its actions, the first of them
+        exact when ``exact_first`` and it heads the list.
+        """
+        inline = self.dice.rates.inline_steps
+        out: list[str] = []
+        counts: dict[str, int] = {}
+        for group in groups:
+            steps = [s for seg in group for s in seg.steps]
+            if len(steps) <= inline:
+                out.extend(self._leaves(steps, counts, exact_first=exact_first and not out))
+            else:
+                out.append(", then ".join(self._segment_text(seg) for seg in group))
+                for step in steps:
+                    counts[step.text] = counts.get(step.text, 0) + 1
         return out
 
     def _leaf_text(self, step: Step, later: int, *, exact: bool = False) -> str:
