@@ -126,11 +126,34 @@ def _sample(benchmark: str, seeds: int) -> list[str]:
     return ["--limit", str(10 * seeds)]
 
 
-def _rates(scale: float) -> list[str]:
+def _rates(scale: float, style: dict[str, float]) -> list[str]:
     from harecap.sim.config import scaled_rates
 
-    given = scaled_rates(scale).model_dump(exclude_none=True)
+    given = scaled_rates(scale, **style).model_dump(exclude_none=True)
     return [a for k, v in given.items() for a in ("--set", f"model.rates.{k}={v}")]
+
+
+def style_of(given: Sequence[str]) -> dict[str, float]:
+    """``--style NAME=VALUE`` pairs as style knobs (``inline_steps=99``, ``exact_leaf=0.7``).
+
+    >>> style_of(["inline_steps=99", "exact_leaf=0.7"])
+    {'inline_steps': 99, 'exact_leaf': 0.7}
+    """
+    style: dict[str, float] = {}
+    for pair in given:
+        name, sep, value = pair.partition("=")
+        if name not in STYLE or not sep:
+            known = ", ".join(STYLE)
+            raise SystemExit(f"--style {pair!r}: give NAME=VALUE with NAME one of {known}")
+        try:
+            style[name] = STYLE[name](value)
+        except ValueError:
+            raise SystemExit(f"--style {pair!r}: {value!r} is not a number") from None
+    return style
+
+
+STYLE = {"exact_leaf": float, "idfree_leaf": float, "inline_steps": int}
+"""The style knobs a fit may set beside the scale (the wording model, never the rules)."""
 
 
 def fit(benchmark: str, goal: float, ns: argparse.Namespace) -> tuple[float, Measured]:
@@ -141,8 +164,10 @@ def fit(benchmark: str, goal: float, ns: argparse.Namespace) -> tuple[float, Mea
         """Whether success at ``2 ** log_scale`` is above the goal (``None``: close enough)."""
         scale = round(2.0**log_scale, 4)
         name = f"scale-{scale}" + (f"-n{ns.sample}-tokens" if ns.tokens else "")
+        name += "".join(f"-{k}-{v}" for k, v in sorted(ns.style.items()))
         folder = ns.out / ns.model / benchmark.replace("/", "-") / name
-        extra = [*_sample(benchmark, ns.sample), *_rates(scale), "--sim-seed", str(ns.seed)]
+        extra = [*_sample(benchmark, ns.sample), *_rates(scale, ns.style)]
+        extra += ["--sim-seed", str(ns.seed)]
         if not ns.tokens:
             extra += ["--set", 'model.tokenizer="none"']
         got = tried[scale] = _run(folder, benchmark, ns.data, extra)
@@ -236,7 +261,12 @@ def main() -> int:
     parser.add_argument("--tokens", action="store_true", help="count tokens in the fit's runs")
     parser.add_argument("--benchmark", action="append", choices=sorted(PRESETS))
     parser.add_argument("--supports", default="[2]", help="HaReCAP's m in the check (JSON)")
+    parser.add_argument(
+        "--style", action="append", default=[], metavar="NAME=VALUE",
+        help=f"a style knob the fit's runs use beside the scale (fit; one of {', '.join(STYLE)})",
+    )  # fmt: skip
     ns = parser.parse_args()
+    ns.style = style_of(ns.style)
     if ns.step <= 0:
         parser.error(f"--step must be a positive log2 step, not {ns.step}")
     goals = targets(ns.model)
@@ -244,7 +274,8 @@ def main() -> int:
     if ns.mode == "fit":
         for benchmark in chosen:
             scale, got = fit(benchmark, goals[benchmark]["success_rate"], ns)
-            print(f'        "{benchmark}": scaled_rates({scale}),  # sample success {got.success}')
+            knobs = "".join(f", {k}={v}" for k, v in sorted(ns.style.items()))
+            print(f'        "{benchmark}": scaled_rates({scale}{knobs}),  # success {got.success}')
         return 0
     print_check(check(ns), goals, ns.model)
     return 0

@@ -59,8 +59,33 @@ def test_the_fit_brackets_by_its_step_then_bisects_and_keeps_the_nearest(
 
     monkeypatch.setattr(fit_sim, "_run", run)
     ns = argparse.Namespace(out=tmp_path, model="m", sample=10, tokens=True, seed=0, data=tmp_path,
-                            start=start, step=step, steps=6)  # fmt: skip
+                            start=start, step=step, steps=6, style={})  # fmt: skip
     best, got = fit_sim.fit("robotouille/synchronous", 0.5, ns)
     assert played == tried
     assert best == min(tried, key=lambda s: abs(5.0 - s))
     assert got.success == pytest.approx(1.0 - best / 10.0)
+
+
+def test_the_fit_plays_its_style_knobs_beside_the_scale(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    fit_sim = benchmark_script("fit_sim")
+    played: list[tuple[str, list[str]]] = []
+
+    def run(folder: Path, benchmark: str, data: Path, extra: list[str]) -> object:
+        played.append((folder.name, extra))
+        return fit_sim.Measured(100, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+    monkeypatch.setattr(fit_sim, "_run", run)
+    style = fit_sim.style_of(["inline_steps=99", "exact_leaf=0.7"])
+    ns = argparse.Namespace(out=tmp_path, model="m", sample=10, tokens=True, seed=0, data=tmp_path,
+                            start=1.0, step=1.0, steps=6, style=style)  # fmt: skip
+    fit_sim.fit("robotouille/synchronous", 0.5, ns)
+    [(name, extra)] = played  # success on the goal: one run
+    assert name == "scale-2.0-n10-tokens-exact_leaf-0.7-inline_steps-99"  # its own folder
+    sets = {extra[i + 1] for i, a in enumerate(extra) if a == "--set"}
+    assert {"model.rates.inline_steps=99", "model.rates.exact_leaf=0.7"} <= sets
+    assert "model.rates.false_finish=0.01" in sets  # the scaled rates as before
+    for bad in (["inline_steps"], ["horizon=3"], ["exact_leaf=most"]):
+        with pytest.raises(SystemExit, match="--style"):
+            fit_sim.style_of(bad)
