@@ -152,8 +152,9 @@ def style_of(given: Sequence[str]) -> dict[str, float]:
     return style
 
 
-STYLE = {"exact_leaf": float, "idfree_leaf": float, "inline_steps": int}
-"""The style knobs a fit may set beside the scale (the wording model, never the rules)."""
+STYLE = {"exact_leaf": float, "idfree_leaf": float, "inline_steps": int, "finish_left": float}
+"""The knobs a fit may set beside the scale: the wording model and the scope of a false finish
+(never anything that reads the rules)."""
 
 
 def fit(benchmark: str, goal: float, ns: argparse.Namespace) -> tuple[float, Measured]:

@@ -442,7 +442,7 @@ keeps a run directory resumable."""
 
 _ADDED_LATER: Mapping[str, Mapping[str, Any]] = {
     "grounder": {"plan_reflexes": False},
-    "model": {"rates.inline_steps": None},
+    "model": {"rates.inline_steps": None, "rates.finish_left": None},
 }
 """Settings added after run directories existed, with the value that does what the older code
 did: at that value they are left out of the identity, so older run directories keep their hash

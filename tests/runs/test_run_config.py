@@ -219,7 +219,7 @@ def test_a_sim_config_without_inline_steps_keeps_its_hash(tmp_path: Path) -> Non
     )
     cfg = load_config(write(tmp_path, text))
     assert config_hash(cfg) == "7202dcf903bad68f"
-    assert "inline_steps" not in identity(cfg)["model"]["rates"]
+    assert not {"inline_steps", "finish_left"} & set(identity(cfg)["model"]["rates"])
     inlined = load_config(write(tmp_path, text), ["model.rates.inline_steps=99"])
     assert identity(inlined)["model"]["rates"]["inline_steps"] == 99
     assert config_hash(inlined) != config_hash(cfg)

@@ -93,6 +93,22 @@ def test_inline_steps_lists_short_segments_as_actions(
     assert len(short.calls) < len(episode(40, 0).calls)
 
 
+def test_finish_left_puts_the_plan_left_in_a_false_finish_scope(
+    play: Play, sim_factory: Callable[..., SimModel], robotouille_data: Path
+) -> None:
+    """The same rare slip: by the steps done it spares the episode, with the plan left it ends
+    the episode at the first root judgement (a long plan makes it certain)."""
+    task = load_suite("robotouille/synchronous", robotouille_data)[10]  # 14 steps
+    rates = {"false_finish": 0.001, "inline_steps": 99}  # flat: the root judges every step
+    done = play(sim_factory(profile="perfect", rates=rates), RobotouilleEnv(robotouille_data), task)
+    assert done.end.success
+    weighted = sim_factory(profile="perfect", rates={**rates, "finish_left": 1000.0})
+    cut = play(weighted, RobotouilleEnv(robotouille_data), task)
+    assert not cut.end.success
+    assert cut.end.termination == "agent_done"
+    assert len(cut.actions) == 1  # the first root judgement declared the goal reached
+
+
 def test_one_search_serves_an_episode_in_a_trimmed_window(
     play: Play, sim_factory: Callable[..., SimModel], robotouille_data: Path
 ) -> None:

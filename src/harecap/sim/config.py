@@ -68,6 +68,11 @@ class SimRates(BaseModel):
     """At a root judgement (a flat step), the goal declared reached while work is left: the
     episode fails. Its scope is the episode so far (the steps the context holds), so the longer
     an episode runs, the likelier the model loses track."""
+    finish_left: float = Field(default=0.0, ge=0.0)
+    """Robotouille: the weight of the steps the plan still has in a root judgement's scope for
+    ``false_finish`` (0: the scope is the episode so far, as the context shows it; 1: the whole
+    task, done and left). Above 0, a long recipe is declared done too early more often than a
+    short one at every point of the episode, so failures fall on the long tasks."""
     flat_drift: float = Field(default=0.0, ge=0.0, le=1.0)
     """A flat baseline's step that takes a plausible but useless action (ReAct, CoT)."""
     skill_spread: float = Field(default=0.0, ge=0.0, le=1.0)
@@ -141,6 +146,7 @@ class RateOverrides(BaseModel):
     detour: float | None = Field(default=None, ge=0.0, le=1.0)
     early_done: float | None = Field(default=None, ge=0.0, le=1.0)
     false_finish: float | None = Field(default=None, ge=0.0, le=1.0)
+    finish_left: float | None = Field(default=None, ge=0.0)
     flat_drift: float | None = Field(default=None, ge=0.0, le=1.0)
     skill_spread: float | None = Field(default=None, ge=0.0, le=1.0)
     horizon: int | None = Field(default=None, ge=1)

@@ -89,7 +89,7 @@ class Kitchen:
             return PlanAnswer(f"The goal is reached: {goal}. Nothing is left to do.", ())
         if not self.plan:
             return PlanAnswer(f"I do not see how to {_lower(goal)} from here, so I stop.", ())
-        if kind != "init" and self.dice.slip("false_finish", len(self.reading.executed)):
+        if kind != "init" and self.dice.slip("false_finish", self._finish_scope()):
             return PlanAnswer(f"Everything for {_lower(goal)} seems to be in place.", ())
         if len(self.plan) == 1:  # one item is a grounding attempt: write the exact action
             items = [self.plan[0].text]
@@ -100,6 +100,15 @@ class Kitchen:
             f"My plan: {'; '.join(items[:3])}{' and so on' if len(items) > 3 else ''}."
         )
         return PlanAnswer(think, tuple(items))
+
+    def _finish_scope(self) -> int:
+        """The scope of a root judgement, for ``false_finish``.
+
+        It holds the steps done, as the context shows them, and the steps the plan has left,
+        weighted by ``finish_left``.
+        """
+        left = self.dice.rates.finish_left * len(self.plan)
+        return len(self.reading.executed) + round(left)
 
     def _down(self, task: str, *, max_depth: bool) -> PlanAnswer:
         valid = {s.text: s for s in self.view.valid}
