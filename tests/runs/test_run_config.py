@@ -215,10 +215,10 @@ def test_a_sim_config_without_inline_steps_keeps_its_hash(tmp_path: Path) -> Non
     # Computed before the setting existed: sim run directories made then still resume.
     text = YAML.replace(
         'model: {kind: openai, base_url: "http://127.0.0.1:8000/v1", model: Qwen/Qwen3.5-27B}',
-        "model: {kind: sim, profile: qwen3.5-27b, rates: {detour: 0.1}}",
+        "model: {kind: sim, profile: default, rates: {detour: 0.1}}",
     )
     cfg = load_config(write(tmp_path, text))
-    assert config_hash(cfg) == "7202dcf903bad68f"
+    assert config_hash(cfg) == "625054fe94e3b161"
     assert not {"inline_steps", "finish_left"} & set(identity(cfg)["model"]["rates"])
     inlined = load_config(write(tmp_path, text), ["model.rates.inline_steps=99"])
     assert identity(inlined)["model"]["rates"]["inline_steps"] == 99

@@ -156,7 +156,10 @@ class RateOverrides(BaseModel):
 
 
 def scaled_rates(scale: float, **style: float) -> RateOverrides:
-    """The ``default`` error rates times ``scale`` (each at most 1), and the style knobs ``style``.
+    """The ``default`` error rates times ``scale`` (each at most 1), and the knobs ``style``.
+
+    The knobs a fit may set are ``exact_leaf``, ``idfree_leaf``, ``inline_steps`` and
+    ``finish_left``.
 
     >>> scaled_rates(32.0).ground_inexact, scaled_rates(2.0).false_finish
     (1.0, 0.01)
@@ -170,9 +173,13 @@ SCALED = ("json_error", "ground_inexact", "ground_wrong", "detour", "early_done"
 """The error rates a fit scales together (``flat_drift`` is left alone: the fit sees ReCAP only)."""
 
 FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
-    "qwen3.5-27b": {
-        "robotouille/synchronous": scaled_rates(2.8284),  # whole split, token counts
-        "robotouille/asynchronous": scaled_rates(7.23),  # whole split, token counts
+    "qwen3.5-27b": {  # Robotouille: a flat planner whose false finishes grow with the task
+        "robotouille/synchronous": scaled_rates(
+            0.2973, inline_steps=99, finish_left=3.0, exact_leaf=0.65
+        ),  # whole split, token counts
+        "robotouille/asynchronous": scaled_rates(
+            0.4204, inline_steps=99, finish_left=3.0, exact_leaf=0.55
+        ),  # whole split, token counts
         "alfworld": scaled_rates(2.8284),
     },
     "qwen3.5-9b": {
