@@ -7,9 +7,10 @@ baseline, as a plan with several baselines writes).
 For each HaReCAP stage it pairs episodes with the baseline's by task and sample and prints, per
 task the baseline solved and the stage did not, where the two first part
 (:mod:`harecap.report.divergence`). For runs of the simulated LLM it also replays the root
-decisions of every episode through the sim's own reader and dice: the ``false_finish`` rate of
-each root decision (``base x skill x (1 + executed / horizon)``) summed over the stage is the
-number of false finishes the stage should expect, beside the number that were drawn. Equal
+decisions of every episode through the sim itself (``SimModel.false_finish_odds``): the
+``false_finish`` rate of each root decision (``base x skill x (1 + scope / horizon)``, with the
+scope the reply used) summed over the stage is the number of false finishes the stage should
+expect, beside the number that were drawn. Equal
 expectations with different draws mean the lost tasks are the sim's sampling noise: its draws
 are keyed on the request text, which a rule firing changes. ``expected success`` is the solved
 count with the drawn false finishes replaced by their expectation (``solved + drawn -
@@ -20,6 +21,7 @@ expected``): it has the solved count's mean, and leaves out the noise of the fal
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections import Counter
 from collections.abc import Sequence
@@ -27,36 +29,35 @@ from pathlib import Path
 
 from harecap.errors import HarecapError
 from harecap.report.divergence import lost_tasks
-from harecap.sim.config import SimConfig, benchmark_for
-from harecap.sim.errors import make_dice
-from harecap.sim.memo import digest
-from harecap.sim.reading import read
+from harecap.sim import SimModel
+from harecap.sim.config import SimConfig
 from harecap.trajectory import Episode, LLMCall, read_episodes
 
 
 def false_finish_odds(episodes: list[Episode]) -> tuple[float, int, int]:
     """(expected false finishes, drawn false finishes, root decisions) of sim episodes."""
     expected, drawn, decisions = 0.0, 0, 0
+    sims: dict[str, SimModel] = {}
     for episode in episodes:
         model = episode.start.settings.get("model", {})
         if model.get("kind") != "sim":
             continue
-        config = SimConfig.model_validate({k: v for k, v in model.items() if k != "json_mode"})
-        env, _, split = episode.start.suite.partition("/")
-        rates = config.effective_rates(benchmark_for(env, split))
+        settings = {k: v for k, v in model.items() if k != "json_mode"}
+        env = episode.start.settings.get("env", {})
+        if settings.get("robotouille_dir") is None and env.get("kind") == "robotouille":
+            settings["robotouille_dir"] = env.get("data_dir")  # as the run gave the sim its data
+        key = json.dumps(settings, sort_keys=True)
+        if key not in sims:
+            sims[key] = SimModel(SimConfig.model_validate(settings))
         for call in episode.of_kind(LLMCall):
             if call.depth != 0 or call.prompt_kind == "init":
                 continue
-            messages = episode.request(call)
-            reading = read(messages)
-            if reading.kind == "init" or reading.task != reading.goal:
+            odds = sims[key].false_finish_odds(episode.request(call))
+            if odds is None:
                 continue
-            request = digest(config.seed, *(f"{m.role}\0{m.content}" for m in messages))
-            dice = make_dice(rates, config.seed, reading.init_message, request)
-            scope = len(reading.executed)
             decisions += 1
-            expected += dice.rate("false_finish", scope)
-            drawn += dice.slip("false_finish", scope)
+            expected += odds[0]
+            drawn += odds[1]
     return expected, drawn, decisions
 
 

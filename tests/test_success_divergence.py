@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from harecap.sim.config import FITTED, PROFILES, benchmark_for
-from harecap.trajectory import read_episodes
+from harecap.sim.config import FITTED, PROFILES
+from harecap.trajectory import Action, LLMCall, read_episodes
 from tests.conftest import HarecapCommand, benchmark_script
 
 REPO = Path(__file__).resolve().parents[1]
@@ -32,15 +32,6 @@ def test_a_fitted_profile_is_read_with_its_rates_for_the_benchmark(
     tmp_path: Path, harecap: HarecapCommand, alfworld_data: Path
 ) -> None:
     script = benchmark_script("success_divergence")
-
-    # The script reads the benchmark from the episode's suite, as the sim does from its split.
-    def of(suite: str) -> str | None:
-        env, _, split = suite.partition("/")
-        return benchmark_for(env, split)
-
-    assert of("robotouille/synchronous") == "robotouille/synchronous"
-    assert of("alfworld/eval_out_of_distribution") == "alfworld"
-    assert of("robotouille/tiny") is None
     run = tmp_path / "fitted"
     done = harecap("run", REPO / "configs" / "recap-alfworld.yaml", "--model", "sim",
                    "--sim-profile", "qwen3.5-27b", "--set", "model.tokenizer=none",
@@ -57,6 +48,35 @@ def test_a_fitted_profile_is_read_with_its_rates_for_the_benchmark(
     scale = fitted_rate / PROFILES["default"].false_finish
     assert scale > 2
     assert fitted == pytest.approx(scale * unscaled)
+
+
+def test_the_odds_are_the_sims_own_with_the_plan_left_in_the_scope(
+    tmp_path: Path,
+    harecap: HarecapCommand,
+    robotouille_data: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # qwen3.5-27b on Robotouille puts the plan left in a false finish's scope (finish_left):
+    # the script draws what the sim drew, root decision by root decision.
+    script = benchmark_script("success_divergence")
+    monkeypatch.setenv("HARECAP_DATA_DIR", str(robotouille_data))
+    run = tmp_path / "flat"
+    done = harecap("run", REPO / "configs" / "recap-robotouille-sync.yaml", "--model", "sim",
+                   "--sim-profile", "qwen3.5-27b", "--set", "model.tokenizer=none",
+                   "--set", "model.rates.false_finish=0.004", "--limit", "10",
+                   "-o", run, "-q")  # fmt: skip
+    assert done.code in (0, 1), done.err
+    episodes = list(read_episodes([run]))
+    expected, drawn, decisions = script.false_finish_odds(episodes)
+    finishes = sum(
+        call.depth == 0 and "seems to be in place" in call.raw
+        for episode in episodes
+        for call in episode.of_kind(LLMCall)
+    )
+    assert drawn == finishes > 0
+    assert decisions > sum(len(e.of_kind(Action)) for e in episodes) / 2  # flat: root judges
+    plain = _as_profile(run, "default", tmp_path / "plain")  # scope: the steps done only
+    assert script.false_finish_odds(list(read_episodes([plain])))[0] < expected / 2
 
 
 def test_an_experiment_of_several_baselines_is_read_baseline_by_baseline(

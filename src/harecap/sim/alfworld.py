@@ -278,6 +278,10 @@ class Household:
             order.append(("place", choose(_PLACE, draw).format(o=o, t=t), 1))
         return order
 
+    def finish_scope(self) -> int:
+        """The scope of a root judgement, for ``false_finish``: the steps the context shows."""
+        return len(self.reading.executed)
+
     def _root(self) -> PlanAnswer:
         r = self.reading
         if r.kind != "init" and r.since_observation >= STUCK_AFTER:
@@ -289,7 +293,7 @@ class Household:
             items = [self._leaf_text(a) for a in self.plan()]
             think = "The object is in place, but the task is not finished: I close what I opened."
             return PlanAnswer(think, tuple(items))
-        if r.kind != "init" and self.dice.slip("false_finish", len(r.executed)):
+        if r.kind != "init" and self.dice.slip("false_finish", self.finish_scope()):
             return PlanAnswer(f"I think I have finished: {r.goal}.", ())
         items = [text for _, text, _ in self._phrases()]
         if len(items) == 1:

@@ -157,8 +157,7 @@ class SimModel:
         reading = read(messages)
         if reading.protocol == "unknown" or reading.env is None:
             return NOT_AN_AGENT
-        request = digest(self.config.seed, *(f"{m.role}\0{m.content}" for m in messages))
-        dice = make_dice(self._rates(reading), self.config.seed, reading.init_message, request)
+        dice = self._dice(reading, messages)
         if reading.protocol == "recap":
             answer = self._plan(reading, dice)
             if dice.slip("json_error", 1) and not json_mode:
@@ -168,6 +167,29 @@ class SimModel:
         if dice.slip("json_error", 1):
             return malformed_step(step, dice.draw("malformed"))
         return render_step(step)
+
+    def false_finish_odds(self, messages: Sequence[Message]) -> tuple[float, bool] | None:
+        """A ReCAP root judgement's chance of a false finish, and whether this request drew it.
+
+        ``None`` when the request is not a root judgement (the first prompt, a subtask's prompt,
+        a flat baseline's step, or a kitchen not shown yet). It is the rate and draw the reply
+        uses, from the same dice and scope.
+        """
+        reading = read(messages)
+        if reading.protocol != "recap" or reading.env is None or reading.kind == "init":
+            return None
+        if reading.task != reading.goal:
+            return None
+        dice = self._dice(reading, messages)
+        player = self._player(reading, dice)
+        if player is None:
+            return None
+        scope = player.finish_scope()
+        return dice.rate("false_finish", scope), dice.slip("false_finish", scope)
+
+    def _dice(self, reading: Reading, messages: Sequence[Message]) -> Dice:
+        request = digest(self.config.seed, *(f"{m.role}\0{m.content}" for m in messages))
+        return make_dice(self._rates(reading), self.config.seed, reading.init_message, request)
 
     def _rates(self, reading: Reading) -> SimRates:
         """The rates for the request's benchmark: a fitted profile's own, else the profile's."""

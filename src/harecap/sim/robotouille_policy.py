@@ -89,7 +89,7 @@ class Kitchen:
             return PlanAnswer(f"The goal is reached: {goal}. Nothing is left to do.", ())
         if not self.plan:
             return PlanAnswer(f"I do not see how to {_lower(goal)} from here, so I stop.", ())
-        if kind != "init" and self.dice.slip("false_finish", self._finish_scope()):
+        if kind != "init" and self.dice.slip("false_finish", self.finish_scope()):
             return PlanAnswer(f"Everything for {_lower(goal)} seems to be in place.", ())
         if len(self.plan) == 1:  # one item is a grounding attempt: write the exact action
             items = [self.plan[0].text]
@@ -101,7 +101,7 @@ class Kitchen:
         )
         return PlanAnswer(think, tuple(items))
 
-    def _finish_scope(self) -> int:
+    def finish_scope(self) -> int:
         """The scope of a root judgement, for ``false_finish``.
 
         It holds the steps done, as the context shows them, and the steps the plan has left,
