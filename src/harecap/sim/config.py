@@ -188,7 +188,7 @@ FITTED: dict[ProfileName, dict[Benchmark, RateOverrides]] = {
         "alfworld": scaled_rates(6.7272),  # whole split, token counts
     },
     "gemma4-26b": {
-        "robotouille/synchronous": scaled_rates(7.6608),  # whole split, token counts
+        "robotouille/synchronous": scaled_rates(2.181, inline_steps=99),  # whole split, tokens
         "robotouille/asynchronous": scaled_rates(9.5137),  # whole split, token counts
         "alfworld": scaled_rates(7.1602),  # whole split, token counts
     },
