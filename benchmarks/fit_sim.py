@@ -15,9 +15,11 @@ sample (``--sample``: the first seeds of every Robotouille task, one ALFWorld ga
 the whole benchmark), without token counting unless ``--tokens`` (calls and success do not need
 it, and it is most of a run's time; but the token budget trims the window, so a run without it
 plays other prompts and draws other dice: its success is the same only up to sampling noise).
-``--start`` starts the bracket at another log2 scale. The search is deterministic: the same
-seed, sample and targets give the same scales. It prints the
-lines of ``FITTED`` in ``harecap/sim/config.py`` to paste.
+``--start`` starts the bracket at another log2 scale; ``--style NAME=VALUE`` (repeated) plays
+knobs beside the scale (``inline_steps``, ``finish_left``, ``exact_leaf``, ``idfree_leaf``), each
+set in a folder of its own. The search is deterministic: the same seed, sample, knobs and
+targets give the same scales. It prints the lines of ``FITTED`` in ``harecap/sim/config.py`` to
+paste.
 
 ``check`` plays the paper's protocol (``configs/experiments/paper.yaml``: ReCAP on the whole
 benchmarks, a library pooled over the successful Robotouille trajectories as the paper learns
@@ -264,7 +266,7 @@ def main() -> int:
     parser.add_argument("--supports", default="[2]", help="HaReCAP's m in the check (JSON)")
     parser.add_argument(
         "--style", action="append", default=[], metavar="NAME=VALUE",
-        help=f"a style knob the fit's runs use beside the scale (fit; one of {', '.join(STYLE)})",
+        help=f"a knob the fit's runs set beside the scale (fit; one of {', '.join(STYLE)})",
     )  # fmt: skip
     ns = parser.parse_args()
     ns.style = style_of(ns.style)
