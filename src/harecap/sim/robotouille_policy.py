@@ -3,7 +3,8 @@
 Every answer is derived from the expert's plan for the state the conversation shows:
 
 * the root's plan is the plan cut into a few mid-level subtasks (segments, or groups of them for
-  long tasks), worded in natural language;
+  long tasks), worded in natural language; a segment of at most ``inline_steps`` steps is
+  listed as its actions instead (99: the whole plan, a tree of one level);
 * a subtask's *scope* is the part of the plan it stands for: the plan up to the step its last
   clause names (``"cut lettuce1 and stack it on bread1"`` ends with stacking ``lettuce1``); its
   decomposition is that scope cut one level finer (units, then single actions);
