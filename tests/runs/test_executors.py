@@ -240,8 +240,14 @@ def test_a_ray_worker_killed_mid_run_loses_and_duplicates_nothing(
 # -- Ctrl-C with worker processes -------------------------------------------------------------
 
 INTERRUPTED_RUN = r"""
+import signal
 import sys
 from pathlib import Path
+
+# As a terminal starts it: a process started from a test run may inherit SIGINT blocked or
+# ignored, and then Ctrl-C never reaches the run.
+signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from harecap.config import config_from_data
 from harecap.testing import walk_components
 from harecap.runs.layout import RunDir
@@ -279,7 +285,8 @@ def test_ctrl_c_stops_worker_processes_at_once_and_a_resume_finishes_the_run(
         assert time.monotonic() < deadline
         time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=30) == 130
+    inherited = (signal.getsignal(signal.SIGINT), signal.pthread_sigmask(signal.SIG_BLOCK, []))
+    assert proc.wait(timeout=30) == 130, f"SIGINT handler and blocked signals here: {inherited}"
     finished = run_dir.read_results()
     assert 1 <= len(finished) < 7
     cfg = walk_cfg(
