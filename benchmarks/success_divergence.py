@@ -21,7 +21,6 @@ expected``): it has the solved count's mean, and leaves out the noise of the fal
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections import Counter
 from collections.abc import Sequence
@@ -37,22 +36,23 @@ from harecap.trajectory import Episode, LLMCall, read_episodes
 def false_finish_odds(episodes: list[Episode]) -> tuple[float, int, int]:
     """(expected false finishes, drawn false finishes, root decisions) of sim episodes."""
     expected, drawn, decisions = 0.0, 0, 0
-    sims: dict[str, SimModel] = {}
+    sims: dict[SimConfig, SimModel] = {}
     for episode in episodes:
         model = episode.start.settings.get("model", {})
         if model.get("kind") != "sim":
             continue
-        settings = {k: v for k, v in model.items() if k != "json_mode"}
+        config = SimConfig.model_validate({k: v for k, v in model.items() if k != "json_mode"})
         env = episode.start.settings.get("env", {})
-        if settings.get("robotouille_dir") is None and env.get("kind") == "robotouille":
-            settings["robotouille_dir"] = env.get("data_dir")  # as the run gave the sim its data
-        key = json.dumps(settings, sort_keys=True)
-        if key not in sims:
-            sims[key] = SimModel(SimConfig.model_validate(settings))
+        if env.get("kind") == "robotouille":  # as the run gave the sim its data
+            data_dir = env.get("data_dir")
+            config = config.reading_from(Path(data_dir) if data_dir else None)
+        if config not in sims:
+            sims[config] = SimModel(config)
+        sim = sims[config]
         for call in episode.of_kind(LLMCall):
             if call.depth != 0 or call.prompt_kind == "init":
                 continue
-            odds = sims[key].false_finish_odds(episode.request(call))
+            odds = sim.false_finish_odds(episode.request(call))
             if odds is None:
                 continue
             decisions += 1

@@ -256,8 +256,7 @@ from harecap.runs.runner import run_suite
 cfg = config_from_data({
     "method": "recap", "env": {"kind": "robotouille"},
     "suite": {"name": "robotouille/walk", "limit": 8, "exclude": ["walk/3"]},
-    # 1 s a call: the episodes after the first take long enough that the interrupt lands before
-    # the run ends, even on a loaded machine (0.3 s once let it finish first).
+    # 1 s a call: the episodes after the first leave seconds for the interrupt to land in.
     "model": {"kind": "sim", "latency_s": 1.0},
     "agent": {"kind": "recap", "prompt_pack": "robotouille_sync"}, "grounder": {"kind": "exact"},
     "executor": "process",

@@ -148,8 +148,8 @@ def make_run_model(cfg: RunConfig) -> ChatModel:
                 "run it against a served or scripted model"
             )
         config = cfg.model
-        if config.robotouille_dir is None and isinstance(cfg.env, envs.RobotouilleEnvConfig):
-            config = config.model_copy(update={"robotouille_dir": cfg.env.data_dir})
+        if isinstance(cfg.env, envs.RobotouilleEnvConfig):
+            config = config.reading_from(cfg.env.data_dir)
         return make_sim(config)
     return llm.make_model(cfg.model)
 

@@ -237,6 +237,18 @@ class SimConfig(BaseModel):
     """The Robotouille data folder the sim reads its knowledge from (domain and task goals);
     ``None``: ``$HARECAP_DATA_DIR`` or the user cache, as the env finds it."""
 
+    def reading_from(self, robotouille_dir: Path | None) -> SimConfig:
+        """This config, reading Robotouille from ``robotouille_dir`` unless it names a folder.
+
+        A run's sim reads the run's Robotouille folder.
+
+        >>> SimConfig().reading_from(Path("data")).robotouille_dir
+        PosixPath('data')
+        """
+        if self.robotouille_dir is not None:
+            return self
+        return self.model_copy(update={"robotouille_dir": robotouille_dir})
+
     @property
     def model_name(self) -> str:
         """The model name every completion reports."""
